@@ -1,0 +1,834 @@
+//! The only `unsafe` code of the crate: IPOPT's C interface (bindgen output
+//! in `sys`), one trampoline per callback, and a safe [`Solver`] over any
+//! [`Nlp`].
+//!
+//! Guarantees of the safe API:
+//! - A panic inside an [`Nlp`] callback or the iteration sink never crosses
+//!   the FFI boundary: it is caught, IPOPT is told to stop, and the solve
+//!   returns [`SolveError::Panic`] with the panic message.
+//! - An evaluation error returns "false" to IPOPT, which cuts the step back.
+//! - Debian's Ipopt 3.11.9 with MUMPS is not thread-safe (two concurrent
+//!   solves in one process crash), so every solve holds a process-wide lock:
+//!   solves from several threads are serialised, never concurrent.
+//! - The outcome of a solve is data ([`Status`]); only set-up failures and
+//!   caught panics are errors.
+
+#![allow(unsafe_code)]
+
+mod sys {
+    #![allow(
+        non_camel_case_types,
+        non_snake_case,
+        non_upper_case_globals,
+        dead_code,
+        missing_docs,
+        clippy::undocumented_unsafe_blocks
+    )]
+    include!(concat!(env!("OUT_DIR"), "/ipopt_sys.rs"));
+}
+
+use crate::nlp::{max_violation, EvalError, Nlp};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::ffi::CString;
+use std::os::raw::{c_int, c_void};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Serialises every IPOPT solve of this process (see the module docs).
+static SOLVE_LOCK: Mutex<()> = Mutex::new(());
+
+/// How a solve ended: one variant per IPOPT `ApplicationReturnStatus`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Converged to the requested tolerance.
+    SolveSucceeded,
+    /// Converged to the "acceptable" tolerances only.
+    SolvedToAcceptableLevel,
+    /// IPOPT's restoration phase found the constraints locally infeasible.
+    InfeasibleProblemDetected,
+    /// The search direction became too small to make progress.
+    SearchDirectionBecomesTooSmall,
+    /// The iterates diverged.
+    DivergingIterates,
+    /// The caller (iteration sink, panic, time limit) stopped the solve.
+    UserRequestedStop,
+    /// A feasible point was found (square problems only).
+    FeasiblePointFound,
+    /// `max_iter` was reached.
+    MaximumIterationsExceeded,
+    /// The restoration phase failed.
+    RestorationFailed,
+    /// The linear system of a step could not be solved.
+    ErrorInStepComputation,
+    /// `max_cpu_time` was reached.
+    MaximumCpuTimeExceeded,
+    /// Fewer free variables than equality constraints.
+    NotEnoughDegreesOfFreedom,
+    /// The problem definition was rejected.
+    InvalidProblemDefinition,
+    /// An option was rejected.
+    InvalidOption,
+    /// A callback returned NaN or infinity where IPOPT could not back off.
+    InvalidNumberDetected,
+    /// IPOPT threw an unrecoverable exception.
+    UnrecoverableException,
+    /// A non-IPOPT exception was thrown.
+    NonIpoptExceptionThrown,
+    /// Out of memory.
+    InsufficientMemory,
+    /// IPOPT's internal error.
+    InternalError,
+    /// A return code this wrapper does not know.
+    Unknown(i32),
+}
+
+impl Status {
+    fn from_code(code: i64) -> Status {
+        use Status::*;
+        match code {
+            0 => SolveSucceeded,
+            1 => SolvedToAcceptableLevel,
+            2 => InfeasibleProblemDetected,
+            3 => SearchDirectionBecomesTooSmall,
+            4 => DivergingIterates,
+            5 => UserRequestedStop,
+            6 => FeasiblePointFound,
+            -1 => MaximumIterationsExceeded,
+            -2 => RestorationFailed,
+            -3 => ErrorInStepComputation,
+            -4 => MaximumCpuTimeExceeded,
+            -10 => NotEnoughDegreesOfFreedom,
+            -11 => InvalidProblemDefinition,
+            -12 => InvalidOption,
+            -13 => InvalidNumberDetected,
+            -100 => UnrecoverableException,
+            -101 => NonIpoptExceptionThrown,
+            -102 => InsufficientMemory,
+            -199 => InternalError,
+            other => Unknown(other as i32),
+        }
+    }
+
+    /// True for the statuses that mean "converged to the requested
+    /// tolerance" (`SolveSucceeded`, and `FeasiblePointFound` for square
+    /// problems).
+    pub fn is_success(self) -> bool {
+        matches!(self, Status::SolveSucceeded | Status::FeasiblePointFound)
+    }
+}
+
+/// How the Lagrangian Hessian is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HessianMode {
+    /// The problem's exact Hessian (falls back to limited memory when the
+    /// problem declares none).
+    #[default]
+    Exact,
+    /// IPOPT's limited-memory BFGS approximation.
+    LimitedMemory,
+}
+
+/// IPOPT's barrier-parameter update rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MuStrategy {
+    /// Fiacco-McCormick monotone decrease (SPEC §3.4 default).
+    #[default]
+    Monotone,
+    /// Adaptive update.
+    Adaptive,
+}
+
+/// A raw IPOPT option value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OptionValue {
+    /// Integer option.
+    Int(i32),
+    /// Numeric option.
+    Num(f64),
+    /// String option.
+    Str(String),
+}
+
+/// Solver options: the typed ones the project relies on, and a pass-through
+/// map of any other IPOPT option (each checked against IPOPT's answer).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Options {
+    /// Convergence tolerance (`tol`).
+    pub tol: f64,
+    /// Iteration limit (`max_iter`).
+    pub max_iter: i32,
+    /// Barrier update (`mu_strategy`).
+    pub mu_strategy: MuStrategy,
+    /// Linear solver (`linear_solver`); Debian's build has `mumps`.
+    pub linear_solver: String,
+    /// Exact Hessian or limited memory.
+    pub hessian: HessianMode,
+    /// IPOPT's console output level (0 = silent).
+    pub print_level: i32,
+    /// Wall-clock limit in seconds, enforced by the iteration callback.
+    pub max_wall_time_s: Option<f64>,
+    /// Any other IPOPT option, by IPOPT's own name.
+    pub raw: BTreeMap<String, OptionValue>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            tol: 1e-8,
+            max_iter: 3000,
+            mu_strategy: MuStrategy::Monotone,
+            linear_solver: "mumps".into(),
+            hessian: HessianMode::Exact,
+            print_level: 0,
+            max_wall_time_s: None,
+            raw: BTreeMap::new(),
+        }
+    }
+}
+
+/// One IPOPT iteration, as the intermediate callback reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Iteration {
+    /// Iteration number.
+    pub iter: i32,
+    /// True in the restoration phase.
+    pub restoration: bool,
+    /// Objective (unscaled).
+    pub objective: f64,
+    /// Primal infeasibility (of IPOPT's internal, scaled problem).
+    pub inf_pr: f64,
+    /// Dual infeasibility.
+    pub inf_du: f64,
+    /// Barrier parameter.
+    pub mu: f64,
+    /// Step norm.
+    pub d_norm: f64,
+    /// Hessian regularisation.
+    pub regularization: f64,
+    /// Dual step size.
+    pub alpha_du: f64,
+    /// Primal step size.
+    pub alpha_pr: f64,
+    /// Line-search trials.
+    pub ls_trials: i32,
+}
+
+/// What the iteration sink tells the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on iterating.
+    Continue,
+    /// Stop now (the solve ends with [`Status::UserRequestedStop`]).
+    Stop,
+}
+
+/// Receives the iteration log and may stop the solve.
+pub trait IterationSink {
+    /// Called once per IPOPT iteration.
+    fn iteration(&mut self, it: &Iteration) -> Flow;
+}
+
+/// A sink that discards the log.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Quiet;
+
+impl IterationSink for Quiet {
+    fn iteration(&mut self, _it: &Iteration) -> Flow {
+        Flow::Continue
+    }
+}
+
+impl<F: FnMut(&Iteration) -> Flow> IterationSink for F {
+    fn iteration(&mut self, it: &Iteration) -> Flow {
+        self(it)
+    }
+}
+
+/// How often each callback ran.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EvalCounts {
+    /// Objective evaluations.
+    pub objective: u64,
+    /// Gradient evaluations.
+    pub gradient: u64,
+    /// Constraint evaluations.
+    pub constraints: u64,
+    /// Jacobian evaluations.
+    pub jacobian: u64,
+    /// Hessian evaluations.
+    pub hessian: u64,
+    /// Evaluations that returned an error (IPOPT backed off).
+    pub failed: u64,
+}
+
+/// Everything a solve produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    /// How IPOPT ended.
+    pub status: Status,
+    /// Final point.
+    pub x: Vec<f64>,
+    /// Constraint values at `x`.
+    pub g: Vec<f64>,
+    /// Constraint multipliers.
+    pub lambda: Vec<f64>,
+    /// Lower-bound multipliers.
+    pub z_lower: Vec<f64>,
+    /// Upper-bound multipliers.
+    pub z_upper: Vec<f64>,
+    /// Objective at `x`.
+    pub objective: f64,
+    /// Worst bound violation of `x` and `g(x)`, in the NLP's units.
+    pub constraint_violation: f64,
+    /// IPOPT iterations.
+    pub iterations: i32,
+    /// Wall time of `IpoptSolve`, seconds.
+    pub wall_time_s: f64,
+    /// Wall time spent inside our callbacks, seconds.
+    pub eval_time_s: f64,
+    /// Callback counts.
+    pub counts: EvalCounts,
+    /// The last message of a failed evaluation, if any.
+    pub last_eval_error: Option<String>,
+}
+
+/// Why a solve could not be run (outcomes of a run are [`Status`]es).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// A callback panicked; IPOPT was stopped.
+    #[error("a callback panicked: {message}")]
+    Panic {
+        /// The panic payload, when it was a string.
+        message: String,
+    },
+    /// IPOPT rejected an option.
+    #[error("IPOPT rejected option `{name}` = {value}")]
+    InvalidOption {
+        /// Option name.
+        name: String,
+        /// Value as given.
+        value: String,
+    },
+    /// The problem's sizes or structure do not fit together.
+    #[error("invalid problem: {0}")]
+    InvalidProblem(String),
+    /// IPOPT could not create the problem.
+    #[error("IPOPT could not create the problem")]
+    CreateFailed,
+}
+
+/// Per-solve state behind IPOPT's user-data pointer.
+struct Context<'a, P: Nlp> {
+    nlp: &'a mut P,
+    sink: &'a mut dyn IterationSink,
+    jac: Vec<(c_int, c_int)>,
+    hess: Vec<(c_int, c_int)>,
+    panic: Option<String>,
+    counts: EvalCounts,
+    eval_time: Duration,
+    iterations: i32,
+    last_error: Option<String>,
+    started: Instant,
+    max_wall: Option<f64>,
+}
+
+impl<P: Nlp> Context<'_, P> {
+    /// Runs one callback body with timing, error accounting and panic
+    /// capture. Returns IPOPT's Bool.
+    fn guarded(&mut self, body: impl FnOnce(&mut Self) -> Result<(), EvalError>) -> c_int {
+        if self.panic.is_some() {
+            return 0;
+        }
+        let t0 = Instant::now();
+        let outcome = catch_unwind(AssertUnwindSafe(|| body(self)));
+        self.eval_time += t0.elapsed();
+        match outcome {
+            Ok(Ok(())) => 1,
+            Ok(Err(e)) => {
+                self.counts.failed += 1;
+                self.last_error = Some(e.0);
+                0
+            }
+            Err(payload) => {
+                self.panic = Some(panic_message(payload.as_ref()));
+                0
+            }
+        }
+    }
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic with a non-string payload".to_string()
+    }
+}
+
+/// Recovers the context from IPOPT's user-data pointer.
+///
+/// # Safety
+/// `user_data` must be the pointer [`Solver::solve`] passed to `IpoptSolve`,
+/// which points to a live `Context<P>` for the whole duration of the call;
+/// IPOPT calls back on the solving thread only, one callback at a time, so
+/// the exclusive borrow is unique.
+unsafe fn context<'a, P: Nlp>(user_data: sys::UserDataPtr) -> &'a mut Context<'a, P> {
+    // SAFETY: guaranteed by the caller (see above).
+    unsafe { &mut *(user_data as *mut Context<'a, P>) }
+}
+
+/// Builds a slice from IPOPT's pointer, empty for a null pointer or n = 0.
+///
+/// # Safety
+/// A non-null `ptr` must point to `len` valid, initialised f64 values.
+unsafe fn slice<'a>(ptr: *const f64, len: c_int) -> &'a [f64] {
+    if ptr.is_null() || len <= 0 {
+        &[]
+    } else {
+        // SAFETY: guaranteed by the caller.
+        unsafe { std::slice::from_raw_parts(ptr, len as usize) }
+    }
+}
+
+/// Mutable variant of [`slice`].
+///
+/// # Safety
+/// A non-null `ptr` must point to `len` writable f64 values not aliased
+/// elsewhere during the borrow.
+unsafe fn slice_mut<'a>(ptr: *mut f64, len: c_int) -> &'a mut [f64] {
+    if ptr.is_null() || len <= 0 {
+        &mut []
+    } else {
+        // SAFETY: guaranteed by the caller.
+        unsafe { std::slice::from_raw_parts_mut(ptr, len as usize) }
+    }
+}
+
+extern "C" fn eval_f<P: Nlp>(
+    n: c_int,
+    x: *mut f64,
+    new_x: c_int,
+    obj: *mut f64,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes back our user data, x of length n, and a valid
+    // output pointer for the objective.
+    let (ctx, x, obj) = unsafe { (context::<P>(user_data), slice(x, n), &mut *obj) };
+    ctx.guarded(|c| {
+        c.counts.objective += 1;
+        *obj = c.nlp.objective(x, new_x != 0)?;
+        Ok(())
+    })
+}
+
+extern "C" fn eval_grad_f<P: Nlp>(
+    n: c_int,
+    x: *mut f64,
+    new_x: c_int,
+    grad: *mut f64,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes our user data and two distinct arrays of length n.
+    let (ctx, x, grad) = unsafe { (context::<P>(user_data), slice(x, n), slice_mut(grad, n)) };
+    ctx.guarded(|c| {
+        c.counts.gradient += 1;
+        c.nlp.gradient(x, new_x != 0, grad)
+    })
+}
+
+extern "C" fn eval_g<P: Nlp>(
+    n: c_int,
+    x: *mut f64,
+    new_x: c_int,
+    m: c_int,
+    g: *mut f64,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes our user data, x of length n and g of length m.
+    let (ctx, x, g) = unsafe { (context::<P>(user_data), slice(x, n), slice_mut(g, m)) };
+    ctx.guarded(|c| {
+        c.counts.constraints += 1;
+        c.nlp.constraints(x, new_x != 0, g)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+extern "C" fn eval_jac_g<P: Nlp>(
+    n: c_int,
+    x: *mut f64,
+    new_x: c_int,
+    _m: c_int,
+    nele: c_int,
+    i_row: *mut c_int,
+    j_col: *mut c_int,
+    values: *mut f64,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes back our user data.
+    let ctx = unsafe { context::<P>(user_data) };
+    if values.is_null() {
+        if i_row.is_null() || j_col.is_null() || nele as usize != ctx.jac.len() {
+            return 0;
+        }
+        // SAFETY: in structure mode IPOPT provides two index arrays of
+        // length nele, which we checked equals our entry count.
+        let (rows, cols) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(i_row, ctx.jac.len()),
+                std::slice::from_raw_parts_mut(j_col, ctx.jac.len()),
+            )
+        };
+        for (k, &(r, c)) in ctx.jac.iter().enumerate() {
+            rows[k] = r;
+            cols[k] = c;
+        }
+        return 1;
+    }
+    // SAFETY: in value mode x has length n and values has length nele.
+    let (x, values) = unsafe { (slice(x, n), slice_mut(values, nele)) };
+    ctx.guarded(|c| {
+        c.counts.jacobian += 1;
+        c.nlp.jacobian_values(x, new_x != 0, values)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+extern "C" fn eval_h<P: Nlp>(
+    n: c_int,
+    x: *mut f64,
+    new_x: c_int,
+    obj_factor: f64,
+    m: c_int,
+    lambda: *mut f64,
+    _new_lambda: c_int,
+    nele: c_int,
+    i_row: *mut c_int,
+    j_col: *mut c_int,
+    values: *mut f64,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes back our user data.
+    let ctx = unsafe { context::<P>(user_data) };
+    if values.is_null() {
+        if i_row.is_null() || j_col.is_null() || nele as usize != ctx.hess.len() {
+            return 0;
+        }
+        // SAFETY: structure mode, two index arrays of length nele (checked).
+        let (rows, cols) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(i_row, ctx.hess.len()),
+                std::slice::from_raw_parts_mut(j_col, ctx.hess.len()),
+            )
+        };
+        for (k, &(r, c)) in ctx.hess.iter().enumerate() {
+            rows[k] = r;
+            cols[k] = c;
+        }
+        return 1;
+    }
+    // SAFETY: value mode: x has length n, lambda length m, values length nele.
+    let (x, lambda, values) = unsafe { (slice(x, n), slice(lambda, m), slice_mut(values, nele)) };
+    ctx.guarded(|c| {
+        c.counts.hessian += 1;
+        c.nlp.hessian_values(x, new_x != 0, obj_factor, lambda, values)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+extern "C" fn intermediate<P: Nlp>(
+    alg_mod: c_int,
+    iter_count: c_int,
+    obj_value: f64,
+    inf_pr: f64,
+    inf_du: f64,
+    mu: f64,
+    d_norm: f64,
+    regularization_size: f64,
+    alpha_du: f64,
+    alpha_pr: f64,
+    ls_trials: c_int,
+    user_data: sys::UserDataPtr,
+) -> c_int {
+    // SAFETY: IPOPT passes back our user data.
+    let ctx = unsafe { context::<P>(user_data) };
+    if ctx.panic.is_some() {
+        return 0;
+    }
+    ctx.iterations = iter_count;
+    let it = Iteration {
+        iter: iter_count,
+        restoration: alg_mod == 1,
+        objective: obj_value,
+        inf_pr,
+        inf_du,
+        mu,
+        d_norm,
+        regularization: regularization_size,
+        alpha_du,
+        alpha_pr,
+        ls_trials,
+    };
+    if let Some(limit) = ctx.max_wall {
+        if ctx.started.elapsed().as_secs_f64() > limit {
+            return 0;
+        }
+    }
+    let sink = &mut *ctx.sink;
+    match catch_unwind(AssertUnwindSafe(|| sink.iteration(&it))) {
+        Ok(Flow::Continue) => 1,
+        Ok(Flow::Stop) => 0,
+        Err(payload) => {
+            ctx.panic = Some(panic_message(payload.as_ref()));
+            0
+        }
+    }
+}
+
+/// Owns an `IpoptProblem` and frees it on drop.
+struct Problem(sys::IpoptProblem);
+
+impl Drop for Problem {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from CreateIpoptProblem, is non-null and
+        // is freed exactly once, here.
+        unsafe { sys::FreeIpoptProblem(self.0) }
+    }
+}
+
+impl Problem {
+    fn set(&self, name: &str, value: &OptionValue) -> Result<(), SolveError> {
+        let bad = || SolveError::InvalidOption { name: name.to_string(), value: format!("{value:?}") };
+        let key = CString::new(name).map_err(|_| bad())?;
+        // IPOPT takes `char*` but does not modify the strings.
+        let ok = match value {
+            // SAFETY: self.0 is a live problem; key is a valid C string.
+            OptionValue::Int(v) => unsafe { sys::AddIpoptIntOption(self.0, key.as_ptr() as *mut _, *v) },
+            // SAFETY: as above.
+            OptionValue::Num(v) => unsafe { sys::AddIpoptNumOption(self.0, key.as_ptr() as *mut _, *v) },
+            OptionValue::Str(s) => {
+                let val = CString::new(s.as_str()).map_err(|_| bad())?;
+                // SAFETY: as above; val is a valid C string.
+                unsafe { sys::AddIpoptStrOption(self.0, key.as_ptr() as *mut _, val.as_ptr() as *mut _) }
+            }
+        };
+        if ok != 0 {
+            Ok(())
+        } else {
+            Err(bad())
+        }
+    }
+}
+
+fn to_index(v: usize, what: &str) -> Result<c_int, SolveError> {
+    c_int::try_from(v)
+        .map_err(|_| SolveError::InvalidProblem(format!("{what} = {v} exceeds IPOPT's index range")))
+}
+
+fn index_pairs(
+    pairs: &[(usize, usize)],
+    rows: usize,
+    cols: usize,
+    what: &str,
+) -> Result<Vec<(c_int, c_int)>, SolveError> {
+    pairs
+        .iter()
+        .map(|&(r, c)| {
+            if r >= rows || c >= cols {
+                Err(SolveError::InvalidProblem(format!("{what} entry ({r}, {c}) outside {rows} x {cols}")))
+            } else {
+                Ok((r as c_int, c as c_int))
+            }
+        })
+        .collect()
+}
+
+/// The safe IPOPT solver.
+#[derive(Debug, Clone, Default)]
+pub struct Solver {
+    /// Options applied to every solve.
+    pub options: Options,
+}
+
+/// Optional starting multipliers (IPOPT's warm start).
+#[derive(Debug, Clone, Default)]
+pub struct WarmStart {
+    /// Constraint multipliers (length m).
+    pub lambda: Vec<f64>,
+    /// Lower-bound multipliers (length n).
+    pub z_lower: Vec<f64>,
+    /// Upper-bound multipliers (length n).
+    pub z_upper: Vec<f64>,
+}
+
+impl Solver {
+    /// A solver with the given options.
+    pub fn new(options: Options) -> Self {
+        Solver { options }
+    }
+
+    /// Solves `nlp` from its initial point.
+    pub fn solve<P: Nlp>(
+        &self,
+        nlp: &mut P,
+        sink: &mut dyn IterationSink,
+    ) -> Result<SolveReport, SolveError> {
+        self.solve_warm(nlp, sink, None)
+    }
+
+    /// Solves `nlp`, optionally starting from given multipliers (sets
+    /// `warm_start_init_point = yes`).
+    pub fn solve_warm<P: Nlp>(
+        &self,
+        nlp: &mut P,
+        sink: &mut dyn IterationSink,
+        warm: Option<&WarmStart>,
+    ) -> Result<SolveReport, SolveError> {
+        let n = nlp.num_variables();
+        let m = nlp.num_constraints();
+        let mut bounds = nlp.bounds();
+        if bounds.x_lower.len() != n
+            || bounds.x_upper.len() != n
+            || bounds.g_lower.len() != m
+            || bounds.g_upper.len() != m
+        {
+            return Err(SolveError::InvalidProblem("bound vectors do not match n and m".into()));
+        }
+        let mut x = nlp.initial_point();
+        if x.len() != n {
+            return Err(SolveError::InvalidProblem(format!(
+                "initial point has {} entries, n = {n}",
+                x.len()
+            )));
+        }
+        let jac = index_pairs(&nlp.jacobian_structure(), m, n, "Jacobian")?;
+        let declared = match self.options.hessian {
+            HessianMode::LimitedMemory => None,
+            HessianMode::Exact => nlp.hessian_structure(),
+        };
+        let use_hessian = declared.is_some();
+        // IPOPT reads one triangle: normalise every entry to row >= column.
+        let lower: Vec<(usize, usize)> =
+            declared.unwrap_or_default().iter().map(|&(r, c)| (r.max(c), r.min(c))).collect();
+        let hess = index_pairs(&lower, n, n, "Hessian")?;
+        let (ni, mi) = (to_index(n, "n")?, to_index(m, "m")?);
+        let (nj, nh) = (to_index(jac.len(), "Jacobian entries")?, to_index(hess.len(), "Hessian entries")?);
+
+        let _guard = SOLVE_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        // SAFETY: the bound arrays have lengths n and m (checked above) and
+        // are copied by IPOPT; the callbacks match the C signatures.
+        let raw = unsafe {
+            sys::CreateIpoptProblem(
+                ni,
+                bounds.x_lower.as_mut_ptr(),
+                bounds.x_upper.as_mut_ptr(),
+                mi,
+                bounds.g_lower.as_mut_ptr(),
+                bounds.g_upper.as_mut_ptr(),
+                nj,
+                nh,
+                0,
+                Some(eval_f::<P>),
+                Some(eval_g::<P>),
+                Some(eval_grad_f::<P>),
+                Some(eval_jac_g::<P>),
+                Some(eval_h::<P>),
+            )
+        };
+        if raw.is_null() {
+            return Err(SolveError::CreateFailed);
+        }
+        let problem = Problem(raw);
+        let o = &self.options;
+        problem.set("print_level", &OptionValue::Int(o.print_level))?;
+        problem.set("sb", &OptionValue::Str("yes".into()))?;
+        problem.set("tol", &OptionValue::Num(o.tol))?;
+        problem.set("max_iter", &OptionValue::Int(o.max_iter))?;
+        let mu = match o.mu_strategy {
+            MuStrategy::Monotone => "monotone",
+            MuStrategy::Adaptive => "adaptive",
+        };
+        problem.set("mu_strategy", &OptionValue::Str(mu.into()))?;
+        problem.set("linear_solver", &OptionValue::Str(o.linear_solver.clone()))?;
+        let approx = if use_hessian { "exact" } else { "limited-memory" };
+        problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;
+        let mut lambda = vec![0.0; m];
+        let mut z_lower = vec![0.0; n];
+        let mut z_upper = vec![0.0; n];
+        if let Some(w) = warm {
+            if w.lambda.len() != m || w.z_lower.len() != n || w.z_upper.len() != n {
+                return Err(SolveError::InvalidProblem("warm-start multipliers do not match n and m".into()));
+            }
+            lambda.clone_from(&w.lambda);
+            z_lower.clone_from(&w.z_lower);
+            z_upper.clone_from(&w.z_upper);
+            problem.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;
+        }
+        for (name, value) in &o.raw {
+            problem.set(name, value)?;
+        }
+        // SAFETY: problem is live; the callback matches Intermediate_CB.
+        unsafe { sys::SetIntermediateCallback(problem.0, Some(intermediate::<P>)) };
+
+        let mut ctx = Context {
+            nlp,
+            sink,
+            jac,
+            hess,
+            panic: None,
+            counts: EvalCounts::default(),
+            eval_time: Duration::ZERO,
+            iterations: 0,
+            last_error: None,
+            started: Instant::now(),
+            max_wall: o.max_wall_time_s,
+        };
+        let mut g = vec![0.0; m];
+        let mut objective = f64::NAN;
+        let t0 = Instant::now();
+        // SAFETY: x, g and the multiplier arrays have lengths n, m, m, n, n
+        // as IPOPT expects; ctx outlives the call and is only reached
+        // through the user-data pointer while IPOPT runs.
+        let code = unsafe {
+            sys::IpoptSolve(
+                problem.0,
+                x.as_mut_ptr(),
+                g.as_mut_ptr(),
+                &mut objective,
+                lambda.as_mut_ptr(),
+                z_lower.as_mut_ptr(),
+                z_upper.as_mut_ptr(),
+                &mut ctx as *mut Context<P> as *mut c_void,
+            )
+        };
+        let wall = t0.elapsed();
+        drop(problem);
+        if let Some(message) = ctx.panic {
+            return Err(SolveError::Panic { message });
+        }
+        let constraint_violation = max_violation(&bounds, &x, &g);
+        Ok(SolveReport {
+            status: Status::from_code(code as i64),
+            x,
+            g,
+            lambda,
+            z_lower,
+            z_upper,
+            objective,
+            constraint_violation,
+            iterations: ctx.iterations,
+            wall_time_s: wall.as_secs_f64(),
+            eval_time_s: ctx.eval_time.as_secs_f64(),
+            counts: ctx.counts,
+            last_eval_error: ctx.last_error,
+        })
+    }
+}

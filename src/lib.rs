@@ -1,0 +1,18 @@
+//! # touchdown
+//!
+//! Can a re-entry vehicle of a given mass, wing area and lift factor glide
+//! from 15 km, flare, touch down and stop on a runway, and by what margin?
+//!
+//! Each flight phase is transcribed by direct collocation into a sparse
+//! nonlinear program whose exact derivatives are handed to IPOPT. Data flow:
+//!
+//! ```text
+//! model (physics, exact derivatives) -> ocp (phases, limits, costs)
+//!   -> transcription (collocation) -> nlp (the Nlp trait) -> ipopt (solve)
+//! ```
+//!
+//! - [`nlp`]: the [`nlp::Nlp`] trait and the derivative checker.
+//! - [`ipopt`]: the only `unsafe` code; a safe, serialised IPOPT solver.
+
+pub mod ipopt;
+pub mod nlp;
