@@ -15,4 +15,5 @@
 //! - [`ipopt`]: the only `unsafe` code; a safe, serialised IPOPT solver.
 
 pub mod ipopt;
+pub mod model;
 pub mod nlp;

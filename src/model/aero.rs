@@ -1,0 +1,540 @@
+//! Aerodynamic coefficients: the tabulated `touchdown.aero/1` database
+//! (Space-Shuttle-derived, see `problems/aero/README.md`) interpolated by
+//! C2 splines, or an analytic polynomial model for tests and generic
+//! vehicles. Both give `CL`, `CD`, `Cm` (about the moment reference point)
+//! and `Cmq` as [`Jet`]s of Mach, angle of attack and the deflections.
+//!
+//! Units at this boundary: angles in radians (the tables are in degrees and
+//! are converted here), Mach dimensionless. Sign conventions: positive
+//! deflection is trailing edge down (more lift, nose-down moment).
+
+use super::interp::{InterpError, Spline};
+use super::jet::Jet;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::path::Path;
+
+/// Schema tag of the tabulated database.
+pub const AERO_SCHEMA: &str = "touchdown.aero/1";
+
+/// Why an aerodynamic database could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum AeroError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON.
+    #[error("{path}: invalid JSON: {source}")]
+    Json {
+        /// File path.
+        path: String,
+        /// Cause.
+        source: serde_json::Error,
+    },
+    /// A structural problem, at a JSON path.
+    #[error("{path}: {at}: {reason}")]
+    Invalid {
+        /// File path.
+        path: String,
+        /// JSON path inside the file.
+        at: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Which grid edges an evaluation touched (inputs clamped to the grid).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Edges {
+    /// Mach below the first breakpoint (expected on the ground roll).
+    pub mach_low: bool,
+    /// Mach above the last breakpoint.
+    pub mach_high: bool,
+    /// Angle of attack outside the table.
+    pub alpha: bool,
+    /// Elevon outside the table.
+    pub elevon: bool,
+    /// Body flap outside the table.
+    pub bodyflap: bool,
+}
+
+impl Edges {
+    /// Union of two edge records.
+    pub fn union(self, o: Edges) -> Edges {
+        Edges {
+            mach_low: self.mach_low || o.mach_low,
+            mach_high: self.mach_high || o.mach_high,
+            alpha: self.alpha || o.alpha,
+            elevon: self.elevon || o.elevon,
+            bodyflap: self.bodyflap || o.bodyflap,
+        }
+    }
+
+    /// True when an edge other than low Mach was touched.
+    pub fn any_in_flight(&self) -> bool {
+        self.mach_high || self.alpha || self.elevon || self.bodyflap
+    }
+}
+
+/// Aerodynamic coefficients at one flight condition.
+#[derive(Debug, Clone, Copy)]
+pub struct Coefficients<const N: usize> {
+    /// Lift coefficient (before the lift factor XLD).
+    pub cl: Jet<N>,
+    /// Drag coefficient.
+    pub cd: Jet<N>,
+    /// Pitching-moment coefficient about the MRP.
+    pub cm: Jet<N>,
+    /// Pitch-damping derivative, per rad (multiplies `q cbar / (2 V)`).
+    pub cmq: Jet<N>,
+    /// Grid edges touched.
+    pub edges: Edges,
+}
+
+/// The flight condition the coefficients depend on.
+#[derive(Debug, Clone, Copy)]
+pub struct Condition<const N: usize> {
+    /// Mach number.
+    pub mach: Jet<N>,
+    /// Angle of attack, rad.
+    pub alpha: Jet<N>,
+    /// Elevon, rad.
+    pub elevon: Jet<N>,
+    /// Body flap, rad.
+    pub bodyflap: Jet<N>,
+    /// Height over span for ground effect (`None`: out of ground effect).
+    pub h_over_b: Option<Jet<N>>,
+    /// Landing gear down (adds its drag increment).
+    pub gear_down: bool,
+}
+
+/// Ground-effect increments (optional part of the database).
+#[derive(Debug, Clone)]
+pub struct GroundEffect {
+    /// (elevon deg, alpha deg, h/b) tables of dCL, dCD, dCm.
+    pub elevon: [Spline; 3],
+    /// (body flap deg, alpha deg, h/b) tables of dCL, dCD, dCm.
+    pub bodyflap: [Spline; 3],
+}
+
+/// Reference geometry of a database.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    /// Reference area, m^2.
+    pub area_m2: f64,
+    /// Reference chord, m.
+    pub chord_m: f64,
+    /// Reference span, m.
+    pub span_m: f64,
+}
+
+/// The tabulated database.
+#[derive(Debug, Clone)]
+pub struct Tables {
+    /// Clean CL, CD, Cm over (Mach, alpha deg).
+    pub clean: [Spline; 3],
+    /// Elevon increments over (Mach, alpha deg, elevon deg).
+    pub elevon: [Spline; 3],
+    /// Body-flap increments over (Mach, alpha deg, body flap deg).
+    pub bodyflap: [Spline; 3],
+    /// Cmq over Mach.
+    pub cmq: Spline,
+    /// Gear-down drag increment.
+    pub dcd_gear_down: f64,
+    /// Ground-effect increments, when present.
+    pub ground_effect: Option<GroundEffect>,
+    /// Reference geometry.
+    pub reference: Reference,
+    /// The `vehicle_defaults` object of the file, as given.
+    pub vehicle_defaults: Value,
+    /// Deflection coverage: (elevon min, max), (body flap min, max), deg.
+    pub coverage_deg: [(f64, f64); 2],
+}
+
+/// One monomial `c * alpha^a * mach^m * elevon^e * bodyflap^b` (angles in
+/// rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Monomial {
+    /// Coefficient.
+    pub c: f64,
+    /// Power of alpha.
+    #[serde(default)]
+    pub alpha: u8,
+    /// Power of Mach.
+    #[serde(default)]
+    pub mach: u8,
+    /// Power of the elevon deflection.
+    #[serde(default)]
+    pub elevon: u8,
+    /// Power of the body-flap deflection.
+    #[serde(default)]
+    pub bodyflap: u8,
+}
+
+/// An analytic aerodynamic model: each coefficient a sum of monomials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Polynomial {
+    /// Lift coefficient terms.
+    pub cl: Vec<Monomial>,
+    /// Drag coefficient terms.
+    pub cd: Vec<Monomial>,
+    /// Moment coefficient terms.
+    pub cm: Vec<Monomial>,
+    /// Pitch damping, per rad.
+    pub cmq: f64,
+    /// Reference geometry.
+    pub reference: Reference,
+}
+
+/// An aerodynamic model.
+#[derive(Debug, Clone)]
+pub enum Aero {
+    /// Interpolated tables.
+    Tables(Box<Tables>),
+    /// Analytic polynomial.
+    Polynomial(Polynomial),
+}
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+fn sum_monomials<const N: usize>(terms: &[Monomial], c: &Condition<N>) -> Jet<N> {
+    let mut out = Jet::constant(0.0);
+    for t in terms {
+        let mut p = Jet::constant(t.c);
+        for (base, pow) in
+            [(c.alpha, t.alpha), (c.mach, t.mach), (c.elevon, t.elevon), (c.bodyflap, t.bodyflap)]
+        {
+            for _ in 0..pow {
+                p = p * base;
+            }
+        }
+        out += p;
+    }
+    out
+}
+
+impl Aero {
+    /// Reference geometry of the model.
+    pub fn reference(&self) -> Reference {
+        match self {
+            Aero::Tables(t) => t.reference,
+            Aero::Polynomial(p) => p.reference,
+        }
+    }
+
+    /// Coefficients at a flight condition.
+    pub fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
+        match self {
+            Aero::Polynomial(p) => Coefficients {
+                cl: sum_monomials(&p.cl, c),
+                cd: sum_monomials(&p.cd, c),
+                cm: sum_monomials(&p.cm, c),
+                cmq: Jet::constant(p.cmq),
+                edges: Edges::default(),
+            },
+            Aero::Tables(t) => t.coefficients(c),
+        }
+    }
+}
+
+impl Tables {
+    fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
+        let alpha = c.alpha * DEG;
+        let de = c.elevon * DEG;
+        let db = c.bodyflap * DEG;
+        let mut edges = Edges::default();
+        let mut note = |flags: [bool; 3], third: Option<&mut bool>| {
+            if flags[0] {
+                if c.mach.v < self.clean[0].breaks(0)[0] {
+                    edges.mach_low = true;
+                } else {
+                    edges.mach_high = true;
+                }
+            }
+            edges.alpha |= flags[1];
+            if let Some(t) = third {
+                *t |= flags[2];
+            }
+        };
+        let mut out = [Jet::constant(0.0); 3];
+        for k in 0..3 {
+            let (v, f) = self.clean[k].eval_jet(&[c.mach, alpha]);
+            note(f, None);
+            let (e, fe) = self.elevon[k].eval_jet(&[c.mach, alpha, de]);
+            let mut el = false;
+            note(fe, Some(&mut el));
+            let (b, fb) = self.bodyflap[k].eval_jet(&[c.mach, alpha, db]);
+            let mut bf = false;
+            note(fb, Some(&mut bf));
+            edges.elevon |= el;
+            edges.bodyflap |= bf;
+            out[k] = v + e + b;
+            if let (Some(ge), Some(hb)) = (&self.ground_effect, c.h_over_b) {
+                // Increments vanish at h/b = 1.5, the top of their grid;
+                // clamping holds that zero above it.
+                out[k] += ge.elevon[k].eval_jet(&[de, alpha, hb]).0;
+                out[k] += ge.bodyflap[k].eval_jet(&[db, alpha, hb]).0;
+            }
+        }
+        if c.gear_down {
+            out[1] = out[1] + self.dcd_gear_down;
+        }
+        let (cmq, _) = self.cmq.eval_jet(&[c.mach]);
+        Coefficients { cl: out[0], cd: out[1], cm: out[2], cmq, edges }
+    }
+
+    /// Loads and validates a `touchdown.aero/1` file.
+    pub fn load(path: &Path) -> Result<Tables, AeroError> {
+        let p = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|source| AeroError::Io { path: p.clone(), source })?;
+        let v: Value =
+            serde_json::from_str(&text).map_err(|source| AeroError::Json { path: p.clone(), source })?;
+        Tables::from_json(&v).map_err(|(at, reason)| AeroError::Invalid { path: p, at, reason })
+    }
+
+    /// Builds the database from parsed JSON; errors carry (JSON path, reason).
+    pub fn from_json(v: &Value) -> Result<Tables, (String, String)> {
+        let schema = v.get("schema").and_then(Value::as_str).unwrap_or("");
+        if schema != AERO_SCHEMA {
+            return Err(("$.schema".into(), format!("expected \"{AERO_SCHEMA}\", found {schema:?}")));
+        }
+        let tables = v.get("tables").ok_or(("$.tables".to_string(), "missing".to_string()))?;
+        let get = |name: &str, axes: &[&str]| table(tables, name, axes);
+        let num = |at: &str, x: Option<&Value>| -> Result<f64, (String, String)> {
+            x.and_then(Value::as_f64)
+                .filter(|f| f.is_finite() && *f > 0.0)
+                .ok_or((at.to_string(), "expected a positive number".to_string()))
+        };
+        let r = v.get("reference");
+        let reference = Reference {
+            area_m2: num("$.reference.S_ref_m2", r.and_then(|r| r.get("S_ref_m2")))?,
+            chord_m: num("$.reference.cbar_m", r.and_then(|r| r.get("cbar_m")))?,
+            span_m: num("$.reference.span_m", r.and_then(|r| r.get("span_m")))?,
+        };
+        let ma = ["mach", "alpha_deg"];
+        let clean = [get("CL", &ma)?, get("CD", &ma)?, get("Cm", &ma)?];
+        let me = ["mach", "alpha_deg", "elevon_deg"];
+        let elevon = [get("dCL_elevon", &me)?, get("dCD_elevon", &me)?, get("dCm_elevon", &me)?];
+        let mb = ["mach", "alpha_deg", "bodyflap_deg"];
+        let bodyflap = [get("dCL_bodyflap", &mb)?, get("dCD_bodyflap", &mb)?, get("dCm_bodyflap", &mb)?];
+        let cmq = get("Cmq", &["mach"])?;
+        let dcd_gear_down = match tables.get("dCD_gear_down") {
+            None => 0.0,
+            Some(x) => x
+                .as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or(("$.tables.dCD_gear_down".to_string(), "expected a number".to_string()))?,
+        };
+        let ground_effect = if tables.get("dCL_ground_effect_elevon").is_some() {
+            let ge = ["elevon_deg", "alpha_deg", "h_over_b"];
+            let gb = ["bodyflap_deg", "alpha_deg", "h_over_b"];
+            Some(GroundEffect {
+                elevon: [
+                    get("dCL_ground_effect_elevon", &ge)?,
+                    get("dCD_ground_effect_elevon", &ge)?,
+                    get("dCm_ground_effect_elevon", &ge)?,
+                ],
+                bodyflap: [
+                    get("dCL_ground_effect_bodyflap", &gb)?,
+                    get("dCD_ground_effect_bodyflap", &gb)?,
+                    get("dCm_ground_effect_bodyflap", &gb)?,
+                ],
+            })
+        } else {
+            None
+        };
+        let range = |s: &Spline, axis: usize| {
+            let b = s.breaks(axis);
+            (b[0], b[b.len() - 1])
+        };
+        let coverage_deg = [range(&elevon[0], 2), range(&bodyflap[0], 2)];
+        Ok(Tables {
+            clean,
+            elevon,
+            bodyflap,
+            cmq,
+            dcd_gear_down,
+            ground_effect,
+            reference,
+            vehicle_defaults: v.get("vehicle_defaults").cloned().unwrap_or(Value::Null),
+            coverage_deg,
+        })
+    }
+
+    /// Mach range of the clean tables.
+    pub fn mach_range(&self) -> (f64, f64) {
+        let b = self.clean[0].breaks(0);
+        (b[0], b[b.len() - 1])
+    }
+}
+
+/// Reads one table: checks the axis names, breakpoints and nested shape.
+fn table(tables: &Value, name: &str, axes: &[&str]) -> Result<Spline, (String, String)> {
+    let at = format!("$.tables.{name}");
+    let t = tables.get(name).ok_or((at.clone(), "missing table".to_string()))?;
+    let names: Vec<&str> = t
+        .get("axes")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
+    if names != axes {
+        return Err((format!("{at}.axes"), format!("expected {axes:?}, found {names:?}")));
+    }
+    let mut breaks = Vec::new();
+    for a in axes {
+        let list = t
+            .get(*a)
+            .and_then(Value::as_array)
+            .ok_or((format!("{at}.{a}"), "missing breakpoint list".to_string()))?;
+        let mut b = Vec::with_capacity(list.len());
+        for (i, x) in list.iter().enumerate() {
+            let f = x
+                .as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or((format!("{at}.{a}[{i}]"), "not a finite number".to_string()))?;
+            if i > 0 && f <= b[i - 1] {
+                return Err((
+                    format!("{at}.{a}[{i}]"),
+                    format!("breakpoints must increase ({} then {f})", b[i - 1]),
+                ));
+            }
+            b.push(f);
+        }
+        breaks.push(b);
+    }
+    let mut flat = Vec::new();
+    flatten(t.get("values").unwrap_or(&Value::Null), &breaks, 0, &format!("{at}.values"), &mut flat)?;
+    let refs: Vec<&[f64]> = breaks.iter().map(Vec::as_slice).collect();
+    Spline::new(&refs, &flat).map_err(|e: InterpError| (at, e.to_string()))
+}
+
+fn flatten(
+    v: &Value,
+    breaks: &[Vec<f64>],
+    depth: usize,
+    at: &str,
+    out: &mut Vec<f64>,
+) -> Result<(), (String, String)> {
+    if depth == breaks.len() {
+        let f = v
+            .as_f64()
+            .filter(|f| f.is_finite())
+            .ok_or((at.to_string(), "not a finite number".to_string()))?;
+        out.push(f);
+        return Ok(());
+    }
+    let list = v.as_array().ok_or((at.to_string(), "expected an array".to_string()))?;
+    if list.len() != breaks[depth].len() {
+        return Err((
+            at.to_string(),
+            format!("has {} entries, axis {depth} has {}", list.len(), breaks[depth].len()),
+        ));
+    }
+    for (i, x) in list.iter().enumerate() {
+        flatten(x, breaks, depth + 1, &format!("{at}[{i}]"), out)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load() -> Tables {
+        Tables::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/aero/shuttle_subsonic.json")))
+            .unwrap()
+    }
+
+    #[test]
+    fn shuttle_database_loads_and_matches_its_readme_sanity_figures() {
+        let t = load();
+        assert!(t.ground_effect.is_some());
+        // L/D max about 4.57 at Mach 0.3 (untrimmed, deflections 0).
+        let aero = Aero::Tables(Box::new(t));
+        let mut best = 0.0f64;
+        for k in 0..=250 {
+            let alpha = (k as f64 * 0.1).to_radians();
+            let c = aero.coefficients::<0>(&Condition {
+                mach: 0.3.into(),
+                alpha: alpha.into(),
+                elevon: 0.0.into(),
+                bodyflap: 0.0.into(),
+                h_over_b: None,
+                gear_down: false,
+            });
+            best = best.max(c.cl.v / c.cd.v);
+        }
+        assert!((best - 4.57).abs() < 0.1, "L/D max {best}");
+    }
+
+    #[test]
+    fn tables_match_scipy_golden_values() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/splines.json"))
+            .unwrap();
+        let golden: Value = serde_json::from_str(&text).unwrap();
+        let file: Value = serde_json::from_str(
+            &std::fs::read_to_string(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/problems/aero/shuttle_subsonic.json"
+            ))
+            .unwrap(),
+        )
+        .unwrap();
+        let cases = golden["cases"].as_array().unwrap();
+        assert!(cases.len() >= 50);
+        for case in cases {
+            let name = case["table"].as_str().unwrap();
+            let axes: Vec<&str> = file["tables"][name]["axes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a.as_str().unwrap())
+                .collect();
+            let s = table(&file["tables"], name, &axes).unwrap();
+            let p: Vec<f64> = case["point"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            let e = s.eval(&p);
+            let want = case["value"].as_f64().unwrap();
+            assert!((e.value - want).abs() < 1e-12, "{name} {p:?}: {} vs {want}", e.value);
+            for i in 0..p.len() {
+                let g = case["grad"][i].as_f64().unwrap();
+                assert!((e.grad[i] - g).abs() < 1e-12 * g.abs().max(1.0), "{name} grad {i}");
+                for j in 0..p.len() {
+                    let h = case["hess"][i][j].as_f64().unwrap();
+                    assert!((e.hess[i][j] - h).abs() < 1e-11 * h.abs().max(1.0), "{name} hess {i}{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn validation_names_the_table_and_index() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/aero/shuttle_subsonic.json"
+        ))
+        .unwrap();
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        v["tables"]["CD"]["alpha_deg"][3] = Value::from(-100.0);
+        let (at, reason) = Tables::from_json(&v).unwrap_err();
+        assert_eq!(at, "$.tables.CD.alpha_deg[3]");
+        assert!(reason.contains("increase"), "{reason}");
+
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        v["tables"]["dCm_elevon"]["values"][2][1].as_array_mut().unwrap().pop();
+        let (at, reason) = Tables::from_json(&v).unwrap_err();
+        assert_eq!(at, "$.tables.dCm_elevon.values[2][1]");
+        assert!(reason.contains("axis 2"), "{reason}");
+
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        v["tables"]["CL"]["values"][0][0] = Value::from("NaN");
+        assert_eq!(Tables::from_json(&v).unwrap_err().0, "$.tables.CL.values[0][0]");
+    }
+}

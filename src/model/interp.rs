@@ -1,0 +1,444 @@
+//! Tensor-product interpolating splines on rectilinear grids in one to three
+//! dimensions, with exact gradients and Hessians.
+//!
+//! Each axis carries a B-spline basis of degree `k = min(3, n - 1)` for `n`
+//! breakpoints. For `k = 3` the knot vector is the **not-a-knot** one,
+//! `[x0, x0, x0, x0, x2, ..., x(n-3), x(n-1) x4]`, which makes the interpolant
+//! identical to scipy's `make_interp_spline(x, y, k=3)` applied axis by axis
+//! (and to CasADi's `bspline` interpolant). Axes of two or three points fall
+//! back to the linear or quadratic interpolant through them.
+//!
+//! Coefficients come from solving the interpolation conditions
+//! `sum_j c_j B_j(x_i) = y_i` along each axis in turn (precomputed at load).
+//!
+//! Inputs outside the grid are **clamped** to it: the edge value is held and
+//! the derivative across the edge is zero (the data README's "hold Mach 0.25
+//! below it"); [`Spline::eval`] reports which axes were clamped.
+
+use super::jet::Jet;
+use nalgebra::DMatrix;
+
+/// Why a table cannot be interpolated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InterpError {
+    /// An axis has fewer than two breakpoints.
+    #[error("axis {axis} has {n} breakpoints, at least 2 are needed")]
+    TooFewPoints {
+        /// Axis index.
+        axis: usize,
+        /// Breakpoint count.
+        n: usize,
+    },
+    /// Breakpoints are not strictly increasing or not finite.
+    #[error("axis {axis} breakpoints are not strictly increasing and finite at index {index}")]
+    NotIncreasing {
+        /// Axis index.
+        axis: usize,
+        /// First offending index.
+        index: usize,
+    },
+    /// The value array does not have the product of the axis lengths.
+    #[error("values have {got} entries, the axes need {want}")]
+    Shape {
+        /// Entries given.
+        got: usize,
+        /// Entries required.
+        want: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("value at flat index {index} is not finite")]
+    NonFinite {
+        /// Flat (row-major) index.
+        index: usize,
+    },
+    /// More than three axes.
+    #[error("{0} axes: at most 3 are supported")]
+    TooManyAxes(usize),
+}
+
+/// The spline basis of one axis.
+#[derive(Debug, Clone, PartialEq)]
+struct Axis {
+    breaks: Vec<f64>,
+    knots: Vec<f64>,
+    degree: usize,
+}
+
+/// Non-zero basis functions at one coordinate: the first index and the
+/// values, first and second derivatives of the `degree + 1` functions.
+#[derive(Debug, Clone, Copy)]
+struct Basis {
+    first: usize,
+    count: usize,
+    b: [[f64; 4]; 3],
+}
+
+impl Axis {
+    fn new(axis: usize, breaks: &[f64]) -> Result<Axis, InterpError> {
+        let n = breaks.len();
+        if n < 2 {
+            return Err(InterpError::TooFewPoints { axis, n });
+        }
+        for i in 0..n {
+            if !breaks[i].is_finite() || (i > 0 && breaks[i] <= breaks[i - 1]) {
+                return Err(InterpError::NotIncreasing { axis, index: i });
+            }
+        }
+        let degree = (n - 1).min(3);
+        let mut knots = vec![breaks[0]; degree + 1];
+        if degree == 3 {
+            knots.extend_from_slice(&breaks[2..n - 2]);
+        }
+        knots.extend(std::iter::repeat_n(breaks[n - 1], degree + 1));
+        Ok(Axis { breaks: breaks.to_vec(), knots, degree })
+    }
+
+    fn n(&self) -> usize {
+        self.breaks.len()
+    }
+
+    /// Clamps `x` into the grid; the flag is true when it was outside.
+    fn clamp(&self, x: f64) -> (f64, bool) {
+        let (lo, hi) = (self.breaks[0], self.breaks[self.n() - 1]);
+        if x < lo {
+            (lo, true)
+        } else if x > hi {
+            (hi, true)
+        } else {
+            (x, false)
+        }
+    }
+
+    /// Basis functions and two derivatives at `x` (inside the grid), by the
+    /// Cox-de Boor recursion with derivatives (Piegl & Tiller, A2.3).
+    fn basis(&self, x: f64) -> Basis {
+        let p = self.degree;
+        let n = self.n();
+        let t = &self.knots;
+        // Span index s with t[s] <= x < t[s+1], p <= s <= n-1.
+        let mut s = p;
+        while s < n - 1 && x >= t[s + 1] {
+            s += 1;
+        }
+        let mut ndu = [[0.0f64; 4]; 4];
+        let mut left = [0.0f64; 4];
+        let mut right = [0.0f64; 4];
+        ndu[0][0] = 1.0;
+        for j in 1..=p {
+            left[j] = x - t[s + 1 - j];
+            right[j] = t[s + j] - x;
+            let mut saved = 0.0;
+            for r in 0..j {
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        let mut ders = [[0.0f64; 4]; 3];
+        for j in 0..=p {
+            ders[0][j] = ndu[j][p];
+        }
+        let mut a = [[0.0f64; 4]; 2];
+        for r in 0..=p {
+            let (mut s1, mut s2) = (0usize, 1usize);
+            a[0][0] = 1.0;
+            for k in 1..=2usize.min(p) {
+                let mut d = 0.0;
+                let rk = r as isize - k as isize;
+                let pk = p - k;
+                if r >= k {
+                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                    d = a[s2][0] * ndu[rk as usize][pk];
+                }
+                let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+                let j2 = if (r as isize - 1) <= pk as isize { k - 1 } else { p - r };
+                for j in j1..=j2 {
+                    let idx = (rk + j as isize) as usize;
+                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                    d += a[s2][j] * ndu[idx][pk];
+                }
+                if r <= pk {
+                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                    d += a[s2][k] * ndu[r][pk];
+                }
+                ders[k][r] = d;
+                std::mem::swap(&mut s1, &mut s2);
+            }
+        }
+        let mut factor = p as f64;
+        for k in 1..=2usize.min(p) {
+            for j in 0..=p {
+                ders[k][j] *= factor;
+            }
+            factor *= (p - k) as f64;
+        }
+        Basis { first: s - p, count: p + 1, b: ders }
+    }
+
+    /// Inverse of the interpolation matrix `A[i][j] = B_j(x_i)`.
+    fn inverse_collocation(&self) -> DMatrix<f64> {
+        let n = self.n();
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        for (i, &x) in self.breaks.iter().enumerate() {
+            let b = self.basis(x);
+            for k in 0..b.count {
+                a[(i, b.first + k)] = b.b[0][k];
+            }
+        }
+        // Square, banded and non-singular for strictly increasing breaks
+        // (Schoenberg-Whitney holds for these knots).
+        a.try_inverse().unwrap_or_else(|| DMatrix::identity(n, n))
+    }
+}
+
+/// A tensor-product spline in `D <= 3` dimensions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spline {
+    axes: Vec<Axis>,
+    /// B-spline coefficients, row-major in axis order.
+    coef: Vec<f64>,
+    strides: Vec<usize>,
+}
+
+/// A spline value with its gradient and Hessian with respect to the `D`
+/// inputs (entries beyond `D` are zero), and the clamped axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplineValue {
+    /// Value.
+    pub value: f64,
+    /// Gradient.
+    pub grad: [f64; 3],
+    /// Hessian.
+    pub hess: [[f64; 3]; 3],
+    /// Axes whose input lay outside the grid.
+    pub clamped: [bool; 3],
+}
+
+impl Spline {
+    /// Builds the interpolant of `values` (row-major, axis 0 slowest) on the
+    /// given breakpoints.
+    pub fn new(breaks: &[&[f64]], values: &[f64]) -> Result<Spline, InterpError> {
+        if breaks.len() > 3 {
+            return Err(InterpError::TooManyAxes(breaks.len()));
+        }
+        let axes: Vec<Axis> =
+            breaks.iter().enumerate().map(|(i, b)| Axis::new(i, b)).collect::<Result<_, _>>()?;
+        let want: usize = axes.iter().map(Axis::n).product();
+        if values.len() != want {
+            return Err(InterpError::Shape { got: values.len(), want });
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(InterpError::NonFinite { index });
+        }
+        let d = axes.len();
+        let mut strides = vec![1usize; d];
+        for i in (0..d.saturating_sub(1)).rev() {
+            strides[i] = strides[i + 1] * axes[i + 1].n();
+        }
+        // Solve the interpolation conditions along each axis in turn.
+        let mut coef = values.to_vec();
+        for (ax, axis) in axes.iter().enumerate() {
+            let inv = axis.inverse_collocation();
+            let n = axis.n();
+            let stride = strides[ax];
+            let mut line = vec![0.0; n];
+            for start in 0..want {
+                // `start` is the first element of a line along `ax`.
+                if (start / stride) % n != 0 {
+                    continue;
+                }
+                for (i, l) in line.iter_mut().enumerate() {
+                    *l = coef[start + i * stride];
+                }
+                for i in 0..n {
+                    coef[start + i * stride] = (0..n).map(|j| inv[(i, j)] * line[j]).sum();
+                }
+            }
+        }
+        Ok(Spline { axes, coef, strides })
+    }
+
+    /// Number of input dimensions.
+    pub fn dims(&self) -> usize {
+        self.axes.len()
+    }
+
+    /// The breakpoints of axis `i`.
+    pub fn breaks(&self, i: usize) -> &[f64] {
+        &self.axes[i].breaks
+    }
+
+    /// Value, gradient and Hessian at `x` (first `dims()` entries used).
+    pub fn eval(&self, x: &[f64]) -> SplineValue {
+        let d = self.dims();
+        let mut clamped = [false; 3];
+        let mut bases = [Basis { first: 0, count: 1, b: [[1.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]] }; 3];
+        for ax in 0..d {
+            let (xc, c) = self.axes[ax].clamp(x[ax]);
+            clamped[ax] = c;
+            bases[ax] = self.axes[ax].basis(xc);
+            if c {
+                bases[ax].b[1] = [0.0; 4];
+                bases[ax].b[2] = [0.0; 4];
+            }
+        }
+        let stride = |ax: usize| if ax < d { self.strides[ax] } else { 0 };
+        let (s0, s1, s2) = (stride(0), stride(1), stride(2));
+        let mut out = SplineValue { value: 0.0, grad: [0.0; 3], hess: [[0.0; 3]; 3], clamped };
+        let [b0, b1, b2] = bases;
+        for i in 0..b0.count {
+            for j in 0..b1.count {
+                for k in 0..b2.count {
+                    let c = self.coef[(b0.first + i) * s0 + (b1.first + j) * s1 + (b2.first + k) * s2];
+                    // Derivative orders (o0, o1, o2) of the three factors.
+                    let term = |o0: usize, o1: usize, o2: usize| c * b0.b[o0][i] * b1.b[o1][j] * b2.b[o2][k];
+                    out.value += term(0, 0, 0);
+                    out.grad[0] += term(1, 0, 0);
+                    out.grad[1] += term(0, 1, 0);
+                    out.grad[2] += term(0, 0, 1);
+                    out.hess[0][0] += term(2, 0, 0);
+                    out.hess[1][1] += term(0, 2, 0);
+                    out.hess[2][2] += term(0, 0, 2);
+                    out.hess[0][1] += term(1, 1, 0);
+                    out.hess[0][2] += term(1, 0, 1);
+                    out.hess[1][2] += term(0, 1, 1);
+                }
+            }
+        }
+        out.hess[1][0] = out.hess[0][1];
+        out.hess[2][0] = out.hess[0][2];
+        out.hess[2][1] = out.hess[1][2];
+        out
+    }
+
+    /// The spline applied to jets (exact chain rule), with the clamp flags.
+    pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> (Jet<N>, [bool; 3]) {
+        let mut p = [0.0; 3];
+        for (k, xi) in x.iter().enumerate() {
+            p[k] = xi.v;
+        }
+        let s = self.eval(&p);
+        let grad: [f64; D] = std::array::from_fn(|k| s.grad[k]);
+        let hess: [[f64; D]; D] = std::array::from_fn(|k| std::array::from_fn(|l| s.hess[k][l]));
+        (Jet::compose(x, s.value, &grad, &hess), s.clamped)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table_2d() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let x: Vec<f64> = vec![0.0, 0.5, 1.5, 2.0, 3.5, 4.0];
+        let y: Vec<f64> = vec![-1.0, 0.0, 2.0, 2.5, 3.0];
+        let mut v = Vec::new();
+        for &a in &x {
+            for &b in &y {
+                v.push((a * 0.7).sin() * (1.0 + b * b * 0.1) + a * b * 0.05);
+            }
+        }
+        (x, y, v)
+    }
+
+    #[test]
+    fn reproduces_the_table_at_the_knots() {
+        let (x, y, v) = table_2d();
+        let s = Spline::new(&[&x, &y], &v).unwrap();
+        for (i, &a) in x.iter().enumerate() {
+            for (j, &b) in y.iter().enumerate() {
+                let got = s.eval(&[a, b]).value;
+                assert!((got - v[i * y.len() + j]).abs() < 1e-12, "({a}, {b})");
+            }
+        }
+    }
+
+    #[test]
+    fn cubics_are_reproduced_exactly() {
+        // Not-a-knot splines reproduce any cubic polynomial.
+        let x = [0.0, 0.3, 1.0, 1.7, 2.0, 3.1, 4.0];
+        let f = |t: f64| 1.0 - 2.0 * t + 0.5 * t * t - 0.3 * t * t * t;
+        let v: Vec<f64> = x.iter().map(|&t| f(t)).collect();
+        let s = Spline::new(&[&x], &v).unwrap();
+        for t in [0.05, 0.77, 1.5, 2.9, 3.99] {
+            let e = s.eval(&[t]);
+            assert!((e.value - f(t)).abs() < 1e-12);
+            assert!((e.grad[0] - (-2.0 + t - 0.9 * t * t)).abs() < 1e-11);
+            assert!((e.hess[0][0] - (1.0 - 1.8 * t)).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn short_axes_fall_back_to_lower_degree() {
+        let s = Spline::new(&[&[0.0, 2.0]], &[1.0, 5.0]).unwrap();
+        assert!((s.eval(&[0.5]).value - 2.0).abs() < 1e-14);
+        let s = Spline::new(&[&[0.0, 1.0, 3.0]], &[0.0, 1.0, 9.0]).unwrap();
+        assert!((s.eval(&[2.0]).value - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clamps_outside_the_grid_with_zero_slope() {
+        let (x, y, v) = table_2d();
+        let s = Spline::new(&[&x, &y], &v).unwrap();
+        let inside = s.eval(&[0.0, 1.0]);
+        let outside = s.eval(&[-3.0, 1.0]);
+        assert_eq!(outside.value, inside.value);
+        assert_eq!(outside.grad[0], 0.0);
+        assert_eq!(outside.clamped, [true, false, false]);
+        assert!(!inside.clamped[0]);
+    }
+
+    #[test]
+    fn derivatives_match_central_differences_in_three_dimensions() {
+        let x: [f64; 5] = [0.0, 1.0, 2.0, 3.0, 4.5];
+        let y: [f64; 4] = [-1.0, 0.0, 1.0, 2.0];
+        let z: [f64; 6] = [0.0, 0.5, 1.0, 2.0, 2.5, 3.0];
+        let mut v = Vec::new();
+        for &a in &x {
+            for &b in &y {
+                for &c in &z {
+                    v.push((a * 0.5 + b).cos() * (c * 0.3).exp() + a * b * c * 0.01);
+                }
+            }
+        }
+        let s = Spline::new(&[&x, &y, &z], &v).unwrap();
+        let h = 1e-5;
+        for p in [[0.3, -0.7, 0.2], [2.2, 0.5, 1.7], [4.1, 1.9, 2.9]] {
+            let e = s.eval(&p);
+            for i in 0..3 {
+                let (mut pp, mut pm) = (p, p);
+                pp[i] += h;
+                pm[i] -= h;
+                let (ep, em) = (s.eval(&pp), s.eval(&pm));
+                let fd = (ep.value - em.value) / (2.0 * h);
+                assert!((e.grad[i] - fd).abs() < 1e-8, "grad {i} at {p:?}");
+                for j in 0..3 {
+                    let fd = (ep.grad[j] - em.grad[j]) / (2.0 * h);
+                    assert!(
+                        (e.hess[i][j] - fd).abs() < 1e-6,
+                        "hess {i}{j} at {p:?}: {} vs {fd}",
+                        e.hess[i][j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_bad_tables() {
+        assert!(matches!(
+            Spline::new(&[&[0.0, 1.0, 1.0]], &[0.0; 3]),
+            Err(InterpError::NotIncreasing { axis: 0, index: 2 })
+        ));
+        assert!(matches!(
+            Spline::new(&[&[0.0, 1.0]], &[0.0; 3]),
+            Err(InterpError::Shape { got: 3, want: 2 })
+        ));
+        assert!(matches!(
+            Spline::new(&[&[0.0, 1.0]], &[0.0, f64::NAN]),
+            Err(InterpError::NonFinite { index: 1 })
+        ));
+        assert!(matches!(Spline::new(&[&[0.0]], &[0.0]), Err(InterpError::TooFewPoints { .. })));
+    }
+}

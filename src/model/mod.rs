@@ -1,0 +1,7 @@
+//! The physics: atmosphere, aerodynamic tables, vehicle, and the dynamics of
+//! each phase, all with exact derivatives. Knows nothing of the NLP.
+
+pub mod aero;
+pub mod atmosphere;
+pub mod interp;
+pub mod jet;
