@@ -3,5 +3,7 @@
 
 pub mod aero;
 pub mod atmosphere;
+pub mod dynamics;
 pub mod interp;
 pub mod jet;
+pub mod vehicle;

@@ -1,0 +1,528 @@
+//! Equations of motion of every phase (SPEC §2.5-2.7), written once over
+//! [`Jet`]: with `Jet<0>` they are the simulator's right-hand sides, with
+//! jets seeded on states and controls they give the exact Jacobians and
+//! Hessians that the collocation NLP needs.
+//!
+//! Frames: Earth x downrange, z up; body xb forward, zb up; pitch `theta`
+//! nose-up positive; moment of a force (Fxb, Fzb) applied at (rx, rz):
+//! `M = rx Fzb - rz Fxb`.
+//!
+//! - Airborne, states `[x, z, vx, vz, theta, q, db, de]`, controls
+//!   `[ddb, dde]`: `x' = vx, z' = vz, vx' = Fx/m, vz' = Fz/m - g,
+//!   theta' = q, q' = M_cg/Iy, db' = ddb, de' = dde` with
+//!   `Fx = -D cos(gamma) - L sin(gamma)`, `Fz = -D sin(gamma) + L cos(gamma)`,
+//!   `M_cg = qbar S cbar (Cm + Cmq q cbar / (2V)) + M_transfer`.
+//! - Derotation, states `[x, vx, theta, q, db, de]`, pivoting about the main
+//!   gear P: `m vx' = Fx - mu_roll N` with the quasi-static normal load
+//!   `N = m g - Fz` (the CG's vertical acceleration is *not* added to N),
+//!   and the exact moment balance about P
+//!   `(Iy + m rx^2) q' = M_cg + rx (Fz - m g) - rz Fx + m rz (vx' + rx q^2)`.
+//! - Braking roll, states `[x, vx, db, de]` at `theta = 0`, `q = 0`:
+//!   `m vx' = -D - mu_brake N`, `N = m g - L`.
+//!
+//! On the ground the aerodynamics see `gamma = 0`, `alpha = theta`,
+//! `V = vx`, with density and gravity at the CG's height `runway + rz`.
+
+use super::aero::{Aero, Condition, Edges};
+use super::atmosphere::{air, gravity};
+use super::jet::Jet;
+use super::vehicle::Vehicle;
+use serde::{Deserialize, Serialize};
+
+/// Airborne state count.
+pub const AIR_NX: usize = 8;
+/// Derotation state count.
+pub const DEROT_NX: usize = 6;
+/// Braking state count.
+pub const BRAKE_NX: usize = 4;
+/// Control count of every phase (deflection rates).
+pub const NU: usize = 2;
+
+/// Airborne state indices.
+pub mod air_ix {
+    /// Downrange, m.
+    pub const X: usize = 0;
+    /// Altitude of the CG above mean sea level, m.
+    pub const Z: usize = 1;
+    /// Horizontal velocity, m/s.
+    pub const VX: usize = 2;
+    /// Vertical velocity, m/s.
+    pub const VZ: usize = 3;
+    /// Pitch attitude, rad.
+    pub const THETA: usize = 4;
+    /// Pitch rate, rad/s.
+    pub const Q: usize = 5;
+    /// Body flap, rad.
+    pub const DB: usize = 6;
+    /// Elevon, rad.
+    pub const DE: usize = 7;
+}
+
+/// The environment: runway and optional effects.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Environment {
+    /// Runway elevation above mean sea level, m (Santa Maria: 94).
+    pub runway_elevation_m: f64,
+    /// Apply the database's ground-effect increments (h/b of the main gear).
+    pub ground_effect: bool,
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment { runway_elevation_m: 94.0, ground_effect: false }
+    }
+}
+
+/// Vehicle, aerodynamics and environment: everything the equations need.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The vehicle.
+    pub vehicle: Vehicle,
+    /// Its aerodynamics.
+    pub aero: Aero,
+    /// The environment.
+    pub env: Environment,
+}
+
+/// Quantities derived along a trajectory (all phases).
+#[derive(Debug, Clone, Copy)]
+pub struct Derived<const N: usize> {
+    /// Angle of attack, rad.
+    pub alpha: Jet<N>,
+    /// Flight-path angle, rad.
+    pub gamma: Jet<N>,
+    /// Airspeed, m/s.
+    pub airspeed: Jet<N>,
+    /// Mach number.
+    pub mach: Jet<N>,
+    /// Dynamic pressure, Pa.
+    pub qbar: Jet<N>,
+    /// Lift (with XLD), N.
+    pub lift: Jet<N>,
+    /// Drag, N.
+    pub drag: Jet<N>,
+    /// Load factor normal to the flight path, `L / (m g)`.
+    pub nz: Jet<N>,
+    /// Body-axis load factor, aerodynamic force along zb over weight.
+    pub nz_body: Jet<N>,
+    /// Main-gear height above the runway, m (0 on the ground).
+    pub gear_height: Jet<N>,
+    /// Normal load on the gear, N (0 airborne).
+    pub normal_load: Jet<N>,
+    /// Table edges touched.
+    pub edges: Edges,
+}
+
+impl<const N: usize> Derived<N> {
+    /// Lift over drag.
+    pub fn lift_over_drag(&self) -> f64 {
+        self.lift.v / self.drag.v
+    }
+}
+
+/// What a phase's right-hand side returns.
+#[derive(Debug, Clone, Copy)]
+pub struct Rhs<const N: usize, const NX: usize> {
+    /// State derivatives.
+    pub f: [Jet<N>; NX],
+    /// Derived quantities.
+    pub derived: Derived<N>,
+}
+
+/// Forces and moment of the aerodynamics at one condition.
+struct AeroForces<const N: usize> {
+    fx: Jet<N>,
+    fz: Jet<N>,
+    m_cg: Jet<N>,
+    lift: Jet<N>,
+    drag: Jet<N>,
+    fzb: Jet<N>,
+    mach: Jet<N>,
+    qbar: Jet<N>,
+    edges: Edges,
+}
+
+impl Model {
+    /// Height of the CG above the main-gear contact point, `rz(theta)`, and
+    /// the forward distance of the CG from it, `rx(theta)` (Earth frame).
+    pub fn gear_arm<const N: usize>(&self, theta: Jet<N>) -> (Jet<N>, Jet<N>) {
+        let [lx, lz] = self.vehicle.main_gear_m;
+        let (s, c) = (theta.sin(), theta.cos());
+        let rx = c * (-lx) + s * lz;
+        let rz = s * (-lx) - c * lz;
+        (rx, rz)
+    }
+
+    /// Main-gear height above the runway for CG altitude `z`.
+    pub fn gear_height<const N: usize>(&self, z: Jet<N>, theta: Jet<N>) -> Jet<N> {
+        z - self.gear_arm(theta).1 - self.env.runway_elevation_m
+    }
+
+    /// Aerodynamic forces (Earth frame) and moment about the CG.
+    #[allow(clippy::too_many_arguments)]
+    fn aero_forces<const N: usize>(
+        &self,
+        z: Jet<N>,
+        v: Jet<N>,
+        cos_g: Jet<N>,
+        sin_g: Jet<N>,
+        alpha: Jet<N>,
+        theta: Jet<N>,
+        q: Jet<N>,
+        db: Jet<N>,
+        de: Jet<N>,
+        gear_height: Jet<N>,
+        gear_down: bool,
+    ) -> AeroForces<N> {
+        let veh = &self.vehicle;
+        let atm = air(z);
+        let qbar = atm.rho * v.sq() * 0.5;
+        let mach = v / atm.sound_speed;
+        let h_over_b = self.env.ground_effect.then(|| gear_height / veh.span_m);
+        let c =
+            self.aero.coefficients(&Condition { mach, alpha, elevon: de, bodyflap: db, h_over_b, gear_down });
+        let qs = qbar * veh.wing_area_m2;
+        let lift = qs * c.cl * veh.xld;
+        let drag = qs * c.cd;
+        let fx = -(drag * cos_g) - lift * sin_g;
+        let fz = lift * cos_g - drag * sin_g;
+        let (st, ct) = (theta.sin(), theta.cos());
+        let fxb = fx * ct + fz * st;
+        let fzb = fz * ct - fx * st;
+        let [rx, rz] = veh.mrp_m;
+        let transfer = fzb * rx - fxb * rz;
+        let damping = c.cmq * q * (veh.cbar_m / 2.0) / v;
+        let m_cg = qs * veh.cbar_m * (c.cm + damping) + transfer;
+        AeroForces { fx, fz, m_cg, lift, drag, fzb, mach, qbar, edges: c.edges }
+    }
+
+    /// Airborne right-hand side (glide and flare).
+    pub fn airborne<const N: usize>(
+        &self,
+        x: &[Jet<N>; AIR_NX],
+        u: &[Jet<N>; NU],
+        gear_down: bool,
+    ) -> Rhs<N, AIR_NX> {
+        let veh = &self.vehicle;
+        let [_, z, vx, vz, theta, q, db, de] = *x;
+        let v = (vx.sq() + vz.sq()).sqrt();
+        let gamma = vz.atan2(&vx);
+        let alpha = theta - gamma;
+        let (cos_g, sin_g) = (vx / v, vz / v);
+        let gear_height = self.gear_height(z, theta);
+        let a = self.aero_forces(z, v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down);
+        let g = gravity(z);
+        let m = veh.mass_kg;
+        let weight = g * m;
+        let f = [vx, vz, a.fx / m, a.fz / m - g, q, a.m_cg / veh.iy_kgm2, u[0], u[1]];
+        let derived = Derived {
+            alpha,
+            gamma,
+            airspeed: v,
+            mach: a.mach,
+            qbar: a.qbar,
+            lift: a.lift,
+            drag: a.drag,
+            nz: a.lift / weight,
+            nz_body: a.fzb / weight,
+            gear_height,
+            normal_load: Jet::constant(0.0),
+            edges: a.edges,
+        };
+        Rhs { f, derived }
+    }
+
+    /// Derotation right-hand side: main gear on the runway, nose up.
+    pub fn derotation<const N: usize>(&self, x: &[Jet<N>; DEROT_NX], u: &[Jet<N>; NU]) -> Rhs<N, DEROT_NX> {
+        let veh = &self.vehicle;
+        let [_, vx, theta, q, db, de] = *x;
+        let (rx, rz) = self.gear_arm(theta);
+        let z = rz + self.env.runway_elevation_m;
+        let one = Jet::constant(1.0);
+        let zero = Jet::constant(0.0);
+        let a = self.aero_forces(z, vx, one, zero, theta, theta, q, db, de, zero, true);
+        let g = gravity(z);
+        let m = veh.mass_kg;
+        let weight = g * m;
+        let normal = weight - a.fz;
+        let vx_dot = (a.fx - normal * veh.mu_roll) / m;
+        let inertia = rx.sq() * m + veh.iy_kgm2;
+        let q_dot = (a.m_cg + rx * (a.fz - weight) - rz * a.fx + rz * (vx_dot + rx * q.sq()) * m) / inertia;
+        let f = [vx, vx_dot, q, q_dot, u[0], u[1]];
+        let derived = Derived {
+            alpha: theta,
+            gamma: zero,
+            airspeed: vx,
+            mach: a.mach,
+            qbar: a.qbar,
+            lift: a.lift,
+            drag: a.drag,
+            nz: a.lift / weight,
+            nz_body: a.fzb / weight,
+            gear_height: zero,
+            normal_load: normal,
+            edges: a.edges,
+        };
+        Rhs { f, derived }
+    }
+
+    /// Braking-roll right-hand side: all gear down at `theta = 0`.
+    pub fn braking<const N: usize>(&self, x: &[Jet<N>; BRAKE_NX], u: &[Jet<N>; NU]) -> Rhs<N, BRAKE_NX> {
+        let veh = &self.vehicle;
+        let [_, vx, db, de] = *x;
+        let zero = Jet::constant(0.0);
+        let (_, rz) = self.gear_arm(zero);
+        let z = rz + self.env.runway_elevation_m;
+        let a = self.aero_forces(z, vx, Jet::constant(1.0), zero, zero, zero, zero, db, de, zero, true);
+        let g = gravity(z);
+        let m = veh.mass_kg;
+        let weight = g * m;
+        let normal = weight - a.lift;
+        let vx_dot = (-a.drag - normal * veh.mu_brake) / m;
+        let f = [vx, vx_dot, u[0], u[1]];
+        let derived = Derived {
+            alpha: zero,
+            gamma: zero,
+            airspeed: vx,
+            mach: a.mach,
+            qbar: a.qbar,
+            lift: a.lift,
+            drag: a.drag,
+            nz: a.lift / weight,
+            nz_body: a.fzb / weight,
+            gear_height: zero,
+            normal_load: normal,
+            edges: a.edges,
+        };
+        Rhs { f, derived }
+    }
+
+    /// The main-gear impact map (SPEC §2.6): from the pre-impact pitch,
+    /// pitch rate and sink rate to the post-impact pitch rate and CG
+    /// vertical velocity, conserving angular momentum about the gear.
+    pub fn impact<const N: usize>(&self, theta: Jet<N>, q: Jet<N>, vz: Jet<N>) -> (Jet<N>, Jet<N>) {
+        let (rx, _) = self.gear_arm(theta);
+        let m = self.vehicle.mass_kg;
+        let iy = self.vehicle.iy_kgm2;
+        let q_plus = (q * iy + rx * vz * m) / (rx.sq() * m + iy);
+        (q_plus, rx * q_plus)
+    }
+
+    /// Elevon (rad) that trims the pitch moment about the CG at `q = 0` for
+    /// a given Mach, angle of attack (rad), body flap (rad) and altitude,
+    /// within the database's elevon coverage; `None` when no deflection in
+    /// `[lo, hi]` trims.
+    pub fn trim_elevon(&self, mach: f64, alpha: f64, bodyflap: f64, z: f64, lo: f64, hi: f64) -> Option<f64> {
+        let a = air(Jet::<0>::constant(z));
+        let v = mach * a.sound_speed.v;
+        let moment = |de: f64| {
+            let x = [
+                Jet::<1>::constant(0.0),
+                Jet::constant(z),
+                Jet::constant(v),
+                Jet::constant(0.0),
+                Jet::constant(alpha),
+                Jet::constant(0.0),
+                Jet::constant(bodyflap),
+                Jet::variable(de, 0),
+            ];
+            self.airborne(&x, &[Jet::constant(0.0); 2], false).f[air_ix::Q]
+        };
+        let (flo, fhi) = (moment(lo).v, moment(hi).v);
+        if flo.signum() == fhi.signum() {
+            return None;
+        }
+        // Safeguarded Newton on the bracket [lo, hi].
+        let (mut a_, mut b_) = (lo, hi);
+        let mut de = 0.5 * (lo + hi);
+        for _ in 0..60 {
+            let m = moment(de);
+            if m.v.abs() < 1e-14 {
+                break;
+            }
+            if m.v.signum() == flo.signum() {
+                a_ = de;
+            } else {
+                b_ = de;
+            }
+            let newton = de - m.v / m.g[0];
+            de = if newton > a_.min(b_) && newton < a_.max(b_) { newton } else { 0.5 * (a_ + b_) };
+            if (b_ - a_).abs() < 1e-12 {
+                break;
+            }
+        }
+        Some(de)
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::model::aero::Tables;
+
+    pub(crate) fn shuttle() -> Model {
+        let tables = Tables::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/aero/shuttle_subsonic.json"
+        )))
+        .unwrap();
+        Model {
+            vehicle: Vehicle::default(),
+            aero: Aero::Tables(Box::new(tables)),
+            env: Environment::default(),
+        }
+    }
+
+    /// Deterministic pseudo-random numbers in [0, 1).
+    pub(crate) struct Lcg(pub u64);
+    impl Lcg {
+        pub(crate) fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        pub(crate) fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    /// Checks every output's gradient and Hessian against central
+    /// differences of the plain evaluation.
+    fn check_fd<const N: usize>(point: [f64; N], f: &dyn Fn(&[Jet<N>; N]) -> Vec<Jet<N>>, what: &str) {
+        let jets = f(&Jet::seed(&point));
+        for i in 0..N {
+            let h = 1e-6 * point[i].abs().max(1.0);
+            let (mut p, mut m) = (point, point);
+            p[i] += h;
+            m[i] -= h;
+            let (fp, fm) = (f(&Jet::seed(&p)), f(&Jet::seed(&m)));
+            for (k, jet) in jets.iter().enumerate() {
+                let fd = (fp[k].v - fm[k].v) / (2.0 * h);
+                let tol = 1e-6 * (jet.g[i].abs() + jet.v.abs() * 1e-3 + 1e-9);
+                assert!(
+                    (jet.g[i] - fd).abs() <= tol,
+                    "{what}: d out{k}/d in{i} = {} vs fd {fd} at {point:?}",
+                    jet.g[i]
+                );
+                for j in 0..N {
+                    let fd2 = (fp[k].g[j] - fm[k].g[j]) / (2.0 * h);
+                    let tol = 1e-5 * (jet.h[i][j].abs() + jet.g[j].abs() * 1e-2 + 1e-9);
+                    assert!(
+                        (jet.h[i][j] - fd2).abs() <= tol,
+                        "{what}: d2 out{k}/d in{i} d in{j} = {} vs fd {fd2} at {point:?}",
+                        jet.h[i][j]
+                    );
+                }
+            }
+        }
+    }
+
+    fn airborne_outputs(model: &Model, v: &[Jet<10>; 10]) -> Vec<Jet<10>> {
+        let x: [Jet<10>; 8] = std::array::from_fn(|i| v[i]);
+        let r = model.airborne(&x, &[v[8], v[9]], false);
+        let d = r.derived;
+        let mut out = r.f.to_vec();
+        out.extend([d.alpha, d.gamma, d.mach, d.qbar, d.nz, d.nz_body, d.gear_height]);
+        out
+    }
+
+    #[test]
+    fn airborne_derivatives_match_central_differences_across_the_envelope() {
+        let mut model = shuttle();
+        let mut rng = Lcg(7);
+        for k in 0..40 {
+            model.env.ground_effect = k % 2 == 1;
+            let z = rng.range(200.0, 16_000.0);
+            let v = rng.range(90.0, 260.0);
+            let gamma = rng.range(-0.9, 0.1);
+            let alpha = rng.range(-0.15, 0.42);
+            let p = [
+                rng.range(0.0, 5e4),
+                z,
+                v * gamma.cos(),
+                v * gamma.sin(),
+                alpha + gamma,
+                rng.range(-0.15, 0.15),
+                rng.range(-0.18, 0.35),
+                rng.range(-0.6, 0.3),
+                rng.range(-0.07, 0.07),
+                rng.range(-0.2, 0.2),
+            ];
+            check_fd(p, &|v| airborne_outputs(&model, v), "airborne");
+        }
+    }
+
+    #[test]
+    fn ground_derivatives_match_central_differences() {
+        let model = shuttle();
+        let mut rng = Lcg(11);
+        for _ in 0..30 {
+            let p = [
+                rng.range(0.0, 2000.0),
+                rng.range(5.0, 110.0),
+                rng.range(0.0, 0.25),
+                rng.range(-0.1, 0.05),
+                rng.range(-0.18, 0.35),
+                rng.range(-0.6, 0.3),
+                rng.range(-0.07, 0.07),
+                rng.range(-0.2, 0.2),
+            ];
+            check_fd(
+                p,
+                &|v| {
+                    let r = model.derotation(&[v[0], v[1], v[2], v[3], v[4], v[5]], &[v[6], v[7]]);
+                    let mut out = r.f.to_vec();
+                    out.push(r.derived.normal_load);
+                    out
+                },
+                "derotation",
+            );
+            let b = [p[0], p[1], p[4], p[5], p[6], p[7]];
+            check_fd(
+                b,
+                &|v| {
+                    let r = model.braking(&[v[0], v[1], v[2], v[3]], &[v[4], v[5]]);
+                    let mut out = r.f.to_vec();
+                    out.push(r.derived.normal_load);
+                    out
+                },
+                "braking",
+            );
+            let i = [p[2], p[3], rng.range(-4.0, 0.0)];
+            check_fd(
+                i,
+                &|v| {
+                    let (q, vz) = model.impact(v[0], v[1], v[2]);
+                    vec![q, vz]
+                },
+                "impact",
+            );
+        }
+    }
+
+    #[test]
+    fn touchdown_geometry_matches_the_spec() {
+        let model = shuttle();
+        // The CG is about 5.4 m above the runway at 9 deg pitch.
+        let theta = Jet::<0>::constant(9f64.to_radians());
+        let (_, rz) = model.gear_arm(theta);
+        assert!((rz.v - 5.4).abs() < 0.1, "rz = {}", rz.v);
+        // A level vehicle rolls with the CG 5.13 m up.
+        let (rx, rz) = model.gear_arm(Jet::<0>::constant(0.0));
+        assert!((rz.v - 5.1308).abs() < 1e-12 && (rx.v - 2.3368).abs() < 1e-12);
+    }
+
+    #[test]
+    fn impact_conserves_angular_momentum_about_the_gear() {
+        let model = shuttle();
+        let (theta, q, vz) = (0.2, 0.01, -1.0);
+        let (qp, vzp) = model.impact(Jet::<0>::constant(theta), Jet::constant(q), Jet::constant(vz));
+        let (rx, _) = model.gear_arm(Jet::<0>::constant(theta));
+        let (m, iy) = (model.vehicle.mass_kg, model.vehicle.iy_kgm2);
+        // H_P = Iy q + m (r x v)_y with only the vertical velocity changing.
+        let before = iy * q + m * rx.v * vz;
+        let after = iy * qp.v + m * rx.v * vzp.v;
+        assert!((before - after).abs() < 1e-6 * before.abs());
+        assert!(qp.v < q, "the impact pitches the nose down");
+    }
+}
