@@ -14,6 +14,10 @@
 //! - [`nlp`]: the [`nlp::Nlp`] trait and the derivative checker.
 //! - [`ipopt`]: the only `unsafe` code; a safe, serialised IPOPT solver.
 
+pub mod cli;
+pub mod io;
 pub mod ipopt;
 pub mod model;
 pub mod nlp;
+pub mod report;
+pub mod sim;

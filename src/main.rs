@@ -1,6 +1,8 @@
 //! The `touchdown` command line: parse, run, map errors to exit codes.
 
-use clap::{CommandFactory, Parser};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
@@ -8,9 +10,56 @@ use clap::{CommandFactory, Parser};
     version,
     about = "Glide, flare, touch down and stop: direct collocation + IPOPT"
 )]
-struct Cli {}
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
 
-fn main() {
-    let _cli = Cli::parse();
-    Cli::command().print_help().ok();
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a problem file and print the resolved vehicle.
+    Check {
+        /// Problem file.
+        problem: PathBuf,
+    },
+    /// Fly the guess law (closed-loop simulation) and write its trajectory.
+    Simulate {
+        /// Problem file.
+        problem: PathBuf,
+        /// Results file to write.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the trim elevon versus angle of attack.
+    Trim {
+        /// Problem file (vehicle and aerodynamics).
+        problem: PathBuf,
+        /// Mach numbers.
+        #[arg(long, value_delimiter = ',', default_value = "0.3,0.6,0.9")]
+        mach: Vec<f64>,
+        /// Body flap, deg.
+        #[arg(long, default_value_t = 0.0)]
+        bodyflap_deg: f64,
+        /// Altitude, m.
+        #[arg(long, default_value_t = 5000.0)]
+        altitude_m: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Check { problem } => touchdown::cli::check(problem),
+        Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
+        Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
+            touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

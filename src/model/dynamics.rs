@@ -85,6 +85,106 @@ pub struct Model {
     pub env: Environment,
 }
 
+/// The four phases and their equations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseKind {
+    /// Airborne, on the glide slope.
+    Glide,
+    /// Airborne, flaring to touchdown.
+    Flare,
+    /// Main gear on the runway, nose up.
+    Derotation,
+    /// All gear down, braking.
+    Braking,
+}
+
+/// How a state is written in files: name with unit, and the factor from SI.
+pub type Named = (&'static str, f64);
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+impl PhaseKind {
+    /// Phase name in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhaseKind::Glide => "glide",
+            PhaseKind::Flare => "flare",
+            PhaseKind::Derotation => "derotation",
+            PhaseKind::Braking => "braking",
+        }
+    }
+
+    /// Number of states.
+    pub fn nx(self) -> usize {
+        match self {
+            PhaseKind::Glide | PhaseKind::Flare => AIR_NX,
+            PhaseKind::Derotation => DEROT_NX,
+            PhaseKind::Braking => BRAKE_NX,
+        }
+    }
+
+    /// True for glide and flare.
+    pub fn airborne(self) -> bool {
+        matches!(self, PhaseKind::Glide | PhaseKind::Flare)
+    }
+
+    /// State names (with units) and factors from SI.
+    pub fn states(self) -> &'static [Named] {
+        const AIR: [Named; 8] = [
+            ("x_m", 1.0),
+            ("z_m", 1.0),
+            ("vx_mps", 1.0),
+            ("vz_mps", 1.0),
+            ("theta_deg", DEG),
+            ("q_degps", DEG),
+            ("bodyflap_deg", DEG),
+            ("elevon_deg", DEG),
+        ];
+        const DEROT: [Named; 6] = [
+            ("x_m", 1.0),
+            ("vx_mps", 1.0),
+            ("theta_deg", DEG),
+            ("q_degps", DEG),
+            ("bodyflap_deg", DEG),
+            ("elevon_deg", DEG),
+        ];
+        const BRAKE: [Named; 4] = [("x_m", 1.0), ("vx_mps", 1.0), ("bodyflap_deg", DEG), ("elevon_deg", DEG)];
+        match self {
+            PhaseKind::Glide | PhaseKind::Flare => &AIR,
+            PhaseKind::Derotation => &DEROT,
+            PhaseKind::Braking => &BRAKE,
+        }
+    }
+
+    /// Control names (with units) and factors from SI.
+    pub fn controls(self) -> &'static [Named] {
+        &[("bodyflap_rate_degps", DEG), ("elevon_rate_degps", DEG)]
+    }
+}
+
+impl Model {
+    /// Plain-number right-hand side and derived quantities of any phase.
+    pub fn rhs(&self, kind: PhaseKind, x: &[f64], u: &[f64], gear_down: bool) -> (Vec<f64>, Derived<0>) {
+        let j = |v: &[f64], i: usize| Jet::<0>::constant(v[i]);
+        let uj = [j(u, 0), j(u, 1)];
+        match kind {
+            PhaseKind::Glide | PhaseKind::Flare => {
+                let r = self.airborne(&std::array::from_fn(|i| j(x, i)), &uj, gear_down);
+                (r.f.iter().map(|v| v.v).collect(), r.derived)
+            }
+            PhaseKind::Derotation => {
+                let r = self.derotation(&std::array::from_fn(|i| j(x, i)), &uj);
+                (r.f.iter().map(|v| v.v).collect(), r.derived)
+            }
+            PhaseKind::Braking => {
+                let r = self.braking(&std::array::from_fn(|i| j(x, i)), &uj);
+                (r.f.iter().map(|v| v.v).collect(), r.derived)
+            }
+        }
+    }
+}
+
 /// Quantities derived along a trajectory (all phases).
 #[derive(Debug, Clone, Copy)]
 pub struct Derived<const N: usize> {

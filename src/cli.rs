@@ -1,0 +1,158 @@
+//! Subcommand implementations behind `src/main.rs`: each takes parsed
+//! arguments, does its job, and returns an error for the exit code.
+
+use crate::io::problem::{initial_velocity, Problem};
+use crate::io::results::{Results, RESULTS_SCHEMA};
+use crate::io::write_json_atomic;
+use crate::model::dynamics::{PhaseKind, AIR_NX};
+use crate::report::{self, Samples};
+use crate::sim::guess::{Flight, GuessLaw};
+use anyhow::{Context, Result};
+use std::path::Path;
+
+/// The guess law configured from a problem's limits and descent settings.
+pub fn guess_law(p: &Problem) -> GuessLaw {
+    let f = &p.file;
+    let l = &f.limits;
+    let r = |v: [f64; 2]| [v[0].to_radians(), v[1].to_radians()];
+    GuessLaw {
+        gamma0: f.descent.gamma0_deg.to_radians(),
+        h_flare: f.descent.h_flare_m,
+        tau: f.descent.flare_tau_s,
+        sink: f.descent.flare_sink_mps,
+        alpha_range: [(l.alpha_deg[0] + 5.0).to_radians(), (l.alpha_deg[1] - 5.0).min(20.0).to_radians()],
+        nz_max: l.nz_max,
+        q_max: l.q_max_degps.to_radians(),
+        elevon_range: r(l.elevon_range_deg),
+        elevon_rate: l.elevon_rate_degps.to_radians(),
+        q0: f.landing.q0_degps.to_radians(),
+        stop_speed: l.stop_speed_mps,
+        gear_down_in_flare: f.descent.gear_down_in_flare,
+    }
+}
+
+/// Flies the guess law from the problem's initial state.
+pub fn fly_guess(p: &Problem) -> Result<Flight> {
+    let law = guess_law(p);
+    let init = &p.file.initial;
+    let s = initial_velocity(init);
+    let (theta, de) = law.initial_attitude(&p.model, s);
+    let x0: [f64; AIR_NX] = [
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        init.theta_deg.map_or(theta, f64::to_radians),
+        init.q_degps.to_radians(),
+        init.bodyflap_deg.unwrap_or(0.0).to_radians(),
+        init.elevon_deg.map_or(de, f64::to_radians),
+    ];
+    law.fly(&p.model, &x0).map_err(|e| anyhow::anyhow!(e))
+}
+
+/// Results of a simulated flight (status `simulated`).
+pub fn flight_results(p: &Problem, flight: &Flight) -> Results {
+    let mut res = Results {
+        schema: RESULTS_SCHEMA.into(),
+        method: "simulation".into(),
+        status: "simulated".into(),
+        name: p.file.name.clone(),
+        problem: serde_json::to_value(&p.file).unwrap_or_default(),
+        vehicle: Some(p.model.vehicle),
+        ..Default::default()
+    };
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let samples: Vec<Samples> = flight
+        .phases
+        .iter()
+        .zip(kinds)
+        .map(|(ph, kind)| Samples {
+            kind,
+            t: &ph.t,
+            x: &ph.x,
+            u: &ph.u,
+            gear_down: match kind {
+                PhaseKind::Glide => false,
+                PhaseKind::Flare => p.file.descent.gear_down_in_flare,
+                _ => true,
+            },
+        })
+        .collect();
+    for s in &samples {
+        let (ph, e) = report::phase_result(&p.model, s);
+        res.edges = res.edges.union(if s.kind.airborne() { e } else { Default::default() });
+        res.phases.push(ph);
+    }
+    if let (Some(td), Some(flare)) = (&flight.touchdown, flight.phases.get(1)) {
+        res.touchdown = Some(report::touchdown(&p.model, *flare.t.last().unwrap_or(&0.0), td));
+    }
+    if samples.len() == 4 {
+        res.stop = report::stop(&samples[2], &samples[3]);
+    }
+    res.margins = report::margins(&p.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
+    res
+}
+
+/// `touchdown check`.
+pub fn check(path: &Path) -> Result<()> {
+    let p = Problem::load(path)?;
+    println!("{}: valid ({:?} problem)", path.display(), p.file.mode);
+    println!("resolved vehicle:\n{}", serde_json::to_string_pretty(&p.model.vehicle)?);
+    Ok(())
+}
+
+/// `touchdown simulate`.
+pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
+    let p = Problem::load(path)?;
+    let flight = fly_guess(&p).context("the guess law failed")?;
+    let res = flight_results(&p, &flight);
+    if let Some(td) = &res.touchdown {
+        println!(
+            "touchdown at t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.2} m/s, theta {:.2} deg, alpha {:.2} deg",
+            td.time_s, td.x_m, td.vx_mps, td.vz_mps, td.theta_deg, td.alpha_deg
+        );
+    }
+    if let Some(s) = &res.stop {
+        println!(
+            "stop {:.0} m after touchdown ({:.1} s; derotation {:.1} s)",
+            s.distance_m, s.time_s, s.derotation_time_s
+        );
+    }
+    if let Some(out) = out {
+        write_json_atomic(out, &res).with_context(|| format!("cannot write {}", out.display()))?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// `touchdown trim`: elevon that trims the pitch moment about the CG at
+/// `q = 0`, versus angle of attack, at the given Mach numbers.
+pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> Result<()> {
+    let p = Problem::load(path)?;
+    let [lo, hi] = p.file.limits.elevon_range_deg;
+    print!("{:>9}", "alpha_deg");
+    for m in machs {
+        print!("  {:>12}", format!("de@M{m:.2}"));
+    }
+    println!();
+    for a in (-5..=25).step_by(5) {
+        print!("{a:>9}");
+        for &m in machs {
+            let de = p.model.trim_elevon(
+                m,
+                (a as f64).to_radians(),
+                bodyflap_deg.to_radians(),
+                altitude_m,
+                lo.to_radians(),
+                hi.to_radians(),
+            );
+            match de {
+                Some(d) => print!("  {:>12.2}", d.to_degrees()),
+                None => print!("  {:>12}", "no trim"),
+            }
+        }
+        println!();
+    }
+    println!("(elevon deg, body flap {bodyflap_deg} deg, altitude {altitude_m} m, moments about the CG)");
+    Ok(())
+}

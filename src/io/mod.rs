@@ -1,0 +1,29 @@
+//! File formats at the edge of the program: problem files in, results out.
+//! Degrees and named units live here; everything inside is SI and radians.
+
+pub mod problem;
+pub mod results;
+
+use std::io::Write;
+use std::path::Path;
+
+/// Writes `value` as pretty JSON to `path` atomically: a temporary file in
+/// the same directory, flushed and then renamed over the target, so a
+/// reader never sees a half-written file.
+pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        serde_json::to_writer_pretty(&mut f, value).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,576 @@
+//! The problem file (`touchdown.problem/1`): serde structures with every
+//! default filled in, unknown fields rejected, units in field names
+//! (`_deg`, `_m`, `_mps`, `_degps`, `_s`, `_kg`), and validation whose
+//! errors name the JSON path and the reason.
+//!
+//! The resolved form ([`Problem`]) is SI and radians throughout.
+
+use crate::ipopt::Options as SolverOptions;
+use crate::model::aero::{Aero, Polynomial, Tables};
+use crate::model::atmosphere::air;
+use crate::model::dynamics::{Environment, Model};
+use crate::model::jet::Jet;
+use crate::model::vehicle::{Vehicle, VehicleSpec};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Schema tag of problem files.
+pub const PROBLEM_SCHEMA: &str = "touchdown.problem/1";
+
+/// An input error: file, JSON path, reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {at}: {reason}")]
+pub struct InputError {
+    /// The file.
+    pub file: String,
+    /// JSON path inside it (`$` for the whole file).
+    pub at: String,
+    /// What is wrong and what was expected.
+    pub reason: String,
+}
+
+/// Which phases a problem solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Glide and flare to main-gear touchdown.
+    Descent,
+    /// Derotation and braking from a given touchdown state.
+    Landing,
+    /// Descent, impact map, then landing from the solved touchdown.
+    Sequential,
+    /// Glide, flare, derotation and braking in one NLP.
+    Merged,
+}
+
+/// Where the aerodynamics come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AeroSource {
+    /// Path of a `touchdown.aero/1` file, relative to the problem file.
+    File(String),
+    /// An analytic model.
+    Polynomial {
+        /// The polynomial coefficients.
+        polynomial: Polynomial,
+    },
+}
+
+impl Default for AeroSource {
+    fn default() -> Self {
+        AeroSource::File("aero/shuttle_subsonic.json".into())
+    }
+}
+
+/// Initial state of the descent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Downrange, m.
+    pub x_m: f64,
+    /// CG altitude above mean sea level, m.
+    pub altitude_m: f64,
+    /// Mach number (with the ISA speed of sound at that altitude).
+    pub mach: f64,
+    /// Flight-path angle, deg.
+    pub gamma_deg: f64,
+    /// Pitch attitude, deg; absent: free within the alpha bounds.
+    pub theta_deg: Option<f64>,
+    /// Pitch rate, deg/s.
+    pub q_degps: f64,
+    /// Elevon, deg; absent: free within its range.
+    pub elevon_deg: Option<f64>,
+    /// Body flap, deg; absent: free within its range.
+    pub bodyflap_deg: Option<f64>,
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        InitialSpec {
+            x_m: 0.0,
+            altitude_m: 15_000.0,
+            mach: 0.8,
+            gamma_deg: -50.0,
+            theta_deg: None,
+            q_degps: 0.0,
+            elevon_deg: None,
+            bodyflap_deg: None,
+        }
+    }
+}
+
+/// Touchdown limits (SPEC §3.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TouchdownLimits {
+    /// Smallest angle of attack at touchdown, deg.
+    pub alpha_min_deg: f64,
+    /// Pitch range at touchdown (tail strike above), deg.
+    pub theta_range_deg: [f64; 2],
+    /// Largest horizontal speed at touchdown, m/s.
+    pub vx_max_mps: f64,
+    /// Sink-rate range at touchdown, m/s (vz, negative down).
+    pub vz_range_mps: [f64; 2],
+}
+
+impl Default for TouchdownLimits {
+    fn default() -> Self {
+        TouchdownLimits {
+            alpha_min_deg: 0.0,
+            theta_range_deg: [0.0, 15.0],
+            vx_max_mps: 100.0,
+            vz_range_mps: [-4.0, 0.0],
+        }
+    }
+}
+
+/// Path, range, rate and event limits (SPEC §3.1-3.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Angle-of-attack range in flight, deg.
+    pub alpha_deg: [f64; 2],
+    /// Largest Mach number.
+    pub mach_max: f64,
+    /// Largest load factor normal to the path.
+    pub nz_max: f64,
+    /// Largest pitch-rate magnitude in flight, deg/s.
+    pub q_max_degps: f64,
+    /// Elevon range, deg (thesis: [-40, 25]; database: [-40, 20]).
+    pub elevon_range_deg: [f64; 2],
+    /// Body-flap range, deg (thesis: [-25, 25]; database: [-11.7, 22.5]).
+    pub bodyflap_range_deg: [f64; 2],
+    /// Elevon rate limit, deg/s.
+    pub elevon_rate_degps: f64,
+    /// Body-flap rate limit, deg/s.
+    pub bodyflap_rate_degps: f64,
+    /// Keep the main gear above the runway in flight.
+    pub gear_clearance: bool,
+    /// No climb in the flare (`vz <= 0`).
+    pub flare_no_climb: bool,
+    /// Touchdown limits.
+    pub touchdown: TouchdownLimits,
+    /// Stop within this distance from touchdown, m (Santa Maria 3048 less a margin).
+    pub stop_distance_max_m: f64,
+    /// Largest pitch-rate magnitude at nose-gear contact, deg/s.
+    pub nose_contact_q_max_degps: f64,
+    /// Speed that ends the braking roll, m/s.
+    pub stop_speed_mps: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            alpha_deg: [-10.0, 25.0],
+            mach_max: 0.98,
+            nz_max: 2.5,
+            q_max_degps: 10.0,
+            elevon_range_deg: [-40.0, 20.0],
+            bodyflap_range_deg: [-11.7, 22.5],
+            elevon_rate_degps: 15.0,
+            bodyflap_rate_degps: 4.5,
+            gear_clearance: true,
+            flare_no_climb: true,
+            touchdown: TouchdownLimits::default(),
+            stop_distance_max_m: 2629.0,
+            nose_contact_q_max_degps: 5.0,
+            stop_speed_mps: 0.5,
+        }
+    }
+}
+
+/// Descent objective and flare settings (SPEC §3.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DescentSpec {
+    /// Flare altitude of the CG above the runway, m (fixed).
+    pub h_flare_m: f64,
+    /// When given, the flare altitude is a decision variable in this range.
+    pub h_flare_range_m: Option<[f64; 2]>,
+    /// Glide-slope target, deg (fixed).
+    pub gamma0_deg: f64,
+    /// When given, gamma0 is a decision variable in this range.
+    pub gamma0_range_deg: Option<[f64; 2]>,
+    /// Flare-law time constant, s.
+    pub flare_tau_s: f64,
+    /// Flare-law sink rate at touchdown, m/s.
+    pub flare_sink_mps: f64,
+    /// Weight of the flare tracking term.
+    pub flare_weight: f64,
+    /// Weight of the deflection-rate regularisation.
+    pub rate_weight: f64,
+    /// Landing gear down in the flare (adds its drag).
+    pub gear_down_in_flare: bool,
+    /// Further objective terms.
+    pub extra_terms: Vec<ObjectiveTerm>,
+}
+
+impl Default for DescentSpec {
+    fn default() -> Self {
+        DescentSpec {
+            h_flare_m: 600.0,
+            h_flare_range_m: None,
+            gamma0_deg: -20.0,
+            gamma0_range_deg: None,
+            flare_tau_s: 8.0,
+            flare_sink_mps: 0.6,
+            flare_weight: 1e-3,
+            rate_weight: 1e-2,
+            gear_down_in_flare: false,
+            extra_terms: Vec::new(),
+        }
+    }
+}
+
+/// Extra objective terms a user may add (weights in the cost's SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ObjectiveTerm {
+    /// `weight * (glide + flare duration)`, s.
+    MinTime {
+        /// Weight.
+        weight: f64,
+    },
+    /// `weight * vx_td^2`.
+    TouchdownSpeed {
+        /// Weight.
+        weight: f64,
+    },
+    /// `weight * vz_td^2`.
+    SinkRate {
+        /// Weight.
+        weight: f64,
+    },
+    /// `-weight * x_td` (maximum downrange).
+    MaxDownrange {
+        /// Weight.
+        weight: f64,
+    },
+    /// `weight * (x_td - target)^2`.
+    TouchdownPoint {
+        /// Weight.
+        weight: f64,
+        /// Target downrange, m.
+        target_m: f64,
+    },
+}
+
+/// A touchdown state (before the impact map).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TouchdownState {
+    /// Horizontal speed, m/s.
+    pub vx_mps: f64,
+    /// Vertical speed, m/s.
+    pub vz_mps: f64,
+    /// Pitch, deg.
+    pub theta_deg: f64,
+    /// Pitch rate, deg/s.
+    pub q_degps: f64,
+    /// Elevon, deg.
+    pub elevon_deg: f64,
+    /// Body flap, deg.
+    pub bodyflap_deg: f64,
+}
+
+impl Default for TouchdownState {
+    fn default() -> Self {
+        TouchdownState {
+            vx_mps: 100.0,
+            vz_mps: -0.6,
+            theta_deg: 13.0,
+            q_degps: 0.0,
+            elevon_deg: 0.0,
+            bodyflap_deg: 0.0,
+        }
+    }
+}
+
+/// Landing objective and initial state (SPEC §3.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LandingSpec {
+    /// Target pitch rate of the derotation, deg/s.
+    pub q0_degps: f64,
+    /// Weight of the deflection-rate regularisation.
+    pub rate_weight: f64,
+    /// Factor on the landing cost so that IPOPT sees order one.
+    pub objective_scale: f64,
+    /// Weight of the landing cost in the merged problem.
+    pub merged_weight: f64,
+    /// The touchdown state a `landing` problem starts from.
+    pub touchdown: TouchdownState,
+}
+
+impl Default for LandingSpec {
+    fn default() -> Self {
+        LandingSpec {
+            q0_degps: -0.5,
+            rate_weight: 1e-4,
+            objective_scale: 1e3,
+            merged_weight: 1.0,
+            touchdown: TouchdownState::default(),
+        }
+    }
+}
+
+/// Collocation scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Hermite-Simpson, separated form (default).
+    #[default]
+    HermiteSimpson,
+    /// Trapezoidal.
+    Trapezoidal,
+}
+
+/// Intervals per phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Intervals {
+    /// Glide.
+    pub glide: usize,
+    /// Flare.
+    pub flare: usize,
+    /// Derotation.
+    pub derotation: usize,
+    /// Braking.
+    pub braking: usize,
+}
+
+impl Default for Intervals {
+    fn default() -> Self {
+        Intervals { glide: 400, flare: 120, derotation: 40, braking: 40 }
+    }
+}
+
+/// Transcription settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TranscriptionSpec {
+    /// Scheme.
+    pub method: Method,
+    /// Uniform intervals per phase.
+    pub intervals: Intervals,
+}
+
+impl Default for TranscriptionSpec {
+    fn default() -> Self {
+        TranscriptionSpec { method: Method::HermiteSimpson, intervals: Intervals::default() }
+    }
+}
+
+/// The problem file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemFile {
+    /// Must be `touchdown.problem/1`.
+    pub schema: String,
+    /// A name for results and logs.
+    #[serde(default)]
+    pub name: String,
+    /// Which phases to solve.
+    pub mode: Mode,
+    /// Aerodynamics.
+    #[serde(default)]
+    pub aero: AeroSource,
+    /// Vehicle (absent fields: the baseline, scaled).
+    #[serde(default)]
+    pub vehicle: VehicleSpec,
+    /// Environment.
+    #[serde(default)]
+    pub environment: Environment,
+    /// Descent initial state.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// Limits.
+    #[serde(default)]
+    pub limits: Limits,
+    /// Descent objective.
+    #[serde(default)]
+    pub descent: DescentSpec,
+    /// Landing objective.
+    #[serde(default)]
+    pub landing: LandingSpec,
+    /// Transcription.
+    #[serde(default)]
+    pub transcription: TranscriptionSpec,
+    /// IPOPT options.
+    #[serde(default)]
+    pub solver: SolverOptions,
+}
+
+/// A resolved problem: the model and the file (validated).
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The file as parsed, defaults filled in.
+    pub file: ProblemFile,
+    /// Where it came from.
+    pub path: PathBuf,
+    /// Vehicle, aerodynamics and environment.
+    pub model: Model,
+}
+
+/// Descent initial state in SI: `[x, z, vx, vz]`, with the speed of sound of
+/// the ISA at that altitude.
+pub fn initial_velocity(init: &InitialSpec) -> [f64; 4] {
+    let a = air(Jet::<0>::constant(init.altitude_m)).sound_speed.v;
+    let v = init.mach * a;
+    let g = init.gamma_deg.to_radians();
+    [init.x_m, init.altitude_m, v * g.cos(), v * g.sin()]
+}
+
+fn range_ok(r: [f64; 2]) -> bool {
+    r[0].is_finite() && r[1].is_finite() && r[0] < r[1]
+}
+
+impl ProblemFile {
+    /// Parses JSON text; errors carry the JSON path.
+    pub fn parse(text: &str, file: &str) -> Result<ProblemFile, InputError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let parsed: ProblemFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let at = e.path().to_string();
+            InputError {
+                file: file.into(),
+                at: if at == "." { "$".into() } else { format!("$.{at}") },
+                reason: e.into_inner().to_string(),
+            }
+        })?;
+        parsed.validate().map_err(|(at, reason)| InputError { file: file.into(), at, reason })?;
+        Ok(parsed)
+    }
+
+    /// Checks every value against its valid range.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let err = |at: &str, reason: String| Err((at.to_string(), reason));
+        if self.schema != PROBLEM_SCHEMA {
+            return err("$.schema", format!("expected \"{PROBLEM_SCHEMA}\", found {:?}", self.schema));
+        }
+        self.vehicle.resolve().map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
+        let pos = |at: &str, v: f64| -> Result<(), (String, String)> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                err(at, format!("{v} must be a positive number"))
+            }
+        };
+        let rng = |at: &str, r: [f64; 2]| -> Result<(), (String, String)> {
+            if range_ok(r) {
+                Ok(())
+            } else {
+                err(at, format!("[{}, {}] must be finite with the lower bound below the upper", r[0], r[1]))
+            }
+        };
+        let l = &self.limits;
+        rng("$.limits.alpha_deg", l.alpha_deg)?;
+        rng("$.limits.elevon_range_deg", l.elevon_range_deg)?;
+        rng("$.limits.bodyflap_range_deg", l.bodyflap_range_deg)?;
+        rng("$.limits.touchdown.theta_range_deg", l.touchdown.theta_range_deg)?;
+        rng("$.limits.touchdown.vz_range_mps", l.touchdown.vz_range_mps)?;
+        for (at, v) in [
+            ("$.limits.mach_max", l.mach_max),
+            ("$.limits.nz_max", l.nz_max),
+            ("$.limits.q_max_degps", l.q_max_degps),
+            ("$.limits.elevon_rate_degps", l.elevon_rate_degps),
+            ("$.limits.bodyflap_rate_degps", l.bodyflap_rate_degps),
+            ("$.limits.touchdown.vx_max_mps", l.touchdown.vx_max_mps),
+            ("$.limits.stop_distance_max_m", l.stop_distance_max_m),
+            ("$.limits.nose_contact_q_max_degps", l.nose_contact_q_max_degps),
+            ("$.limits.stop_speed_mps", l.stop_speed_mps),
+            ("$.descent.h_flare_m", self.descent.h_flare_m),
+            ("$.descent.flare_tau_s", self.descent.flare_tau_s),
+            ("$.landing.objective_scale", self.landing.objective_scale),
+            ("$.landing.touchdown.vx_mps", self.landing.touchdown.vx_mps),
+            ("$.initial.mach", self.initial.mach),
+            ("$.solver.tol", self.solver.tol),
+        ] {
+            pos(at, v)?;
+        }
+        for (at, v) in [
+            ("$.descent.flare_weight", self.descent.flare_weight),
+            ("$.descent.rate_weight", self.descent.rate_weight),
+            ("$.descent.flare_sink_mps", self.descent.flare_sink_mps),
+            ("$.landing.rate_weight", self.landing.rate_weight),
+            ("$.landing.merged_weight", self.landing.merged_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(at, format!("{v} must be a non-negative number"));
+            }
+        }
+        let floor = self.environment.runway_elevation_m + self.descent.h_flare_m;
+        if !self.initial.altitude_m.is_finite() || self.initial.altitude_m <= floor {
+            return err(
+                "$.initial.altitude_m",
+                format!("{} must lie above the runway plus the flare altitude", self.initial.altitude_m),
+            );
+        }
+        if self.initial.altitude_m > 30_000.0 {
+            return err("$.initial.altitude_m", "the atmosphere model covers up to 30 km".into());
+        }
+        if !(self.initial.gamma_deg.is_finite() && self.initial.gamma_deg.abs() < 89.0) {
+            return err("$.initial.gamma_deg", format!("{} must lie in (-89, 89)", self.initial.gamma_deg));
+        }
+        for (at, r) in [
+            ("$.descent.h_flare_range_m", self.descent.h_flare_range_m),
+            ("$.descent.gamma0_range_deg", self.descent.gamma0_range_deg),
+        ] {
+            if let Some(r) = r {
+                rng(at, r)?;
+            }
+        }
+        let iv = &self.transcription.intervals;
+        for (at, n) in [
+            ("$.transcription.intervals.glide", iv.glide),
+            ("$.transcription.intervals.flare", iv.flare),
+            ("$.transcription.intervals.derotation", iv.derotation),
+            ("$.transcription.intervals.braking", iv.braking),
+        ] {
+            if !(2..=100_000).contains(&n) {
+                return err(at, format!("{n} intervals: expected 2 to 100000"));
+            }
+        }
+        if self.solver.max_iter < 0 {
+            return err("$.solver.max_iter", "must be non-negative".into());
+        }
+        Ok(())
+    }
+}
+
+impl Problem {
+    /// Reads, parses, validates and resolves a problem file.
+    pub fn load(path: &Path) -> Result<Problem, InputError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| InputError {
+            file: name.clone(),
+            at: "$".into(),
+            reason: format!("cannot read: {e}"),
+        })?;
+        let file = ProblemFile::parse(&text, &name)?;
+        Problem::from_file(file, path)
+    }
+
+    /// Resolves a parsed file; `path` locates relative aero paths.
+    pub fn from_file(file: ProblemFile, path: &Path) -> Result<Problem, InputError> {
+        let name = path.display().to_string();
+        let aero = match &file.aero {
+            AeroSource::File(rel) => {
+                let base = path.parent().unwrap_or(Path::new("."));
+                let p = base.join(rel);
+                let tables = Tables::load(&p).map_err(|e| InputError {
+                    file: name.clone(),
+                    at: "$.aero".into(),
+                    reason: e.to_string(),
+                })?;
+                Aero::Tables(Box::new(tables))
+            }
+            AeroSource::Polynomial { polynomial } => Aero::Polynomial(polynomial.clone()),
+        };
+        let vehicle: Vehicle = file.vehicle.resolve().map_err(|(f, r)| InputError {
+            file: name.clone(),
+            at: format!("$.vehicle.{f}"),
+            reason: r,
+        })?;
+        Ok(Problem { model: Model { vehicle, aero, env: file.environment }, file, path: path.to_path_buf() })
+    }
+}

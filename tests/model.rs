@@ -1,0 +1,80 @@
+//! The model and simulator end to end: the guess law flies the baseline
+//! to a stop, and bad problem files give clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use touchdown::cli::{flight_results, fly_guess};
+use touchdown::io::problem::Problem;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn guess_law_flies_the_baseline_to_the_runway_and_to_a_stop() {
+    let p = Problem::load(&root().join("problems/shuttle_descent.json")).unwrap();
+    let flight = fly_guess(&p).unwrap();
+    let names: Vec<&str> = flight.phases.iter().map(|ph| ph.name.as_str()).collect();
+    assert_eq!(names, ["glide", "flare", "derotation", "braking"]);
+    let res = flight_results(&p, &flight);
+    let td = res.touchdown.as_ref().unwrap();
+    // The main gear is on the runway, sinking gently, nose up.
+    let flare = &res.phases[1];
+    assert!(flare.derived["gear_height_m"].last().unwrap().abs() < 1e-6);
+    assert!((-4.0..=0.0).contains(&td.vz_mps), "vz {}", td.vz_mps);
+    assert!(td.theta_deg > 0.0 && td.theta_deg < 15.0, "theta {}", td.theta_deg);
+    // The roll ends at the stop speed, nose down.
+    let brake = &res.phases[3];
+    assert!((brake.states["vx_mps"].last().unwrap() - 0.5).abs() < 1e-6);
+    assert!(res.phases[2].states["theta_deg"].last().unwrap().abs() < 1e-6);
+    let stop = res.stop.as_ref().unwrap();
+    assert!(stop.distance_m > 500.0 && stop.distance_m < 5000.0, "stop {}", stop.distance_m);
+    // The gear never went through the runway on the way down.
+    for ph in &res.phases[..2] {
+        assert!(ph.derived["gear_height_m"].iter().all(|h| *h > -1e-6));
+    }
+}
+
+fn run_check(text: Option<&str>, dir: &Path) -> (bool, String) {
+    let path = dir.join("p.json");
+    if let Some(t) = text {
+        std::fs::write(&path, t).unwrap();
+        std::fs::create_dir_all(dir.join("aero")).unwrap();
+        std::fs::copy(
+            root().join("problems/aero/shuttle_subsonic.json"),
+            dir.join("aero/shuttle_subsonic.json"),
+        )
+        .unwrap();
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).arg("check").arg(&path).output().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn bad_problem_files_name_the_field_and_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = r#"{"schema": "touchdown.problem/1", "mode": "descent" PATCH}"#;
+    let cases = [
+        (r#", "vehicle": {"mass_kg": -5}"#, "$.vehicle.mass_kg"),
+        (r#", "vehicle": {"wing_area_m2": 0}"#, "$.vehicle.wing_area_m2"),
+        (r#", "vehicle": {"colour": "white"}"#, "unknown field `colour`"),
+        (r#", "limits": {"alpha_deg": [25, -10]}"#, "$.limits.alpha_deg"),
+        (r#", "limits": {"elevon_range_deg": [20, -40]}"#, "$.limits.elevon_range_deg"),
+        (r#", "vehicle": {"mass_kg": NaN}"#, "expected value"),
+        (r#", "transcription": {"intervals": {"glide": 0}}"#, "$.transcription.intervals.glide"),
+        (r#", "aero": "aero/missing.json""#, "$.aero"),
+    ];
+    for (patch, want) in cases {
+        let (ok, err) = run_check(Some(&base.replace("PATCH", patch)), dir.path());
+        assert!(!ok, "{patch} was accepted");
+        assert!(err.contains(want), "{patch}: stderr {err:?} lacks {want:?}");
+        assert!(!err.contains("panicked"), "{patch}: {err}");
+    }
+    let (ok, err) = run_check(Some(r#"{"schema": "touchdown.problem/1", "mode": "hover"}"#), dir.path());
+    assert!(!ok && err.contains("$.mode") && err.contains("unknown variant"), "{err}");
+    let (ok, err) = run_check(Some(&base.replace("PATCH", "")), dir.path());
+    assert!(ok, "the minimal file is valid: {err}");
+    let missing = dir.path().join("nothing_here");
+    let (ok, err) = run_check(None, &missing);
+    assert!(!ok && err.contains("cannot read"), "{err}");
+}
