@@ -21,3 +21,4 @@ pub mod model;
 pub mod nlp;
 pub mod report;
 pub mod sim;
+pub mod transcription;

@@ -1,0 +1,174 @@
+//! Direct collocation: turns phases of an optimal-control problem into one
+//! sparse NLP.
+//!
+//! A phase's physics enters through a [`PointModel`]: at every collocation
+//! point it maps `z = [x, u, p]` (states, controls, the phase's static
+//! parameters) to the state derivatives `f`, the path outputs and the cost
+//! integrand, written over [`Jet`]s. Inputs that enter nonlinearly are
+//! seeded into the jets; the others enter linearly (dynamics) or as a
+//! diagonal quadratic (cost) and are declared as such, so their derivatives
+//! are constants the transcription adds without jets.
+//!
+//! Schemes (phase duration `T`, interval fractions `tau_k`, `h_k = T tau_k`):
+//!
+//! **Hermite-Simpson, separated form** (default). Points are the nodes and
+//! the interval midpoints; states and controls are variables at all of
+//! them. Per interval `k` with midpoint `m`:
+//! ```text
+//! x_{k+1} - x_k - h_k/6 (f_k + 4 f_m + f_{k+1}) = 0          (Simpson)
+//! x_m - (x_k + x_{k+1})/2 - h_k/8 (f_k - f_{k+1}) = 0        (Hermite)
+//! ```
+//! and the integral cost is Simpson's rule on the same points.
+//!
+//! **Trapezoidal.** Points are the nodes only:
+//! `x_{k+1} - x_k - h_k/2 (f_k + f_{k+1}) = 0`, trapezoidal cost.
+//!
+//! Every defect row of state `i` is divided by that state's scale, path rows
+//! by their scales, and variables are scaled (NLP value = physical /
+//! scale), so IPOPT sees numbers of order one.
+
+pub mod phase;
+pub mod trajectory;
+
+use crate::model::jet::Jet;
+use serde::{Deserialize, Serialize};
+
+/// The largest number of `z` entries a point model may have.
+pub const MAX_Z: usize = 16;
+
+/// Collocation scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Hermite-Simpson, separated form.
+    #[default]
+    HermiteSimpson,
+    /// Trapezoidal.
+    Trapezoidal,
+}
+
+impl Method {
+    /// Collocation points for `n` intervals.
+    pub fn points(self, n: usize) -> usize {
+        match self {
+            Method::HermiteSimpson => 2 * n + 1,
+            Method::Trapezoidal => n + 1,
+        }
+    }
+
+    /// Point index of node `k`.
+    pub fn node(self, k: usize) -> usize {
+        match self {
+            Method::HermiteSimpson => 2 * k,
+            Method::Trapezoidal => k,
+        }
+    }
+}
+
+/// The physics of a phase at one collocation point.
+///
+/// `z = [x (nx), u (nu), p (n_params)]`. [`PointModel::eval`] must compute
+/// the *complete* values of all outputs; derivatives are taken from the jets
+/// for the seeded entries ([`PointModel::jet_inputs`]) and from the declared
+/// constant terms for the others.
+pub trait PointModel: Send + Sync {
+    /// State count.
+    fn nx(&self) -> usize;
+    /// Control count.
+    fn nu(&self) -> usize;
+    /// Static parameters this phase sees.
+    fn n_params(&self) -> usize {
+        0
+    }
+    /// Path outputs per point.
+    fn n_path(&self) -> usize;
+    /// Entries of `z` seeded into the jet slots, in slot order.
+    fn jet_inputs(&self) -> &[usize];
+    /// `(state row, z index, coefficient)`: constant `d f_row / d z_index`
+    /// for entries outside [`PointModel::jet_inputs`].
+    fn linear_rhs(&self) -> &[(usize, usize, f64)] {
+        &[]
+    }
+    /// `(z index, weight)`: the integrand contains `weight * z_index^2` for
+    /// entries outside [`PointModel::jet_inputs`].
+    fn quadratic_cost(&self) -> &[(usize, f64)] {
+        &[]
+    }
+    /// Evaluates `f` (nx) and the path outputs, returns the cost integrand.
+    fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N>;
+}
+
+/// Bounds as (lower, upper) pairs.
+pub type Range = (f64, f64);
+
+/// Everything the transcription needs to know about one phase, in physical
+/// units (SI, rad).
+#[derive(Debug, Clone)]
+pub struct PhaseSpec {
+    /// Name (for results and diagnostics).
+    pub name: String,
+    /// Scheme.
+    pub method: Method,
+    /// Interval fractions of the phase duration (sum 1).
+    pub fractions: Vec<f64>,
+    /// State scales (also the defect scales).
+    pub state_scale: Vec<f64>,
+    /// Control scales.
+    pub control_scale: Vec<f64>,
+    /// State names (diagnostics).
+    pub state_names: Vec<String>,
+    /// Control names (diagnostics).
+    pub control_names: Vec<String>,
+    /// Path output names (diagnostics).
+    pub path_names: Vec<String>,
+    /// Duration bounds, s.
+    pub duration: Range,
+    /// Duration scale, s.
+    pub duration_scale: f64,
+    /// State bounds at every point.
+    pub state_bounds: Vec<Range>,
+    /// State bounds at the first node (intersected with the above by the caller).
+    pub initial_bounds: Vec<Range>,
+    /// State bounds at the last node.
+    pub final_bounds: Vec<Range>,
+    /// Control bounds at every point.
+    pub control_bounds: Vec<Range>,
+    /// Path-output bounds.
+    pub path_bounds: Vec<Range>,
+    /// Path-output scales.
+    pub path_scale: Vec<f64>,
+    /// Factor on the integral cost in the objective.
+    pub cost_weight: f64,
+    /// Global indices of the static parameters the phase sees.
+    pub params: Vec<usize>,
+}
+
+impl PhaseSpec {
+    /// Uniform fractions for `n` intervals.
+    pub fn uniform(n: usize) -> Vec<f64> {
+        vec![1.0 / n as f64; n]
+    }
+
+    /// Number of intervals.
+    pub fn intervals(&self) -> usize {
+        self.fractions.len()
+    }
+}
+
+/// Normalised times of the points of a phase (0 at the start, 1 at the end).
+pub fn point_times(method: Method, fractions: &[f64]) -> Vec<f64> {
+    let mut t = vec![0.0];
+    let mut acc = 0.0;
+    for &f in fractions {
+        if method == Method::HermiteSimpson {
+            t.push(acc + 0.5 * f);
+        }
+        acc += f;
+        t.push(acc);
+    }
+    // Remove the rounding of the running sum at the end.
+    if let Some(last) = t.last_mut() {
+        *last = 1.0;
+    }
+    t
+}

@@ -1,0 +1,376 @@
+//! The multiphase NLP: transcribed phases, static parameters and endpoint
+//! blocks (boundary conditions, linkages between phases, event conditions
+//! and terminal cost terms), implementing [`Nlp`].
+//!
+//! Variables: each phase's block in order, then the static parameters
+//! (fixed ones have equal bounds; IPOPT removes them). Rows: each phase's
+//! rows, then one row per output of every constraint block.
+
+use super::phase::PhaseNlp;
+use crate::model::jet::Jet;
+use crate::nlp::{Bounds, EvalError, EvalResult, Nlp, INF};
+
+/// Jet slots of an endpoint block (the most variables one block may use).
+pub const BLOCK_N: usize = 12;
+
+/// An endpoint function of a few variables.
+pub type BlockFn = Box<dyn Fn(&[Jet<BLOCK_N>]) -> Vec<Jet<BLOCK_N>> + Send + Sync>;
+
+/// What a block's outputs are.
+pub enum BlockKind {
+    /// Constraints `lower <= out / scale <= upper` (bounds in physical units).
+    Constraint {
+        /// Lower bounds.
+        lower: Vec<f64>,
+        /// Upper bounds.
+        upper: Vec<f64>,
+        /// Row scales.
+        scale: Vec<f64>,
+    },
+    /// A single output added to the objective with this weight.
+    Objective {
+        /// Weight.
+        weight: f64,
+    },
+}
+
+/// A function of endpoint variables: linkage, event or terminal cost.
+pub struct Block {
+    /// Name (diagnostics).
+    pub name: String,
+    /// Global variables it reads, in the order of the function's inputs.
+    pub vars: Vec<usize>,
+    /// Physical value per unit of each variable (its scale).
+    pub scales: Vec<f64>,
+    /// Constraint or objective.
+    pub kind: BlockKind,
+    /// The function (of physical values).
+    pub f: BlockFn,
+}
+
+impl Block {
+    fn n_rows(&self) -> usize {
+        match &self.kind {
+            BlockKind::Constraint { lower, .. } => lower.len(),
+            BlockKind::Objective { .. } => 0,
+        }
+    }
+
+    /// Outputs as jets of the block's inputs, at the NLP point `x`.
+    fn eval(&self, x: &[f64]) -> Vec<Jet<BLOCK_N>> {
+        let inputs: Vec<Jet<BLOCK_N>> = self
+            .vars
+            .iter()
+            .zip(&self.scales)
+            .enumerate()
+            .map(|(k, (&v, &s))| Jet::variable(x[v] * s, k))
+            .collect();
+        (self.f)(&inputs)
+    }
+}
+
+/// A static parameter (e.g. the glide-slope target or the flare altitude).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    /// Name.
+    pub name: String,
+    /// Initial value (physical).
+    pub value: f64,
+    /// Bounds (equal: fixed).
+    pub bounds: (f64, f64),
+    /// Scale.
+    pub scale: f64,
+}
+
+/// The multiphase NLP.
+pub struct TrajectoryNlp {
+    /// Phases in order.
+    pub phases: Vec<Box<dyn PhaseNlp>>,
+    /// Static parameters (variables after the phases).
+    pub params: Vec<Param>,
+    /// Endpoint blocks.
+    pub blocks: Vec<Block>,
+    /// Factor on the whole objective.
+    pub objective_scale: f64,
+    /// The initial point.
+    pub x0: Vec<f64>,
+    n: usize,
+    m: usize,
+    block_row0: Vec<usize>,
+}
+
+impl TrajectoryNlp {
+    /// First variable of the parameters: phases must have been laid out
+    /// contiguously from 0 up to here.
+    pub fn param_var(phases_vars: usize, k: usize) -> usize {
+        phases_vars + k
+    }
+
+    /// Assembles the NLP. Phases must occupy variables `0..` contiguously
+    /// and rows `0..` contiguously, in order.
+    pub fn new(
+        phases: Vec<Box<dyn PhaseNlp>>,
+        params: Vec<Param>,
+        blocks: Vec<Block>,
+        objective_scale: f64,
+    ) -> Result<Self, String> {
+        let mut nv = 0;
+        let mut nr = 0;
+        for ph in &phases {
+            let (v0, n) = ph.vars();
+            let (r0, m) = ph.rows();
+            if v0 != nv || r0 != nr {
+                return Err(format!("phase {} is not laid out contiguously", ph.spec().name));
+            }
+            nv += n;
+            nr += m;
+        }
+        let n = nv + params.len();
+        let mut block_row0 = Vec::with_capacity(blocks.len());
+        for b in &blocks {
+            if b.vars.len() > BLOCK_N || b.vars.iter().any(|&v| v >= n) || b.vars.len() != b.scales.len() {
+                return Err(format!("block {} has invalid variables", b.name));
+            }
+            block_row0.push(nr);
+            nr += b.n_rows();
+        }
+        let mut nlp =
+            TrajectoryNlp { phases, params, blocks, objective_scale, x0: vec![0.0; n], n, m: nr, block_row0 };
+        for (k, p) in nlp.params.iter().enumerate() {
+            nlp.x0[nv + k] = p.value / p.scale;
+        }
+        Ok(nlp)
+    }
+
+    /// Global variable of parameter `k`.
+    pub fn param_index(&self, k: usize) -> usize {
+        self.n - self.params.len() + k
+    }
+
+    fn invalidate(&mut self) {
+        for ph in &mut self.phases {
+            ph.invalidate();
+        }
+    }
+
+    fn ensure_values(&mut self, x: &[f64]) -> EvalResult<()> {
+        for ph in &mut self.phases {
+            ph.ensure_values(x)?;
+        }
+        Ok(())
+    }
+
+    fn ensure_derivatives(&mut self, x: &[f64]) -> EvalResult<()> {
+        for ph in &mut self.phases {
+            ph.ensure_derivatives(x)?;
+        }
+        Ok(())
+    }
+
+    fn jacobian_entries(&self, x: &[f64], emit: &mut dyn FnMut(usize, usize, f64)) {
+        for ph in &self.phases {
+            ph.jacobian(x, emit);
+        }
+        for (b, &r0) in self.blocks.iter().zip(&self.block_row0) {
+            if let BlockKind::Constraint { scale, .. } = &b.kind {
+                let out = b.eval(x);
+                for (o, jet) in out.iter().enumerate() {
+                    for (k, &v) in b.vars.iter().enumerate() {
+                        emit(r0 + o, v, jet.g[k] * b.scales[k] / scale[o]);
+                    }
+                }
+            }
+        }
+    }
+
+    fn hessian_entries(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        emit: &mut dyn FnMut(usize, usize, f64),
+    ) {
+        for ph in &self.phases {
+            ph.hessian(x, sigma * self.objective_scale, lambda, emit);
+        }
+        for (b, &r0) in self.blocks.iter().zip(&self.block_row0) {
+            let out = b.eval(x);
+            let weights: Vec<f64> = match &b.kind {
+                BlockKind::Constraint { scale, .. } => {
+                    (0..out.len()).map(|o| lambda[r0 + o] / scale[o]).collect()
+                }
+                BlockKind::Objective { weight } => vec![sigma * self.objective_scale * weight],
+            };
+            for a in 0..b.vars.len() {
+                for c in 0..=a {
+                    let h: f64 = out.iter().zip(&weights).map(|(j, w)| w * j.h[a][c]).sum();
+                    emit(b.vars[a], b.vars[c], h * b.scales[a] * b.scales[c]);
+                }
+            }
+        }
+    }
+}
+
+impl Nlp for TrajectoryNlp {
+    fn num_variables(&self) -> usize {
+        self.n
+    }
+
+    fn num_constraints(&self) -> usize {
+        self.m
+    }
+
+    fn bounds(&self) -> Bounds {
+        let mut b = Bounds {
+            x_lower: vec![-INF; self.n],
+            x_upper: vec![INF; self.n],
+            g_lower: vec![-INF; self.m],
+            g_upper: vec![INF; self.m],
+        };
+        for ph in &self.phases {
+            ph.bounds(&mut b);
+        }
+        for (k, p) in self.params.iter().enumerate() {
+            let v = self.param_index(k);
+            b.x_lower[v] = p.bounds.0 / p.scale;
+            b.x_upper[v] = p.bounds.1 / p.scale;
+        }
+        for (blk, &r0) in self.blocks.iter().zip(&self.block_row0) {
+            if let BlockKind::Constraint { lower, upper, scale } = &blk.kind {
+                for o in 0..lower.len() {
+                    b.g_lower[r0 + o] = if lower[o] <= -INF { -INF } else { lower[o] / scale[o] };
+                    b.g_upper[r0 + o] = if upper[o] >= INF { INF } else { upper[o] / scale[o] };
+                }
+            }
+        }
+        b
+    }
+
+    fn initial_point(&self) -> Vec<f64> {
+        self.x0.clone()
+    }
+
+    fn objective(&mut self, x: &[f64], new_x: bool) -> EvalResult<f64> {
+        if new_x {
+            self.invalidate();
+        }
+        self.ensure_values(x)?;
+        let mut f: f64 = self.phases.iter().map(|ph| ph.objective(x)).sum();
+        for b in &self.blocks {
+            if let BlockKind::Objective { weight } = b.kind {
+                let out = b.eval(x);
+                f += weight * out[0].v;
+            }
+        }
+        let f = f * self.objective_scale;
+        if f.is_finite() {
+            Ok(f)
+        } else {
+            Err(EvalError::non_finite("objective"))
+        }
+    }
+
+    fn gradient(&mut self, x: &[f64], new_x: bool, grad: &mut [f64]) -> EvalResult<()> {
+        if new_x {
+            self.invalidate();
+        }
+        self.ensure_derivatives(x)?;
+        grad.fill(0.0);
+        for ph in &self.phases {
+            ph.gradient(x, grad);
+        }
+        for b in &self.blocks {
+            if let BlockKind::Objective { weight } = b.kind {
+                let out = b.eval(x);
+                for (k, &v) in b.vars.iter().enumerate() {
+                    grad[v] += weight * out[0].g[k] * b.scales[k];
+                }
+            }
+        }
+        grad.iter_mut().for_each(|g| *g *= self.objective_scale);
+        crate::nlp::ensure_finite(grad, "objective gradient")
+    }
+
+    fn constraints(&mut self, x: &[f64], new_x: bool, g: &mut [f64]) -> EvalResult<()> {
+        if new_x {
+            self.invalidate();
+        }
+        self.ensure_values(x)?;
+        for ph in &self.phases {
+            ph.constraints(x, g);
+        }
+        for (b, &r0) in self.blocks.iter().zip(&self.block_row0) {
+            if let BlockKind::Constraint { scale, .. } = &b.kind {
+                let out = b.eval(x);
+                for (o, jet) in out.iter().enumerate() {
+                    g[r0 + o] = jet.v / scale[o];
+                }
+            }
+        }
+        crate::nlp::ensure_finite(g, "constraints")
+    }
+
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        let mut s = Vec::new();
+        self.jacobian_entries(&self.x0, &mut |r, c, _| s.push((r, c)));
+        s
+    }
+
+    fn jacobian_values(&mut self, x: &[f64], new_x: bool, values: &mut [f64]) -> EvalResult<()> {
+        if new_x {
+            self.invalidate();
+        }
+        self.ensure_derivatives(x)?;
+        let mut k = 0;
+        self.jacobian_entries(x, &mut |_, _, v| {
+            values[k] = v;
+            k += 1;
+        });
+        crate::nlp::ensure_finite(values, "Jacobian")
+    }
+
+    fn hessian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        let mut s = Vec::new();
+        let lambda = vec![0.0; self.m];
+        self.hessian_entries(&self.x0, 1.0, &lambda, &mut |r, c, _| s.push((r.max(c), r.min(c))));
+        Some(s)
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        new_x: bool,
+        sigma: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) -> EvalResult<()> {
+        if new_x {
+            self.invalidate();
+        }
+        self.ensure_derivatives(x)?;
+        let mut k = 0;
+        self.hessian_entries(x, sigma, lambda, &mut |_, _, v| {
+            values[k] = v;
+            k += 1;
+        });
+        crate::nlp::ensure_finite(values, "Hessian")
+    }
+
+    fn variable_name(&self, j: usize) -> Option<String> {
+        if j >= self.n - self.params.len() {
+            return self.params.get(j + self.params.len() - self.n).map(|p| p.name.clone());
+        }
+        self.phases.iter().find_map(|ph| ph.variable_name(j))
+    }
+
+    fn constraint_name(&self, i: usize) -> Option<String> {
+        if let Some(name) = self.phases.iter().find_map(|ph| ph.row_name(i)) {
+            return Some(name);
+        }
+        self.blocks
+            .iter()
+            .zip(&self.block_row0)
+            .find(|(b, &r0)| i >= r0 && i < r0 + b.n_rows())
+            .map(|(b, &r0)| format!("{}[{}]", b.name, i - r0))
+    }
+}
