@@ -5,7 +5,7 @@ use touchdown::ipopt::{Quiet, Solver, Status};
 use touchdown::model::jet::Jet;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::nlp::{Nlp, INF};
-use touchdown::transcription::phase::{Phase, PhaseNlp, PhaseTrajectory};
+use touchdown::transcription::phase::{Phase, PhaseTrajectory};
 use touchdown::transcription::trajectory::TrajectoryNlp;
 use touchdown::transcription::{Method, PhaseSpec, PointModel};
 
