@@ -156,3 +156,81 @@ pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> R
     println!("(elevon deg, body flap {bodyflap_deg} deg, altitude {altitude_m} m, moments about the CG)");
     Ok(())
 }
+
+/// Reads a results file.
+pub fn read_results(path: &Path) -> Result<Results> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let res: Results =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a results file", path.display()))?;
+    if res.schema != RESULTS_SCHEMA {
+        anyhow::bail!("{}: $.schema: expected \"{RESULTS_SCHEMA}\", found {:?}", path.display(), res.schema);
+    }
+    Ok(res)
+}
+
+/// Prints the headline of a results file.
+pub fn print_summary(res: &Results) {
+    let s = res.solver.clone().unwrap_or_default();
+    println!(
+        "{}: status {}, verified feasible: {}, objective {:.6e}, {} iterations, solve {:.2} s (callbacks {:.2} s), set-up {:.2} s",
+        res.name, res.status, res.feasible, res.objective.unwrap_or(f64::NAN), s.iterations, s.wall_time_s, s.eval_time_s, s.setup_time_s
+    );
+    for (k, v) in &res.parameters {
+        println!("  {k} = {v:.4}");
+    }
+    if let Some(td) = &res.touchdown {
+        println!(
+            "  touchdown t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.3} m/s, theta {:.2} deg, alpha {:.2} deg (q after impact {:.2} deg/s)",
+            td.time_s, td.x_m, td.vx_mps, td.vz_mps, td.theta_deg, td.alpha_deg, td.q_after_impact_degps
+        );
+    }
+    if let Some(st) = &res.stop {
+        println!(
+            "  stop {:.0} m after touchdown in {:.1} s (derotation {:.1} s over {:.0} m, nose contact at {:.2} deg/s)",
+            st.distance_m, st.time_s, st.derotation_time_s, st.derotation_distance_m, st.nose_contact_q_degps
+        );
+    }
+    if let Some(v) = &res.verification {
+        println!(
+            "  verification: local error {:.2e} (tol {:.0e}; worst {} interval {} {}), constraint violation {:.2e}",
+            v.max_local_error, v.local_tolerance, v.worst_local.phase, v.worst_local.index, v.worst_local.quantity, v.max_constraint_violation
+        );
+    }
+    if let Some((k, m)) = report::binding_margin(&res.margins) {
+        println!("  smallest margin: {k} = {m:.3}");
+    }
+}
+
+/// `touchdown solve`.
+pub fn solve(path: &Path, out: Option<&Path>, warm: Option<&Path>, verbose: bool) -> Result<()> {
+    let p = Problem::load(path)?;
+    let warm = warm.map(read_results).transpose()?;
+    let mut log = |it: &crate::ipopt::Iteration| {
+        println!(
+            "{:4} {:>14.7e} inf_pr {:.2e} inf_du {:.2e} mu {:.1e} alpha {:.2e}{}",
+            it.iter,
+            it.objective,
+            it.inf_pr,
+            it.inf_du,
+            it.mu,
+            it.alpha_pr,
+            if it.restoration { " r" } else { "" }
+        );
+        crate::ipopt::Flow::Continue
+    };
+    let opts = crate::solve::SolveOptions {
+        warm_start: warm.as_ref(),
+        sink: if verbose { Some(&mut log) } else { None },
+        ..Default::default()
+    };
+    let res = crate::solve::solve_problem(&p, opts)?;
+    print_summary(&res);
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| {
+        let stem =
+            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
+        Path::new("results").join(format!("{stem}.json"))
+    });
+    write_json_atomic(&out, &res).with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}

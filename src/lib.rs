@@ -19,6 +19,8 @@ pub mod io;
 pub mod ipopt;
 pub mod model;
 pub mod nlp;
+pub mod ocp;
 pub mod report;
 pub mod sim;
+pub mod solve;
 pub mod transcription;

@@ -30,6 +30,20 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Solve a problem by direct collocation and write its results.
+    Solve {
+        /// Problem file.
+        problem: PathBuf,
+        /// Results file to write (default: results/NAME.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Start from a previous results file.
+        #[arg(long)]
+        warm_start: Option<PathBuf>,
+        /// Print IPOPT's iteration log.
+        #[arg(long, short)]
+        verbose: bool,
+    },
     /// Print the trim elevon versus angle of attack.
     Trim {
         /// Problem file (vehicle and aerodynamics).
@@ -51,6 +65,9 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Check { problem } => touchdown::cli::check(problem),
         Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
+        Command::Solve { problem, out, warm_start, verbose } => {
+            touchdown::cli::solve(problem, out.as_deref(), warm_start.as_deref(), *verbose)
+        }
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
         }

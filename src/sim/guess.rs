@@ -233,11 +233,24 @@ impl GuessLaw {
         flight.phases.push(self.sample_air(model, "flare", &flare.t, &flare.y, true));
         flight.touchdown = Some(hit.y.clone());
 
-        // Impact map, then derotation until the nose gear touches.
+        // Impact map, then the landing roll.
         let y = &hit.y;
         let (qp, _) = model.impact(Jet::<0>::constant(y[4]), Jet::constant(y[5]), Jet::constant(y[3]));
-        let x_d = vec![0.0, y[2], y[4].max(1e-6), qp.v, y[6], y[7]];
-        flight.after_impact = Some(x_d.clone());
+        let x_d = [0.0, y[2], y[4].max(1e-6), qp.v, y[6], y[7]];
+        flight.after_impact = Some(x_d.to_vec());
+        let landing = self.fly_landing(model, hit.t, &x_d)?;
+        flight.phases.extend(landing);
+        Ok(flight)
+    }
+
+    /// Flies the derotation (tracking `q0`) from the post-impact state
+    /// `x_d` at time `t0`, then the braking roll with the deflections held.
+    pub fn fly_landing(
+        &self,
+        model: &Model,
+        t0: f64,
+        x_d: &[f64; DEROT_NX],
+    ) -> Result<Vec<SimPhase>, String> {
         let mut f_d = |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), String> {
             let u = self.derotation_controls(model, x);
             let xj: [Jet<0>; DEROT_NX] = std::array::from_fn(|i| Jet::constant(x[i]));
@@ -248,14 +261,14 @@ impl GuessLaw {
             Ok(())
         };
         let nose = [Event { g: Box::new(|_t, x: &[f64]| x[2]), direction: Direction::Falling }];
-        let derot = rk4(&mut f_d, hit.t, &x_d, DT, hit.t + 200.0, &nose)?;
+        let derot = rk4(&mut f_d, t0, x_d, DT, t0 + 200.0, &nose)?;
         let Some(hit) = derot.event.clone() else {
             return Err("the guess law did not bring the nose gear down within 200 s".into());
         };
         let mut ph =
             SimPhase { name: "derotation".into(), t: derot.t.clone(), x: derot.y.clone(), u: Vec::new() };
         ph.u = derot.y.iter().map(|x| self.derotation_controls(model, x).to_vec()).collect();
-        flight.phases.push(ph);
+        let mut out = vec![ph];
 
         // Braking roll with the deflections held.
         let x_b = vec![hit.y[0], hit.y[1], hit.y[4], hit.y[5]];
@@ -275,8 +288,8 @@ impl GuessLaw {
             return Err("the braking roll did not stop within 600 s".into());
         }
         let u = vec![vec![0.0; NU]; brake.t.len()];
-        flight.phases.push(SimPhase { name: "braking".into(), t: brake.t, x: brake.y, u });
-        Ok(flight)
+        out.push(SimPhase { name: "braking".into(), t: brake.t, x: brake.y, u });
+        Ok(out)
     }
 
     fn sample_air(&self, model: &Model, name: &str, t: &[f64], y: &[Vec<f64>], flare: bool) -> SimPhase {

@@ -29,6 +29,7 @@
 
 pub mod phase;
 pub mod trajectory;
+pub mod verify;
 
 use crate::model::jet::Jet;
 use serde::{Deserialize, Serialize};

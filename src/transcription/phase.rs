@@ -101,6 +101,9 @@ pub trait PhaseNlp: Send + Sync {
     fn set_guess(&self, x: &mut [f64], guess: &PhaseTrajectory);
     /// Reads the phase's trajectory at its collocation points.
     fn extract(&self, x: &[f64]) -> PhaseTrajectory;
+    /// Plain evaluation of the dynamics and the path outputs at a physical
+    /// state and control, with the parameters read from the NLP point.
+    fn point_eval(&self, nlp_x: &[f64], x: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>);
     /// A name for variable `v` of this phase, if it is one.
     fn variable_name(&self, v: usize) -> Option<String>;
     /// A name for row `r` of this phase, if it is one.
@@ -706,6 +709,20 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
             })
             .collect();
         PhaseTrajectory { duration: self.duration(x), t, x: xs, u: us }
+    }
+
+    fn point_eval(&self, nlp_x: &[f64], x: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let mut zj = [Jet::<0>::default(); MAX_Z];
+        for (i, &v) in x.iter().chain(u).enumerate() {
+            zj[i] = Jet::constant(v);
+        }
+        for (k, &(var, sc)) in self.param_vars.iter().enumerate() {
+            zj[self.nxu() + k] = Jet::constant(nlp_x[var] * sc);
+        }
+        let mut f = vec![Jet::<0>::default(); self.nx];
+        let mut path = vec![Jet::<0>::default(); self.n_path];
+        self.model.eval(&zj[..self.z_scale.len()], &mut f, &mut path);
+        (f.iter().map(|j| j.v).collect(), path.iter().map(|j| j.v).collect())
     }
 
     fn variable_name(&self, v: usize) -> Option<String> {

@@ -1,0 +1,363 @@
+//! Solving a problem file: initial guess (guess law or warm start), the
+//! NLP of each mode (descent, landing, sequential, merged), IPOPT,
+//! verification by re-integration, and the results file.
+
+use crate::cli::{fly_guess, guess_law};
+use crate::io::problem::{Mode, Problem};
+use crate::io::results::{PhaseResult, Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA};
+use crate::ipopt::{IterationSink, Quiet, SolveReport, Solver, Status};
+use crate::model::dynamics::PhaseKind;
+use crate::model::jet::Jet;
+use crate::ocp::{build, default_mesh, LandingStart, Mesh, Transcribed, GAMMA0, H_FLARE};
+use crate::report::{self, Samples};
+use crate::sim::guess::SimPhase;
+use crate::transcription::phase::PhaseTrajectory;
+use crate::transcription::verify::{verify_phase, PhaseCheck};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// SPEC §3.4: worst local error accepted, in state scales.
+pub const LOCAL_TOLERANCE: f64 = 1e-3;
+/// SPEC §3.4: worst constraint violation accepted, in constraint scales.
+pub const VIOLATION_TOLERANCE: f64 = 1e-6;
+
+const DESCENT: [PhaseKind; 2] = [PhaseKind::Glide, PhaseKind::Flare];
+const LANDING: [PhaseKind; 2] = [PhaseKind::Derotation, PhaseKind::Braking];
+const MERGED: [PhaseKind; 4] =
+    [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+
+/// Options of a solve beyond the problem file.
+#[derive(Default)]
+pub struct SolveOptions<'a> {
+    /// Start from this results file instead of the guess law.
+    pub warm_start: Option<&'a Results>,
+    /// Mesh (interval fractions per phase) instead of the problem's uniform one.
+    pub mesh: Option<Mesh>,
+    /// Receives IPOPT's iteration log.
+    pub sink: Option<&'a mut dyn IterationSink>,
+}
+
+/// One solved NLP with its verification.
+pub struct Solved {
+    /// The transcription (phases, kinds).
+    pub transcribed: Transcribed,
+    /// IPOPT's report.
+    pub report: SolveReport,
+    /// Set-up time (guess, transcription), s.
+    pub setup_s: f64,
+    /// Verification of each phase.
+    pub checks: Vec<PhaseCheck>,
+}
+
+impl Solved {
+    /// The solved trajectory of every phase.
+    pub fn trajectories(&self) -> Vec<PhaseTrajectory> {
+        self.transcribed.nlp.phases.iter().map(|ph| ph.extract(&self.report.x)).collect()
+    }
+
+    /// Verified feasible in the sense of SPEC §3.4.
+    pub fn feasible(&self) -> bool {
+        self.report.status.is_success()
+            && self.report.constraint_violation <= VIOLATION_TOLERANCE
+            && self.checks.iter().all(|c| c.max_local_error <= LOCAL_TOLERANCE)
+    }
+
+    /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
+    pub fn params(&self) -> Option<[f64; 2]> {
+        let nlp = &self.transcribed.nlp;
+        (nlp.params.len() == 2).then(|| {
+            let v = |k: usize| self.report.x[nlp.param_index(k)] * nlp.params[k].scale;
+            [v(GAMMA0), v(H_FLARE)]
+        })
+    }
+}
+
+/// A simulated phase as a guess (normalised time).
+pub fn sim_to_guess(ph: &SimPhase) -> PhaseTrajectory {
+    let t0 = ph.t.first().copied().unwrap_or(0.0);
+    let dur = (ph.t.last().copied().unwrap_or(1.0) - t0).max(1e-6);
+    PhaseTrajectory {
+        duration: dur,
+        t: ph.t.iter().map(|t| (t - t0) / dur).collect(),
+        x: ph.x.clone(),
+        u: ph.u.clone(),
+    }
+}
+
+/// A results phase as a guess (units converted back to SI).
+pub fn result_to_guess(kind: PhaseKind, ph: &PhaseResult) -> Result<PhaseTrajectory, String> {
+    let n = ph.t.len();
+    if n < 2 {
+        return Err(format!("phase {} has {n} samples", ph.name));
+    }
+    let col = |map: &BTreeMap<String, Vec<f64>>, name: &str, k: f64| -> Result<Vec<f64>, String> {
+        let v = map.get(name).ok_or_else(|| format!("phase {} lacks {name}", ph.name))?;
+        if v.len() != n {
+            return Err(format!("phase {}: {name} has {} samples, t has {n}", ph.name, v.len()));
+        }
+        Ok(v.iter().map(|x| x / k).collect())
+    };
+    let xs: Vec<Vec<f64>> =
+        kind.states().iter().map(|(name, k)| col(&ph.states, name, *k)).collect::<Result<_, _>>()?;
+    let us: Vec<Vec<f64>> =
+        kind.controls().iter().map(|(name, k)| col(&ph.controls, name, *k)).collect::<Result<_, _>>()?;
+    let (t0, t1) = (ph.t[0], ph.t[n - 1]);
+    let dur = (t1 - t0).max(1e-6);
+    Ok(PhaseTrajectory {
+        duration: dur,
+        t: ph.t.iter().map(|t| (t - t0) / dur).collect(),
+        x: (0..n).map(|i| xs.iter().map(|c| c[i]).collect()).collect(),
+        u: (0..n).map(|i| us.iter().map(|c| c[i]).collect()).collect(),
+    })
+}
+
+fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, String> {
+    kinds
+        .iter()
+        .map(|&k| {
+            let ph = warm
+                .phases
+                .iter()
+                .find(|p| p.name == k.name())
+                .ok_or_else(|| format!("the warm-start file has no phase {}", k.name()))?;
+            result_to_guess(k, ph)
+        })
+        .collect()
+}
+
+/// Solves one NLP and verifies it.
+pub fn solve_nlp(
+    problem: &Problem,
+    kinds: &[PhaseKind],
+    mesh: &Mesh,
+    start: Option<LandingStart>,
+    guesses: &[PhaseTrajectory],
+    params: Option<[f64; 2]>,
+    sink: &mut dyn IterationSink,
+) -> anyhow::Result<Solved> {
+    let t0 = Instant::now();
+    let mut transcribed = build(problem, kinds, mesh, start, guesses, params).map_err(anyhow::Error::msg)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let solver = Solver::new(problem.file.solver.clone());
+    let report = solver.solve(&mut transcribed.nlp, sink)?;
+    let checks = transcribed
+        .nlp
+        .phases
+        .iter()
+        .map(|ph| verify_phase(ph.as_ref(), &report.x))
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(anyhow::Error::msg)?;
+    Ok(Solved { transcribed, report, setup_s, checks })
+}
+
+/// Post-impact derotation state from an airborne touchdown state.
+pub fn after_impact(problem: &Problem, td: &[f64]) -> [f64; 6] {
+    let (qp, _) = problem.model.impact(Jet::<0>::constant(td[4]), Jet::constant(td[5]), Jet::constant(td[3]));
+    [0.0, td[2], td[4], qp.v, td[6], td[7]]
+}
+
+/// Solves the problem in its mode and returns the results file.
+pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Results> {
+    let mut quiet = Quiet;
+    let sink: &mut dyn IterationSink = match opts.sink {
+        Some(s) => s,
+        None => &mut quiet,
+    };
+    let t_setup = Instant::now();
+    let params_warm = opts
+        .warm_start
+        .and_then(|w| Some([w.parameters.get("gamma0_deg")?.to_radians(), *w.parameters.get("h_flare_m")?]));
+    let mode = problem.file.mode;
+    let kinds: &[PhaseKind] = match mode {
+        Mode::Descent | Mode::Sequential => &DESCENT,
+        Mode::Landing => &LANDING,
+        Mode::Merged => &MERGED,
+    };
+    let mesh_for = |ks: &[PhaseKind]| -> Mesh {
+        match &opts.mesh {
+            Some(m) if m.len() == ks.len() => m.clone(),
+            Some(m) if ks == LANDING && m.len() == 4 => m[2..].to_vec(),
+            Some(m) if m.len() == 4 => m[..2].to_vec(),
+            _ => default_mesh(problem, ks),
+        }
+    };
+    let start_fixed = || {
+        let t = &problem.file.landing.touchdown;
+        let td = [
+            0.0,
+            0.0,
+            t.vx_mps,
+            t.vz_mps,
+            t.theta_deg.to_radians(),
+            t.q_degps.to_radians(),
+            t.bodyflap_deg.to_radians(),
+            t.elevon_deg.to_radians(),
+        ];
+        after_impact(problem, &td)
+    };
+    // Guesses for the first NLP.
+    let guesses: Vec<PhaseTrajectory> = match (opts.warm_start, mode) {
+        (Some(w), _) => warm_guesses(w, kinds).map_err(anyhow::Error::msg)?,
+        (None, Mode::Landing) => {
+            let law = guess_law(problem);
+            let phases = law.fly_landing(&problem.model, 0.0, &start_fixed()).map_err(anyhow::Error::msg)?;
+            phases.iter().map(sim_to_guess).collect()
+        }
+        (None, _) => {
+            let flight = fly_guess(problem)?;
+            flight.phases.iter().take(kinds.len()).map(sim_to_guess).collect()
+        }
+    };
+    let guess_s = t_setup.elapsed().as_secs_f64();
+    let start = match mode {
+        Mode::Landing => Some(LandingStart::Fixed(start_fixed())),
+        Mode::Merged => Some(LandingStart::Linked),
+        _ => None,
+    };
+    let mut first = solve_nlp(problem, kinds, &mesh_for(kinds), start, &guesses, params_warm, sink)?;
+    first.setup_s += guess_s;
+    let mut solved = vec![first];
+    if mode == Mode::Sequential {
+        let traj = solved[0].trajectories();
+        let td = traj[1].x.last().cloned().unwrap_or_default();
+        let x_d = after_impact(problem, &td);
+        let guesses: Vec<PhaseTrajectory> = match opts.warm_start.map(|w| warm_guesses(w, &LANDING)) {
+            Some(Ok(g)) => g,
+            _ => {
+                let law = guess_law(problem);
+                let phases = law.fly_landing(&problem.model, 0.0, &x_d).map_err(anyhow::Error::msg)?;
+                phases.iter().map(sim_to_guess).collect()
+            }
+        };
+        let second = solve_nlp(
+            problem,
+            &LANDING,
+            &mesh_for(&LANDING),
+            Some(LandingStart::Fixed(x_d)),
+            &guesses,
+            None,
+            sink,
+        )?;
+        solved.push(second);
+    }
+    Ok(results(problem, &solved))
+}
+
+fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {
+    WorstEntry { phase: name.into(), index, quantity: quantity.into(), value }
+}
+
+/// Assembles the results file of one or more solved NLPs (in order).
+pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
+    let mut res = Results {
+        schema: RESULTS_SCHEMA.into(),
+        method: "collocation".into(),
+        name: problem.file.name.clone(),
+        problem: serde_json::to_value(&problem.file).unwrap_or_default(),
+        vehicle: Some(problem.model.vehicle),
+        ..Default::default()
+    };
+    let mut stats = SolverStats::default();
+    let mut statuses = Vec::new();
+    let mut ver = Verification {
+        local_tolerance: LOCAL_TOLERANCE,
+        violation_tolerance: VIOLATION_TOLERANCE,
+        ..Default::default()
+    };
+    let mut objective = 0.0;
+    let mut t_offset = 0.0;
+    let mut samples: Vec<(PhaseKind, Vec<f64>, PhaseTrajectory, bool)> = Vec::new();
+    for s in solved {
+        let r = &s.report;
+        statuses.push(r.status);
+        stats.iterations += r.iterations as i64;
+        stats.wall_time_s += r.wall_time_s;
+        stats.eval_time_s += r.eval_time_s;
+        stats.setup_time_s += s.setup_s;
+        stats.constraint_violation = stats.constraint_violation.max(r.constraint_violation);
+        stats.variables += r.x.len();
+        stats.constraints += r.g.len();
+        for (k, v) in [
+            ("objective", r.counts.objective),
+            ("gradient", r.counts.gradient),
+            ("constraints", r.counts.constraints),
+            ("jacobian", r.counts.jacobian),
+            ("hessian", r.counts.hessian),
+            ("failed", r.counts.failed),
+        ] {
+            *stats.evaluations.entry(k.into()).or_insert(0) += v;
+        }
+        objective += r.objective / s.transcribed.nlp.objective_scale;
+        if let Some([g0, hf]) = s.params() {
+            res.parameters.insert("gamma0_deg".into(), g0.to_degrees());
+            res.parameters.insert("h_flare_m".into(), hf);
+        }
+        for ((ph, traj), (kind, gear)) in s
+            .transcribed
+            .nlp
+            .phases
+            .iter()
+            .zip(s.trajectories())
+            .zip(s.transcribed.kinds.iter().zip(&s.transcribed.gear_down))
+        {
+            let _ = ph;
+            let t: Vec<f64> = traj.t.iter().map(|x| t_offset + x * traj.duration).collect();
+            t_offset += traj.duration;
+            samples.push((*kind, t, traj, *gear));
+        }
+        for c in &s.checks {
+            if c.max_local_error >= ver.max_local_error {
+                ver.max_local_error = c.max_local_error;
+                ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
+            }
+            ver.drift.insert(c.name.clone(), c.drift);
+            if c.resimulated_violation >= ver.resimulated_violation {
+                ver.resimulated_violation = c.resimulated_violation;
+                ver.worst_resimulated =
+                    worst(&c.name, c.worst_resimulated.0, &c.worst_resimulated.1, c.resimulated_violation);
+            }
+        }
+    }
+    ver.max_constraint_violation = stats.constraint_violation;
+    stats.objective = objective;
+    let status = statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
+    stats.status = serde_json::to_value(status)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_else(|| format!("{status:?}"));
+    res.status = stats.status.clone();
+    res.objective = Some(objective);
+    res.feasible = solved.iter().all(Solved::feasible);
+    let model = &problem.model;
+    let smp: Vec<Samples> = samples
+        .iter()
+        .map(|(k, t, tr, g)| Samples { kind: *k, t, x: &tr.x, u: &tr.u, gear_down: *g })
+        .collect();
+    for s in &smp {
+        let (ph, e) = report::phase_result(model, s);
+        if s.kind.airborne() {
+            res.edges = res.edges.union(e);
+        }
+        res.phases.push(ph);
+    }
+    if let Some(i) = smp.iter().position(|s| s.kind == PhaseKind::Flare) {
+        let s = &smp[i];
+        if let (Some(t), Some(x)) = (s.t.last(), s.x.last()) {
+            res.touchdown = Some(report::touchdown(model, *t, x));
+        }
+    }
+    if let (Some(d), Some(b)) = (
+        smp.iter().find(|s| s.kind == PhaseKind::Derotation),
+        smp.iter().find(|s| s.kind == PhaseKind::Braking),
+    ) {
+        res.stop = report::stop(d, b);
+    }
+    if res.edges.any_in_flight() {
+        res.notes.push(format!("the airborne trajectory touched an aerodynamic table edge: {:?}", res.edges));
+    }
+    res.margins =
+        report::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
+    res.solver = Some(stats);
+    res.verification = Some(ver);
+    res
+}
