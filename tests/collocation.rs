@@ -1,0 +1,109 @@
+//! The collocation solver on the shipped problems: exact derivatives of
+//! the whole NLP, solutions verified by re-integration, and the two
+//! schemes converging to each other.
+
+use std::path::PathBuf;
+use touchdown::cli::fly_guess;
+use touchdown::io::problem::{Method, Problem};
+use touchdown::model::dynamics::PhaseKind;
+use touchdown::nlp::check::{check_derivatives, CheckOptions};
+use touchdown::ocp::{build, LandingStart};
+use touchdown::solve::{sim_to_guess, solve_problem, SolveOptions};
+
+fn problem(name: &str) -> Problem {
+    Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
+}
+
+#[test]
+fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
+    let p = problem("shuttle_merged.json");
+    let flight = fly_guess(&p).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    for method in [Method::HermiteSimpson, Method::Trapezoidal] {
+        let mut p = p.clone();
+        p.file.transcription.method = method;
+        let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
+        let mut t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+        // A perturbed point, away from the guess and from any kink.
+        let x: Vec<f64> = t
+            .nlp
+            .x0
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
+            .collect();
+        let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
+        let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
+        assert!(report.passed(), "{method:?}\n{report}");
+        assert!(report.jacobian.compared > 500 && report.hessian.as_ref().unwrap().compared > 300);
+    }
+}
+
+#[test]
+fn baseline_descent_solves_and_verifies() {
+    let p = problem("shuttle_descent.json");
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert_eq!(res.status, "solve_succeeded");
+    assert!(res.feasible, "not verified: {:?}", res.verification);
+    let v = res.verification.as_ref().unwrap();
+    assert!(v.max_local_error <= 1e-3 && v.max_constraint_violation <= 1e-6);
+    // SPEC §3.4: touchdown on the 100 m/s limit, sink near the flare law's
+    // 0.6 m/s, about 13 deg of pitch; the flare starts 600 m up.
+    let td = res.touchdown.as_ref().unwrap();
+    assert!((td.vx_mps - 100.0).abs() < 0.5, "vx {}", td.vx_mps);
+    assert!(td.vz_mps < 0.0 && td.vz_mps > -1.5, "vz {}", td.vz_mps);
+    assert!(td.theta_deg > 9.0 && td.theta_deg <= 15.0, "theta {}", td.theta_deg);
+    let glide = &res.phases[0];
+    let z_end = glide.states["z_m"].last().unwrap();
+    assert!((z_end - 694.0).abs() < 1e-3, "glide ends at {z_end}");
+    // The gear stays above the runway at every collocation point.
+    for ph in &res.phases {
+        assert!(ph.derived["gear_height_m"].iter().all(|h| *h > -1e-6));
+    }
+}
+
+#[test]
+fn baseline_landing_solves_and_verifies_and_stops_on_the_runway() {
+    let p = problem("shuttle_landing.json");
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert!(res.feasible, "{:?}", res.verification);
+    let stop = res.stop.as_ref().unwrap();
+    assert!(stop.distance_m < 2629.0 && stop.distance_m > 1000.0, "stop {}", stop.distance_m);
+    assert!(stop.nose_contact_q_degps.abs() <= 5.0 + 1e-6);
+    assert!(stop.derotation_time_s > 5.0, "derotation {}", stop.derotation_time_s);
+    let braking = &res.phases[1];
+    assert!((braking.states["vx_mps"].last().unwrap() - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn schemes_agree_and_converge_as_the_mesh_doubles() {
+    let base = problem("shuttle_landing.json");
+    let solve = |method: Method, n: usize| {
+        let mut p = base.clone();
+        p.file.transcription.method = method;
+        p.file.transcription.intervals.derotation = n;
+        p.file.transcription.intervals.braking = n;
+        let res = solve_problem(&p, SolveOptions::default()).unwrap();
+        assert_eq!(res.status, "solve_succeeded", "{method:?} {n}");
+        (res.objective.unwrap(), res.stop.unwrap().distance_m)
+    };
+    let (j_ref, d_ref) = solve(Method::HermiteSimpson, 160);
+    let errs: Vec<(f64, f64)> = [20, 40, 80]
+        .iter()
+        .map(|&n| {
+            let (j, d) = solve(Method::Trapezoidal, n);
+            ((j - j_ref).abs() / j_ref, (d - d_ref).abs())
+        })
+        .collect();
+    // Close to the Hermite-Simpson answer, and closer on every doubling.
+    assert!(errs[2].0 < 1e-2 && errs[2].1 < 5.0, "{errs:?}");
+    assert!(errs[1].0 < errs[0].0 && errs[2].0 < errs[1].0, "{errs:?}");
+    assert!(errs[1].1 < errs[0].1 && errs[2].1 < errs[1].1, "{errs:?}");
+    // Hermite-Simpson at 40 intervals already agrees with 160.
+    let (j40, d40) = solve(Method::HermiteSimpson, 40);
+    assert!(
+        (j40 - j_ref).abs() / j_ref < 1e-3 && (d40 - d_ref).abs() < 0.5,
+        "{j40} {d40} vs {j_ref} {d_ref}"
+    );
+}
