@@ -234,3 +234,48 @@ pub fn solve(path: &Path, out: Option<&Path>, warm: Option<&Path>, verbose: bool
     println!("wrote {}", out.display());
     Ok(())
 }
+
+/// `touchdown bench`: wall time (set-up and solve), iterations and the
+/// share of the solve spent in our callbacks, for each problem at the given
+/// multiples of its mesh. One process, one solve at a time.
+pub fn bench(problems: &[std::path::PathBuf], scales: &[f64]) -> Result<()> {
+    println!(
+        "{:<22} {:>6} {:>24} {:>8} {:>9} {:>9} {:>6} {:>9} {:>9}",
+        "problem", "mesh", "intervals", "vars", "setup_s", "solve_s", "iter", "callback", "feasible"
+    );
+    for path in problems {
+        let base = Problem::load(path)?;
+        for &s in scales {
+            let mut p = base.clone();
+            let iv = &mut p.file.transcription.intervals;
+            let sc = |n: usize| ((n as f64 * s).round() as usize).max(2);
+            *iv = crate::io::problem::Intervals {
+                glide: sc(iv.glide),
+                flare: sc(iv.flare),
+                derotation: sc(iv.derotation),
+                braking: sc(iv.braking),
+            };
+            let iv = p.file.transcription.intervals;
+            let res = crate::solve::solve_problem(&p, Default::default())?;
+            let st = res.solver.clone().unwrap_or_default();
+            let intervals = match p.file.mode {
+                crate::io::problem::Mode::Descent => format!("{}+{}", iv.glide, iv.flare),
+                crate::io::problem::Mode::Landing => format!("{}+{}", iv.derotation, iv.braking),
+                _ => format!("{}+{}+{}+{}", iv.glide, iv.flare, iv.derotation, iv.braking),
+            };
+            println!(
+                "{:<22} {:>6} {:>24} {:>8} {:>9.3} {:>9.3} {:>6} {:>8.1}% {:>9}",
+                p.file.name,
+                format!("x{s}"),
+                intervals,
+                st.variables,
+                st.setup_time_s,
+                st.wall_time_s,
+                st.iterations,
+                100.0 * st.eval_time_s / st.wall_time_s.max(1e-12),
+                res.feasible
+            );
+        }
+    }
+    Ok(())
+}

@@ -44,6 +44,14 @@ enum Command {
         #[arg(long, short)]
         verbose: bool,
     },
+    /// Benchmark the solver on problems at multiples of their mesh.
+    Bench {
+        /// Problem files (default: the shipped descent, landing and merged problems).
+        problems: Vec<PathBuf>,
+        /// Mesh multiples.
+        #[arg(long, value_delimiter = ',', default_value = "0.5,1,2")]
+        scales: Vec<f64>,
+    },
     /// Print the trim elevon versus angle of attack.
     Trim {
         /// Problem file (vehicle and aerodynamics).
@@ -67,6 +75,13 @@ fn main() -> ExitCode {
         Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
         Command::Solve { problem, out, warm_start, verbose } => {
             touchdown::cli::solve(problem, out.as_deref(), warm_start.as_deref(), *verbose)
+        }
+        Command::Bench { problems, scales } => {
+            let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
+                .iter()
+                .map(|n| PathBuf::from(format!("problems/{n}.json")))
+                .collect();
+            touchdown::cli::bench(if problems.is_empty() { &defaults } else { problems }, scales)
         }
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
