@@ -196,13 +196,33 @@ pub fn print_summary(res: &Results) {
             v.max_local_error, v.local_tolerance, v.worst_local.phase, v.worst_local.index, v.worst_local.quantity, v.max_constraint_violation
         );
     }
+    println!("  total wall time {:.2} s", res.total_time_s);
+    for m in &res.mesh_history {
+        println!(
+            "  mesh pass {}.{}: {:?} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
+            m.stage,
+            m.pass,
+            m.intervals,
+            m.max_local_error,
+            m.status,
+            m.iterations,
+            m.wall_time_s,
+            if m.feasible { ", verified" } else { "" }
+        );
+    }
     if let Some((k, m)) = report::binding_margin(&res.margins) {
         println!("  smallest margin: {k} = {m:.3}");
     }
 }
 
 /// `touchdown solve`.
-pub fn solve(path: &Path, out: Option<&Path>, warm: Option<&Path>, verbose: bool) -> Result<()> {
+pub fn solve(
+    path: &Path,
+    out: Option<&Path>,
+    warm: Option<&Path>,
+    verbose: bool,
+    no_refine: bool,
+) -> Result<()> {
     let p = Problem::load(path)?;
     let warm = warm.map(read_results).transpose()?;
     let mut log = |it: &crate::ipopt::Iteration| {
@@ -221,6 +241,7 @@ pub fn solve(path: &Path, out: Option<&Path>, warm: Option<&Path>, verbose: bool
     let opts = crate::solve::SolveOptions {
         warm_start: warm.as_ref(),
         sink: if verbose { Some(&mut log) } else { None },
+        no_refine,
         ..Default::default()
     };
     let res = crate::solve::solve_problem(&p, opts)?;
@@ -240,8 +261,17 @@ pub fn solve(path: &Path, out: Option<&Path>, warm: Option<&Path>, verbose: bool
 /// multiples of its mesh. One process, one solve at a time.
 pub fn bench(problems: &[std::path::PathBuf], scales: &[f64]) -> Result<()> {
     println!(
-        "{:<22} {:>6} {:>24} {:>8} {:>9} {:>9} {:>6} {:>9} {:>9}",
-        "problem", "mesh", "intervals", "vars", "setup_s", "solve_s", "iter", "callback", "feasible"
+        "{:<22} {:>8} {:>24} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9}",
+        "problem",
+        "mesh",
+        "intervals",
+        "vars",
+        "setup_s",
+        "solve_s",
+        "total_s",
+        "iter",
+        "callback",
+        "feasible"
     );
     for path in problems {
         let base = Problem::load(path)?;
@@ -256,26 +286,42 @@ pub fn bench(problems: &[std::path::PathBuf], scales: &[f64]) -> Result<()> {
                 braking: sc(iv.braking),
             };
             let iv = p.file.transcription.intervals;
-            let res = crate::solve::solve_problem(&p, Default::default())?;
-            let st = res.solver.clone().unwrap_or_default();
+            let opts = crate::solve::SolveOptions { no_refine: true, ..Default::default() };
+            let res = crate::solve::solve_problem(&p, opts)?;
             let intervals = match p.file.mode {
                 crate::io::problem::Mode::Descent => format!("{}+{}", iv.glide, iv.flare),
                 crate::io::problem::Mode::Landing => format!("{}+{}", iv.derotation, iv.braking),
                 _ => format!("{}+{}+{}+{}", iv.glide, iv.flare, iv.derotation, iv.braking),
             };
-            println!(
-                "{:<22} {:>6} {:>24} {:>8} {:>9.3} {:>9.3} {:>6} {:>8.1}% {:>9}",
-                p.file.name,
-                format!("x{s}"),
-                intervals,
-                st.variables,
-                st.setup_time_s,
-                st.wall_time_s,
-                st.iterations,
-                100.0 * st.eval_time_s / st.wall_time_s.max(1e-12),
-                res.feasible
-            );
+            bench_row(&p.file.name, &format!("x{s}"), intervals, &res);
         }
+        let res = crate::solve::solve_problem(&base, Default::default())?;
+        let last: Vec<String> = res
+            .mesh_history
+            .iter()
+            .rev()
+            .take_while(|m| m.stage == res.mesh_history.last().map_or(0, |l| l.stage))
+            .next()
+            .map(|m| m.intervals.iter().map(|(k, n)| format!("{}{n}", &k[..1])).collect())
+            .unwrap_or_default();
+        bench_row(&base.file.name, "refined", last.join(" "), &res);
     }
     Ok(())
+}
+
+fn bench_row(name: &str, mesh: &str, intervals: String, res: &Results) {
+    let st = res.solver.clone().unwrap_or_default();
+    println!(
+        "{:<22} {:>8} {:>24} {:>8} {:>9.3} {:>9.3} {:>9.3} {:>6} {:>8.1}% {:>9}",
+        name,
+        mesh,
+        intervals,
+        st.variables,
+        st.setup_time_s,
+        st.wall_time_s,
+        res.total_time_s,
+        res.mesh_history.iter().map(|m| m.iterations).sum::<i64>(),
+        100.0 * st.eval_time_s / st.wall_time_s.max(1e-12),
+        res.feasible
+    );
 }

@@ -43,6 +43,9 @@ enum Command {
         /// Print IPOPT's iteration log.
         #[arg(long, short)]
         verbose: bool,
+        /// Solve once on the problem's mesh instead of refining it.
+        #[arg(long)]
+        no_refine: bool,
     },
     /// Benchmark the solver on problems at multiples of their mesh.
     Bench {
@@ -73,8 +76,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Check { problem } => touchdown::cli::check(problem),
         Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
-        Command::Solve { problem, out, warm_start, verbose } => {
-            touchdown::cli::solve(problem, out.as_deref(), warm_start.as_deref(), *verbose)
+        Command::Solve { problem, out, warm_start, verbose, no_refine } => {
+            touchdown::cli::solve(problem, out.as_deref(), warm_start.as_deref(), *verbose, *no_refine)
         }
         Command::Bench { problems, scales } => {
             let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]

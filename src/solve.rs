@@ -3,16 +3,20 @@
 //! verification by re-integration, and the results file.
 
 use crate::cli::{fly_guess, guess_law};
+use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{PhaseResult, Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA};
+use crate::io::results::{
+    MeshPass, PhaseResult, Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA,
+};
 use crate::ipopt::{IterationSink, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::PhaseKind;
 use crate::model::jet::Jet;
-use crate::ocp::{build, default_mesh, LandingStart, Mesh, Transcribed, GAMMA0, H_FLARE};
+use crate::ocp::{build, default_mesh, uniform_mesh, LandingStart, Mesh, Transcribed, GAMMA0, H_FLARE};
 use crate::report::{self, Samples};
 use crate::sim::guess::SimPhase;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::verify::{verify_phase, PhaseCheck};
+use crate::transcription::Method;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -35,6 +39,8 @@ pub struct SolveOptions<'a> {
     pub mesh: Option<Mesh>,
     /// Receives IPOPT's iteration log.
     pub sink: Option<&'a mut dyn IterationSink>,
+    /// Turn the mesh refinement off (solve once on the problem's mesh).
+    pub no_refine: bool,
 }
 
 /// One solved NLP with its verification.
@@ -53,6 +59,11 @@ impl Solved {
     /// The solved trajectory of every phase.
     pub fn trajectories(&self) -> Vec<PhaseTrajectory> {
         self.transcribed.nlp.phases.iter().map(|ph| ph.extract(&self.report.x)).collect()
+    }
+
+    /// The mesh (interval fractions per phase) this NLP was solved on.
+    pub fn mesh(&self) -> Mesh {
+        self.transcribed.nlp.phases.iter().map(|ph| ph.spec().fractions.clone()).collect()
     }
 
     /// Verified feasible in the sense of SPEC §3.4.
@@ -150,6 +161,95 @@ pub fn solve_nlp(
     Ok(Solved { transcribed, report, setup_s, checks })
 }
 
+/// Splits every interval whose local error exceeds `tol` into
+/// `ceil(1.5 (e / tol)^(1/q))` equal parts (2 to 20), where `q` is the
+/// order of the local error in the interval length (Hermite-Simpson 5,
+/// trapezoidal 3): Betts-style, never coarsening. Returns `None` when no
+/// interval exceeds the tolerance.
+pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, method: Method) -> Option<Mesh> {
+    let q = match method {
+        Method::HermiteSimpson => 5.0,
+        Method::Trapezoidal => 3.0,
+    };
+    let mut changed = false;
+    let out = mesh
+        .iter()
+        .zip(errors)
+        .map(|(fr, err)| {
+            let mut new = Vec::with_capacity(fr.len());
+            for (&f, &e) in fr.iter().zip(err) {
+                if e > tol {
+                    changed = true;
+                    let m = (1.5 * (e / tol).powf(1.0 / q)).ceil().clamp(2.0, 20.0) as usize;
+                    new.extend(std::iter::repeat_n(f / m as f64, m));
+                } else {
+                    new.push(f);
+                }
+            }
+            new
+        })
+        .collect();
+    changed.then_some(out)
+}
+
+/// Solves one NLP, refining its mesh until every interval meets the
+/// tolerance (or a cap is reached); records every pass in `history`.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_refined(
+    problem: &Problem,
+    kinds: &[PhaseKind],
+    mesh: Mesh,
+    start: Option<LandingStart>,
+    guesses: Vec<PhaseTrajectory>,
+    params: Option<[f64; 2]>,
+    sink: &mut dyn IterationSink,
+    refine: Option<&RefineSpec>,
+    stage: usize,
+    history: &mut Vec<MeshPass>,
+) -> anyhow::Result<Solved> {
+    let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
+    let passes = refine.map_or(1, |r| r.max_passes);
+    let mut pass = 0;
+    loop {
+        pass += 1;
+        let t0 = Instant::now();
+        let solved = solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink)?;
+        history.push(MeshPass {
+            stage,
+            pass,
+            intervals: kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect(),
+            max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
+            status: status_name(solved.report.status),
+            iterations: solved.report.iterations as i64,
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            feasible: solved.feasible(),
+        });
+        let Some(r) = refine else { return Ok(solved) };
+        if solved.feasible() || pass >= passes {
+            return Ok(solved);
+        }
+        let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
+        let method = solved.transcribed.nlp.phases[0].spec().method;
+        let Some(next) = split_mesh(&mesh, &errors, r.tolerance, method) else {
+            // Every interval meets the tolerance: what is left is the NLP's own outcome.
+            return Ok(solved);
+        };
+        if next.iter().map(Vec::len).sum::<usize>() > r.max_intervals {
+            return Ok(solved);
+        }
+        guesses = solved.trajectories();
+        params = solved.params();
+        mesh = next;
+    }
+}
+
+fn status_name(status: Status) -> String {
+    serde_json::to_value(status)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_else(|| format!("{status:?}"))
+}
+
 /// Post-impact derotation state from an airborne touchdown state.
 pub fn after_impact(problem: &Problem, td: &[f64]) -> [f64; 6] {
     let (qp, _) = problem.model.impact(Jet::<0>::constant(td[4]), Jet::constant(td[5]), Jet::constant(td[3]));
@@ -173,14 +273,20 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
         Mode::Landing => &LANDING,
         Mode::Merged => &MERGED,
     };
+    let refine_spec = &problem.file.transcription.refine;
+    let refine = (refine_spec.enabled && !opts.no_refine).then_some(refine_spec);
     let mesh_for = |ks: &[PhaseKind]| -> Mesh {
         match &opts.mesh {
             Some(m) if m.len() == ks.len() => m.clone(),
             Some(m) if ks == LANDING && m.len() == 4 => m[2..].to_vec(),
             Some(m) if m.len() == 4 => m[..2].to_vec(),
-            _ => default_mesh(problem, ks),
+            _ => match refine {
+                Some(r) => uniform_mesh(&r.start_intervals, ks),
+                None => default_mesh(problem, ks),
+            },
         }
     };
+    let mut history = Vec::new();
     let start_fixed = || {
         let t = &problem.file.landing.touchdown;
         let td = [
@@ -196,6 +302,11 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
         after_impact(problem, &td)
     };
     // Guesses for the first NLP.
+    // A merged problem without a warm start is started from the sequential
+    // solution (descent, then landing from its touchdown): the joint NLP
+    // then begins at a point that already satisfies most of its constraints.
+    let via_sequential = mode == Mode::Merged && opts.warm_start.is_none();
+    let first_kinds: &[PhaseKind] = if via_sequential { &DESCENT } else { kinds };
     let guesses: Vec<PhaseTrajectory> = match (opts.warm_start, mode) {
         (Some(w), _) => warm_guesses(w, kinds).map_err(anyhow::Error::msg)?,
         (None, Mode::Landing) => {
@@ -205,19 +316,30 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
         }
         (None, _) => {
             let flight = fly_guess(problem)?;
-            flight.phases.iter().take(kinds.len()).map(sim_to_guess).collect()
+            flight.phases.iter().take(first_kinds.len()).map(sim_to_guess).collect()
         }
     };
     let guess_s = t_setup.elapsed().as_secs_f64();
     let start = match mode {
         Mode::Landing => Some(LandingStart::Fixed(start_fixed())),
-        Mode::Merged => Some(LandingStart::Linked),
+        Mode::Merged if !via_sequential => Some(LandingStart::Linked),
         _ => None,
     };
-    let mut first = solve_nlp(problem, kinds, &mesh_for(kinds), start, &guesses, params_warm, sink)?;
+    let mut first = solve_refined(
+        problem,
+        first_kinds,
+        mesh_for(first_kinds),
+        start,
+        guesses,
+        params_warm,
+        sink,
+        refine,
+        0,
+        &mut history,
+    )?;
     first.setup_s += guess_s;
     let mut solved = vec![first];
-    if mode == Mode::Sequential {
+    if mode == Mode::Sequential || via_sequential {
         let traj = solved[0].trajectories();
         let td = traj[1].x.last().cloned().unwrap_or_default();
         let x_d = after_impact(problem, &td);
@@ -229,18 +351,43 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
                 phases.iter().map(sim_to_guess).collect()
             }
         };
-        let second = solve_nlp(
+        let start = Some(LandingStart::Fixed(x_d));
+        let second = solve_refined(
             problem,
             &LANDING,
-            &mesh_for(&LANDING),
-            Some(LandingStart::Fixed(x_d)),
-            &guesses,
+            mesh_for(&LANDING),
+            start,
+            guesses,
             None,
             sink,
+            refine,
+            1,
+            &mut history,
         )?;
         solved.push(second);
     }
-    Ok(results(problem, &solved))
+    if via_sequential {
+        let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
+        let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
+        let params = solved[0].params();
+        let merged = solve_refined(
+            problem,
+            &MERGED,
+            mesh,
+            Some(LandingStart::Linked),
+            guesses,
+            params,
+            sink,
+            refine,
+            2,
+            &mut history,
+        )?;
+        solved = vec![merged];
+    }
+    let mut res = results(problem, &solved);
+    res.mesh_history = history;
+    res.total_time_s = t_setup.elapsed().as_secs_f64();
+    Ok(res)
 }
 
 fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {

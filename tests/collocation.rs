@@ -41,9 +41,9 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
 }
 
 #[test]
-fn baseline_descent_solves_and_verifies() {
+fn baseline_descent_solves_and_verifies_on_the_spec_mesh() {
     let p = problem("shuttle_descent.json");
-    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
     assert_eq!(res.status, "solve_succeeded");
     assert!(res.feasible, "not verified: {:?}", res.verification);
     let v = res.verification.as_ref().unwrap();
@@ -84,7 +84,7 @@ fn schemes_agree_and_converge_as_the_mesh_doubles() {
         p.file.transcription.method = method;
         p.file.transcription.intervals.derotation = n;
         p.file.transcription.intervals.braking = n;
-        let res = solve_problem(&p, SolveOptions::default()).unwrap();
+        let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
         assert_eq!(res.status, "solve_succeeded", "{method:?} {n}");
         (res.objective.unwrap(), res.stop.unwrap().distance_m)
     };

@@ -351,13 +351,65 @@ impl Default for Intervals {
 pub struct TranscriptionSpec {
     /// Scheme.
     pub method: Method,
-    /// Uniform intervals per phase.
+    /// Uniform intervals per phase: the mesh without refinement (SPEC §3.4).
     pub intervals: Intervals,
+    /// Explicit interval fractions per phase (a non-uniform mesh; each list
+    /// is normalised to sum 1). Overrides `intervals` for that phase.
+    pub fractions: PhaseFractions,
+    /// Error-driven mesh refinement.
+    pub refine: RefineSpec,
 }
 
 impl Default for TranscriptionSpec {
     fn default() -> Self {
-        TranscriptionSpec { method: Method::HermiteSimpson, intervals: Intervals::default() }
+        TranscriptionSpec {
+            method: Method::HermiteSimpson,
+            intervals: Intervals::default(),
+            fractions: PhaseFractions::default(),
+            refine: RefineSpec::default(),
+        }
+    }
+}
+
+/// Optional interval fractions per phase.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhaseFractions {
+    /// Glide.
+    pub glide: Option<Vec<f64>>,
+    /// Flare.
+    pub flare: Option<Vec<f64>>,
+    /// Derotation.
+    pub derotation: Option<Vec<f64>>,
+    /// Braking.
+    pub braking: Option<Vec<f64>>,
+}
+
+/// Mesh-refinement settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RefineSpec {
+    /// Refine (default); `false` solves once on `intervals`/`fractions`.
+    pub enabled: bool,
+    /// Uniform start mesh of the refinement.
+    pub start_intervals: Intervals,
+    /// Local-error tolerance, in state scales (SPEC §3.4: 1e-3).
+    pub tolerance: f64,
+    /// Most solve passes.
+    pub max_passes: usize,
+    /// Most intervals over all phases.
+    pub max_intervals: usize,
+}
+
+impl Default for RefineSpec {
+    fn default() -> Self {
+        RefineSpec {
+            enabled: true,
+            start_intervals: Intervals { glide: 100, flare: 40, derotation: 20, braking: 10 },
+            tolerance: 1e-3,
+            max_passes: 10,
+            max_intervals: 20_000,
+        }
     }
 }
 
@@ -528,6 +580,40 @@ impl ProblemFile {
         ] {
             if !(2..=100_000).contains(&n) {
                 return err(at, format!("{n} intervals: expected 2 to 100000"));
+            }
+        }
+        let r = &self.transcription.refine;
+        if !(r.tolerance.is_finite() && r.tolerance > 0.0) {
+            return err(
+                "$.transcription.refine.tolerance",
+                format!("{} must be a positive number", r.tolerance),
+            );
+        }
+        if r.max_passes == 0 {
+            return err("$.transcription.refine.max_passes", "must be at least 1".into());
+        }
+        let sv = &r.start_intervals;
+        for (at, n) in [
+            ("$.transcription.refine.start_intervals.glide", sv.glide),
+            ("$.transcription.refine.start_intervals.flare", sv.flare),
+            ("$.transcription.refine.start_intervals.derotation", sv.derotation),
+            ("$.transcription.refine.start_intervals.braking", sv.braking),
+        ] {
+            if !(1..=100_000).contains(&n) {
+                return err(at, format!("{n} intervals: expected 1 to 100000"));
+            }
+        }
+        let fr = &self.transcription.fractions;
+        for (at, f) in [
+            ("$.transcription.fractions.glide", &fr.glide),
+            ("$.transcription.fractions.flare", &fr.flare),
+            ("$.transcription.fractions.derotation", &fr.derotation),
+            ("$.transcription.fractions.braking", &fr.braking),
+        ] {
+            if let Some(f) = f {
+                if f.is_empty() || f.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                    return err(at, "expected a non-empty list of positive numbers".into());
+                }
             }
         }
         if self.solver.max_iter < 0 {

@@ -138,6 +138,27 @@ pub struct Verification {
     pub worst_resimulated: WorstEntry,
 }
 
+/// One pass of the mesh refinement.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeshPass {
+    /// Which NLP of the solve (0; 1 for the landing of a sequential solve).
+    pub stage: usize,
+    /// Pass number from 1.
+    pub pass: usize,
+    /// Intervals per phase.
+    pub intervals: BTreeMap<String, usize>,
+    /// Worst scaled local error.
+    pub max_local_error: f64,
+    /// IPOPT status.
+    pub status: String,
+    /// IPOPT iterations.
+    pub iterations: i64,
+    /// Wall time of the pass (set-up, solve, verification), s.
+    pub wall_time_s: f64,
+    /// Verified feasible after this pass.
+    pub feasible: bool,
+}
+
 /// A results file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Results {
@@ -176,4 +197,8 @@ pub struct Results {
     pub edges: Edges,
     /// Notes for the reader (e.g. which edge was touched and where).
     pub notes: Vec<String>,
+    /// The mesh refinement, pass by pass (one entry without refinement).
+    pub mesh_history: Vec<MeshPass>,
+    /// Wall time of the whole solve (guess, every pass, verification), s.
+    pub total_time_s: f64,
 }

@@ -43,9 +43,33 @@ pub struct Transcribed {
 /// Intervals per phase (uniform unless the caller gives fractions).
 pub type Mesh = Vec<Vec<f64>>;
 
-/// The default uniform mesh of a problem for the given phases.
+/// The mesh of a problem without refinement: the explicit fractions where
+/// given (normalised), else the uniform `intervals`.
 pub fn default_mesh(problem: &Problem, kinds: &[PhaseKind]) -> Mesh {
-    let iv = &problem.file.transcription.intervals;
+    let t = &problem.file.transcription;
+    uniform_mesh(&t.intervals, kinds)
+        .into_iter()
+        .zip(kinds)
+        .map(|(uniform, k)| {
+            let fr = match k {
+                PhaseKind::Glide => &t.fractions.glide,
+                PhaseKind::Flare => &t.fractions.flare,
+                PhaseKind::Derotation => &t.fractions.derotation,
+                PhaseKind::Braking => &t.fractions.braking,
+            };
+            match fr {
+                Some(f) => {
+                    let sum: f64 = f.iter().sum();
+                    f.iter().map(|v| v / sum).collect()
+                }
+                None => uniform,
+            }
+        })
+        .collect()
+}
+
+/// A uniform mesh with the given interval counts.
+pub fn uniform_mesh(iv: &crate::io::problem::Intervals, kinds: &[PhaseKind]) -> Mesh {
     kinds
         .iter()
         .map(|k| {
