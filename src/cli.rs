@@ -325,3 +325,39 @@ fn bench_row(name: &str, mesh: &str, intervals: String, res: &Results) {
         res.feasible
     );
 }
+
+/// `touchdown sweep`.
+pub fn sweep(path: &Path, jobs: Option<usize>, out: Option<&Path>, shard: Option<&str>) -> Result<()> {
+    let shard = shard
+        .map(|s| -> Result<(usize, usize)> {
+            let (k, n) = s.split_once('/').ok_or_else(|| anyhow::anyhow!("--shard {s}: expected K/N"))?;
+            let (k, n): (usize, usize) = (k.trim().parse()?, n.trim().parse()?);
+            if n == 0 || k == 0 || k > n {
+                anyhow::bail!("--shard {s}: expected 1 <= K <= N");
+            }
+            Ok((k, n))
+        })
+        .transpose()?;
+    let sw = crate::sweep::Sweep::load(path)?;
+    let name = if sw.file.name.is_empty() {
+        path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into())
+    } else {
+        sw.file.name.clone()
+    };
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let summary = crate::sweep::run(path, &out, jobs, shard)?;
+    crate::sweep::print_summary(&summary);
+    println!("wrote {}", out.join("summary.json").display());
+    Ok(())
+}
+
+/// `touchdown merge`.
+pub fn merge(dirs: &[std::path::PathBuf]) -> Result<()> {
+    let summary = crate::sweep::merge(dirs)?;
+    crate::sweep::print_summary(&summary);
+    if let Some(d) = dirs.first() {
+        println!("wrote {}", d.join("summary.json").display());
+    }
+    Ok(())
+}

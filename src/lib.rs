@@ -23,4 +23,5 @@ pub mod ocp;
 pub mod report;
 pub mod sim;
 pub mod solve;
+pub mod sweep;
 pub mod transcription;

@@ -55,6 +55,25 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "0.5,1,2")]
         scales: Vec<f64>,
     },
+    /// Solve a grid of configurations in worker processes; resume a stopped run.
+    Sweep {
+        /// Sweep file.
+        sweep: PathBuf,
+        /// Worker processes (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output directory (default: results/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only slice K of N (1-based), e.g. 2/8.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Combine the output directories of sharded sweeps into one summary.
+    Merge {
+        /// Output directories of the shards (the first receives the summary).
+        dirs: Vec<PathBuf>,
+    },
     /// Print the trim elevon versus angle of attack.
     Trim {
         /// Problem file (vehicle and aerodynamics).
@@ -86,6 +105,10 @@ fn main() -> ExitCode {
                 .collect();
             touchdown::cli::bench(if problems.is_empty() { &defaults } else { problems }, scales)
         }
+        Command::Sweep { sweep, jobs, out, shard } => {
+            touchdown::cli::sweep(sweep, *jobs, out.as_deref(), shard.as_deref())
+        }
+        Command::Merge { dirs } => touchdown::cli::merge(dirs),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
         }

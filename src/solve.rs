@@ -8,7 +8,7 @@ use crate::io::problem::{Mode, Problem};
 use crate::io::results::{
     MeshPass, PhaseResult, Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA,
 };
-use crate::ipopt::{IterationSink, Quiet, SolveReport, Solver, Status};
+use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::PhaseKind;
 use crate::model::jet::Jet;
 use crate::ocp::{build, default_mesh, uniform_mesh, LandingStart, Mesh, Transcribed, GAMMA0, H_FLARE};
@@ -136,6 +136,32 @@ fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajecto
         .collect()
 }
 
+/// Passes the log on and stops a solve whose optimality error has not
+/// improved by 1 % in 300 iterations (a stalled or cycling solve).
+struct StallGuard<'a> {
+    inner: &'a mut dyn IterationSink,
+    best: f64,
+    since: usize,
+    stalled: bool,
+}
+
+impl IterationSink for StallGuard<'_> {
+    fn iteration(&mut self, it: &crate::ipopt::Iteration) -> crate::ipopt::Flow {
+        let err = it.inf_pr.max(it.inf_du).max(it.mu);
+        if err < 0.99 * self.best {
+            self.best = err;
+            self.since = 0;
+        } else {
+            self.since += 1;
+        }
+        if self.since >= 300 {
+            self.stalled = true;
+            return crate::ipopt::Flow::Stop;
+        }
+        self.inner.iteration(it)
+    }
+}
+
 /// Solves one NLP and verifies it.
 pub fn solve_nlp(
     problem: &Problem,
@@ -150,7 +176,29 @@ pub fn solve_nlp(
     let mut transcribed = build(problem, kinds, mesh, start, guesses, params).map_err(anyhow::Error::msg)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let solver = Solver::new(problem.file.solver.clone());
-    let report = solver.solve(&mut transcribed.nlp, sink)?;
+    let mut guard = StallGuard { inner: sink, best: f64::INFINITY, since: 0, stalled: false };
+    let mut report = solver.solve(&mut transcribed.nlp, &mut guard)?;
+    let stalled = guard.stalled;
+    // SPEC §3.4 prescribes the monotone barrier update; when it fails (seen:
+    // two iterates alternating until max_iter), one retry from the same
+    // guess with the adaptive update usually converges.
+    let retry = (!report.status.is_success() && report.status != Status::UserRequestedStop || stalled)
+        && problem.file.solver.mu_strategy == MuStrategy::Monotone;
+    if retry {
+        let options =
+            crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..problem.file.solver.clone() };
+        let second = Solver::new(options).solve(&mut transcribed.nlp, sink)?;
+        if second.status.is_success() || stalled || second.constraint_violation < report.constraint_violation
+        {
+            let iterations = report.iterations + second.iterations;
+            let (wall, eval) =
+                (report.wall_time_s + second.wall_time_s, report.eval_time_s + second.eval_time_s);
+            report = second;
+            report.iterations = iterations;
+            report.wall_time_s = wall;
+            report.eval_time_s = eval;
+        }
+    }
     let checks = transcribed
         .nlp
         .phases

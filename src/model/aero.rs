@@ -4,6 +4,9 @@
 //! vehicles. Both give `CL`, `CD`, `Cm` (about the moment reference point)
 //! and `Cmq` as [`Jet`]s of Mach, angle of attack and the deflections.
 //!
+//! Below the tables' first Mach number the coefficients are held (the data
+//! README's rule), blended in over [`MACH_HOLD_BAND`] so they stay C2.
+//!
 //! Units at this boundary: angles in radians (the tables are in degrees and
 //! are converted here), Mach dimensionless. Sign conventions: positive
 //! deflection is trailing edge down (more lift, nose-down moment).
@@ -244,20 +247,44 @@ impl Aero {
     }
 }
 
+/// Width of the Mach band above the table's first breakpoint over which the
+/// low-Mach hold is blended in, so that the coefficients stay C2 in Mach.
+pub const MACH_HOLD_BAND: f64 = 0.02;
+
+/// `x` held at `lo` below it, identity above `lo + band`, and the C2 blend
+/// `lo + band P(t)`, `P(t) = 6t^3 - 8t^4 + 3t^5`, in between (P is monotone
+/// with P(0) = 0, P(1) = 1, P'(1) = 1 and vanishing second derivatives at
+/// both ends). A hard clamp has a kink at `lo` that makes Newton's method
+/// cycle when the ground roll slows through the table's lowest Mach number.
+pub fn smooth_hold_low<const N: usize>(x: Jet<N>, lo: f64, band: f64) -> Jet<N> {
+    if x.v <= lo {
+        return Jet::constant(lo);
+    }
+    if x.v >= lo + band {
+        return x;
+    }
+    let t = (x.v - lo) / band;
+    let (t2, t3) = (t * t, t * t * t);
+    let p = 6.0 * t3 - 8.0 * t3 * t + 3.0 * t3 * t2;
+    let d1 = 18.0 * t2 - 32.0 * t3 + 15.0 * t2 * t2;
+    let d2 = 36.0 * t - 96.0 * t2 + 60.0 * t3;
+    x.chain(lo + band * p, d1, d2 / band)
+}
+
 impl Tables {
     fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
+        let mach_lo = self.clean[0].breaks(0)[0];
+        let c = &Condition { mach: smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND), ..*c };
+        let raw_mach_low = c.mach.v <= mach_lo;
         let alpha = c.alpha * DEG;
         let de = c.elevon * DEG;
         let db = c.bodyflap * DEG;
         let mut edges = Edges::default();
         let mut note = |flags: [bool; 3], third: Option<&mut bool>| {
-            if flags[0] {
-                if c.mach.v < self.clean[0].breaks(0)[0] {
-                    edges.mach_low = true;
-                } else {
-                    edges.mach_high = true;
-                }
+            if flags[0] && !raw_mach_low {
+                edges.mach_high = true;
             }
+            edges.mach_low |= raw_mach_low;
             edges.alpha |= flags[1];
             if let Some(t) = third {
                 *t |= flags[2];
@@ -512,6 +539,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn smooth_low_mach_hold_is_c2_and_exact_outside_its_band() {
+        let f = |x: f64| smooth_hold_low(Jet::<1>::variable(x, 0), 0.25, 0.02);
+        assert_eq!(f(0.1).v, 0.25);
+        assert_eq!(f(0.3).v, 0.3);
+        assert_eq!(f(0.25).v, 0.25);
+        let h = 1e-6;
+        for x in [0.2501, 0.255, 0.26, 0.265, 0.2699] {
+            let (p, m, j) = (f(x + h), f(x - h), f(x));
+            assert!((j.g[0] - (p.v - m.v) / (2.0 * h)).abs() < 1e-6, "slope at {x}");
+            assert!(
+                (j.h[0][0] - (p.g[0] - m.g[0]) / (2.0 * h)).abs() < 1e-3 * j.h[0][0].abs().max(1.0),
+                "curvature at {x}"
+            );
+        }
+        // Continuous slope and curvature at both ends of the band.
+        assert!(f(0.25 + 1e-9).g[0] < 1e-6 && (f(0.27 - 1e-9).g[0] - 1.0).abs() < 1e-6);
     }
 
     #[test]

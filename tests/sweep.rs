@@ -1,0 +1,107 @@
+//! Sweeps: worker processes, determinism across job counts, resume, and a
+//! broken case that does not stop the others.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use touchdown::sweep::Summary;
+
+fn write_sweep(dir: &Path, grid: &str) -> PathBuf {
+    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_landing.json");
+    let text = format!(
+        r#"{{"schema": "touchdown.sweep/1", "name": "t", "base": "{}", "grid": {grid}}}"#,
+        base.display()
+    );
+    let p = dir.join("sweep.json.in");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
+}
+
+fn summary(dir: &Path) -> Summary {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+const GRID: &str = r#"{"mass_kg": [85230, 95000], "mu_brake": [0.3, 0.35]}"#;
+
+#[test]
+fn jobs_one_and_two_give_identical_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(tmp.path(), GRID);
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    for (dir, jobs) in [(&a, "1"), (&b, "2")] {
+        let (ok, log) =
+            run(&["sweep", sweep.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--jobs", jobs]);
+        assert!(ok, "{log}");
+    }
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert_eq!(sa.finished, 4);
+    assert_eq!(sa.feasible, 4, "{:?}", sa.cases);
+    for (x, y) in sa.cases.iter().zip(&sb.cases) {
+        assert_eq!((x.index, &x.status, x.feasible), (y.index, &y.status, y.feasible));
+        assert_eq!(x.objective, y.objective, "case {}", x.index);
+        assert_eq!(x.stop_distance_m, y.stop_distance_m);
+        assert_eq!(x.warm_start_from, y.warm_start_from);
+    }
+    // Continuation along the first axis: the heavier cases start from the lighter.
+    assert_eq!(sa.cases[2].warm_start_from, Some(0));
+    // Heavier vehicles need more runway.
+    assert!(sa.cases[2].stop_distance_m.unwrap() > sa.cases[0].stop_distance_m.unwrap());
+    // The requirement read-out is absent for axes it does not cover, the
+    // margins are present.
+    assert!(sa.cases[0].margins.contains_key("stop_distance_m"));
+}
+
+#[test]
+fn a_stopped_sweep_resumes_without_redoing_finished_cases() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(tmp.path(), GRID);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    // The first half, as if the run had been stopped there.
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", o, "--shard", "1/2"]);
+    assert!(ok, "{log}");
+    assert_eq!(summary(&out).finished, 2);
+    let first = out.join("cases/case_000.json");
+    let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", o]);
+    assert!(ok, "{log}");
+    assert!(log.contains("2 already finished"), "{log}");
+    assert_eq!(summary(&out).finished, 4);
+    assert_eq!(std::fs::metadata(&first).unwrap().modified().unwrap(), stamp, "case 0 was redone");
+    // Shards merge into the same summary.
+    let (ok, log) = run(&["merge", o]);
+    assert!(ok && log.contains("4 cases finished"), "{log}");
+}
+
+#[test]
+fn a_broken_case_is_reported_and_the_others_finish() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(tmp.path(), r#"{"xld": [1.0, -1.0], "mu_brake": [0.3]}"#);
+    let out = tmp.path().join("out");
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(ok, "{log}");
+    let s = summary(&out);
+    assert_eq!(s.finished, 2);
+    assert_eq!(s.failed, 1);
+    let broken = &s.cases[1];
+    assert_eq!(broken.status, "failed");
+    assert!(broken.error.as_deref().unwrap_or("").contains("xld"), "{broken:?}");
+    assert!(s.cases[0].feasible);
+}
+
+#[test]
+fn bad_sweep_files_name_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(tmp.path(), r#"{"mass_kg": "heavy"}"#);
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", tmp.path().join("o").to_str().unwrap()]);
+    assert!(!ok && log.contains("$.grid.mass_kg"), "{log}");
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--shard", "3/2"]);
+    assert!(!ok && log.contains("--shard"), "{log}");
+}
