@@ -197,6 +197,9 @@ pub fn print_summary(res: &Results) {
         );
     }
     println!("  total wall time {:.2} s", res.total_time_s);
+    for n in &res.notes {
+        println!("  note: {n}");
+    }
     for m in &res.mesh_history {
         println!(
             "  mesh pass {}.{}: {:?} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",

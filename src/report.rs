@@ -27,8 +27,30 @@ pub struct Samples<'a> {
     pub gear_down: bool,
 }
 
-/// Converts samples into a results phase; also returns the edges touched.
+/// Where a phase first touched an aerodynamic table edge (other than the
+/// low-Mach hold), as a readable note.
+pub fn edge_note(name: &str, t: &[f64], edges: &[Edges]) -> Option<String> {
+    let k = edges.iter().position(Edges::any_in_flight)?;
+    let last = edges.iter().rposition(Edges::any_in_flight)?;
+    let count = edges.iter().filter(|e| e.any_in_flight()).count();
+    Some(format!(
+        "{name}: an aerodynamic table edge was touched at {count} of {} points, first at t = {:.2} s, last at t = {:.2} s ({:?})",
+        t.len(),
+        t[k],
+        t[last],
+        edges[k]
+    ))
+}
+
+/// Converts samples into a results phase; also returns the edges touched
+/// (their union) and a note saying where.
 pub fn phase_result(model: &Model, s: &Samples) -> (PhaseResult, Edges) {
+    let (p, e, _) = phase_result_with_note(model, s);
+    (p, e)
+}
+
+/// [`phase_result`] with the note of [`edge_note`].
+pub fn phase_result_with_note(model: &Model, s: &Samples) -> (PhaseResult, Edges, Option<String>) {
     let mut out = PhaseResult { name: s.kind.name().into(), t: s.t.to_vec(), ..Default::default() };
     for (i, (name, k)) in s.kind.states().iter().enumerate() {
         out.states.insert((*name).into(), s.x.iter().map(|x| x[i] * k).collect());
@@ -37,11 +59,13 @@ pub fn phase_result(model: &Model, s: &Samples) -> (PhaseResult, Edges) {
         out.controls.insert((*name).into(), s.u.iter().map(|u| u[i] * k).collect());
     }
     let mut edges = Edges::default();
+    let mut per_point = Vec::with_capacity(s.x.len());
     let mut d: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let w = model.vehicle.mass_kg;
     for (x, u) in s.x.iter().zip(s.u) {
         let (_, dv) = model.rhs(s.kind, x, u, s.gear_down);
         edges = edges.union(dv.edges);
+        per_point.push(dv.edges);
         let g = crate::model::atmosphere::gravity(Jet::<0>::constant(if s.kind.airborne() {
             x[1]
         } else {
@@ -65,7 +89,8 @@ pub fn phase_result(model: &Model, s: &Samples) -> (PhaseResult, Edges) {
         }
     }
     out.derived = d;
-    (out, edges)
+    let note = if s.kind.airborne() { edge_note(s.kind.name(), s.t, &per_point) } else { None };
+    (out, edges, note)
 }
 
 /// Touchdown conditions from the airborne state at main-gear contact.

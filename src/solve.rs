@@ -529,10 +529,11 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
         .map(|(k, t, tr, g)| Samples { kind: *k, t, x: &tr.x, u: &tr.u, gear_down: *g })
         .collect();
     for s in &smp {
-        let (ph, e) = report::phase_result(model, s);
+        let (ph, e, note) = report::phase_result_with_note(model, s);
         if s.kind.airborne() {
             res.edges = res.edges.union(e);
         }
+        res.notes.extend(note);
         res.phases.push(ph);
     }
     if let Some(i) = smp.iter().position(|s| s.kind == PhaseKind::Flare) {
@@ -546,9 +547,6 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
         smp.iter().find(|s| s.kind == PhaseKind::Braking),
     ) {
         res.stop = report::stop(d, b);
-    }
-    if res.edges.any_in_flight() {
-        res.notes.push(format!("the airborne trajectory touched an aerodynamic table edge: {:?}", res.edges));
     }
     res.margins =
         report::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());

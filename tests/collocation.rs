@@ -107,3 +107,21 @@ fn schemes_agree_and_converge_as_the_mesh_doubles() {
         "{j40} {d40} vs {j_ref} {d_ref}"
     );
 }
+
+#[test]
+fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
+    let p = problem("shuttle_landing.json");
+    let opts = || SolveOptions { no_refine: true, ..Default::default() };
+    let first = solve_problem(&p, opts()).unwrap();
+    // Through the file format, as `--warm-start` reads it.
+    let text = serde_json::to_string(&first).unwrap();
+    let back: touchdown::io::results::Results = serde_json::from_str(&text).unwrap();
+    let warm = solve_problem(&p, SolveOptions { warm_start: Some(&back), ..opts() }).unwrap();
+    assert!(warm.feasible);
+    let (a, b) = (first.objective.unwrap(), warm.objective.unwrap());
+    assert!((a - b).abs() < 1e-6 * a, "{a} vs {b}");
+    let it = |r: &touchdown::io::results::Results| r.solver.as_ref().unwrap().iterations;
+    // IPOPT pushes a primal-only start off its active bounds and restarts the
+    // barrier at mu_init, so a warm start saves no iterations here.
+    assert!(it(&warm) <= it(&first), "warm {} vs cold {}", it(&warm), it(&first));
+}
