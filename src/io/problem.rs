@@ -11,6 +11,7 @@ use crate::model::atmosphere::air;
 use crate::model::dynamics::{Environment, Model};
 use crate::model::jet::Jet;
 use crate::model::vehicle::{Vehicle, VehicleSpec};
+pub use crate::transcription::Method;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -312,17 +313,6 @@ impl Default for LandingSpec {
             touchdown: TouchdownState::default(),
         }
     }
-}
-
-/// Collocation scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// Hermite-Simpson, separated form (default).
-    #[default]
-    HermiteSimpson,
-    /// Trapezoidal.
-    Trapezoidal,
 }
 
 /// Intervals per phase.

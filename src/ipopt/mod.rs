@@ -413,6 +413,34 @@ unsafe fn slice_mut<'a>(ptr: *mut f64, len: c_int) -> &'a mut [f64] {
     }
 }
 
+/// Writes a sparsity pattern into IPOPT's index arrays; false (0) when the
+/// counts disagree.
+///
+/// # Safety
+/// Non-null `i_row` and `j_col` must each point to `nele` writable ints.
+unsafe fn fill_structure(
+    pairs: &[(c_int, c_int)],
+    nele: c_int,
+    i_row: *mut c_int,
+    j_col: *mut c_int,
+) -> c_int {
+    if i_row.is_null() || j_col.is_null() || nele as usize != pairs.len() {
+        return 0;
+    }
+    // SAFETY: guaranteed by the caller; the length was checked above.
+    let (rows, cols) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(i_row, pairs.len()),
+            std::slice::from_raw_parts_mut(j_col, pairs.len()),
+        )
+    };
+    for (k, &(r, c)) in pairs.iter().enumerate() {
+        rows[k] = r;
+        cols[k] = c;
+    }
+    1
+}
+
 extern "C" fn eval_f<P: Nlp>(
     n: c_int,
     x: *mut f64,
@@ -476,22 +504,8 @@ extern "C" fn eval_jac_g<P: Nlp>(
     // SAFETY: IPOPT passes back our user data.
     let ctx = unsafe { context::<P>(user_data) };
     if values.is_null() {
-        if i_row.is_null() || j_col.is_null() || nele as usize != ctx.jac.len() {
-            return 0;
-        }
-        // SAFETY: in structure mode IPOPT provides two index arrays of
-        // length nele, which we checked equals our entry count.
-        let (rows, cols) = unsafe {
-            (
-                std::slice::from_raw_parts_mut(i_row, ctx.jac.len()),
-                std::slice::from_raw_parts_mut(j_col, ctx.jac.len()),
-            )
-        };
-        for (k, &(r, c)) in ctx.jac.iter().enumerate() {
-            rows[k] = r;
-            cols[k] = c;
-        }
-        return 1;
+        // SAFETY: structure mode: IPOPT passes two index arrays of length nele.
+        return unsafe { fill_structure(&ctx.jac, nele, i_row, j_col) };
     }
     // SAFETY: in value mode x has length n and values has length nele.
     let (x, values) = unsafe { (slice(x, n), slice_mut(values, nele)) };
@@ -519,21 +533,8 @@ extern "C" fn eval_h<P: Nlp>(
     // SAFETY: IPOPT passes back our user data.
     let ctx = unsafe { context::<P>(user_data) };
     if values.is_null() {
-        if i_row.is_null() || j_col.is_null() || nele as usize != ctx.hess.len() {
-            return 0;
-        }
-        // SAFETY: structure mode, two index arrays of length nele (checked).
-        let (rows, cols) = unsafe {
-            (
-                std::slice::from_raw_parts_mut(i_row, ctx.hess.len()),
-                std::slice::from_raw_parts_mut(j_col, ctx.hess.len()),
-            )
-        };
-        for (k, &(r, c)) in ctx.hess.iter().enumerate() {
-            rows[k] = r;
-            cols[k] = c;
-        }
-        return 1;
+        // SAFETY: structure mode: IPOPT passes two index arrays of length nele.
+        return unsafe { fill_structure(&ctx.hess, nele, i_row, j_col) };
     }
     // SAFETY: value mode: x has length n, lambda length m, values length nele.
     let (x, lambda, values) = unsafe { (slice(x, n), slice(lambda, m), slice_mut(values, nele)) };

@@ -6,7 +6,7 @@
 
 pub mod points;
 
-use crate::io::problem::{Method as FileMethod, ObjectiveTerm, Problem};
+use crate::io::problem::{ObjectiveTerm, Problem};
 use crate::model::dynamics::{Model, PhaseKind};
 use crate::model::jet::Jet;
 use crate::nlp::INF;
@@ -83,13 +83,6 @@ pub fn uniform_mesh(iv: &crate::io::problem::Intervals, kinds: &[PhaseKind]) -> 
         .collect()
 }
 
-fn method(problem: &Problem) -> Method {
-    match problem.file.transcription.method {
-        FileMethod::HermiteSimpson => Method::HermiteSimpson,
-        FileMethod::Trapezoidal => Method::Trapezoidal,
-    }
-}
-
 fn deg(r: [f64; 2]) -> Range {
     (r[0].to_radians(), r[1].to_radians())
 }
@@ -115,7 +108,7 @@ fn phase_spec(
     let nx = kind.nx();
     let mut spec = PhaseSpec {
         name: kind.name().into(),
-        method: method(problem),
+        method: problem.file.transcription.method,
         fractions,
         state_scale: state_scales(kind),
         control_scale: rates.to_vec(),

@@ -66,6 +66,13 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// Ends the trajectory at event `index`, time `t`, state `y`.
+    fn stop_at(&mut self, index: usize, t: f64, y: Vec<f64>) {
+        self.t.push(t);
+        self.y.push(y.clone());
+        self.event = Some(EventHit { index, t, y });
+    }
+
     /// Final state.
     pub fn last(&self) -> &[f64] {
         self.y.last().map_or(&[], Vec::as_slice)
@@ -165,9 +172,7 @@ pub fn rk4<R: Rhs + ?Sized>(
             let mut ye = vec![0.0; n];
             rk4_step(f, t, &y, s * h, &mut ye)?;
             traj.evaluations += 4;
-            traj.t.push(t + s * h);
-            traj.y.push(ye.clone());
-            traj.event = Some(EventHit { index, t: t + s * h, y: ye });
+            traj.stop_at(index, t + s * h, ye);
             return Ok(traj);
         }
         t += h;
@@ -314,9 +319,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
                 let mut ye = vec![0.0; n];
                 dp_step(f, t, &y, s * h, &mut ye, &mut err)?;
                 traj.evaluations += 7;
-                traj.t.push(t + s * h);
-                traj.y.push(ye.clone());
-                traj.event = Some(EventHit { index, t: t + s * h, y: ye });
+                traj.stop_at(index, t + s * h, ye);
                 return Ok(traj);
             }
             t += h;
