@@ -182,7 +182,8 @@ pub fn solve_nlp(
     // SPEC §3.4 prescribes the monotone barrier update; when it fails (seen:
     // two iterates alternating until max_iter), one retry from the same
     // guess with the adaptive update usually converges.
-    let retry = (!report.status.is_success() && report.status != Status::UserRequestedStop || stalled)
+    let out_of_time = matches!(report.status, Status::UserRequestedStop | Status::MaximumWallTimeExceeded);
+    let retry = (!report.status.is_success() && !out_of_time || stalled)
         && problem.file.solver.mu_strategy == MuStrategy::Monotone;
     if retry {
         let options =

@@ -143,3 +143,10 @@ fn options_round_trip_through_json_and_reject_unknown_fields() {
     assert_eq!(back, options);
     assert!(serde_json::from_str::<Options>(r#"{"tolerance": 1e-6}"#).is_err());
 }
+
+#[test]
+fn wall_time_limit_is_its_own_status() {
+    let options = Options { max_wall_time_s: Some(0.0), ..Options::default() };
+    let report = Solver::new(options).solve(&mut Hs071::default(), &mut Quiet).unwrap();
+    assert_eq!(report.status, Status::MaximumWallTimeExceeded);
+}

@@ -81,6 +81,9 @@ pub enum Status {
     InsufficientMemory,
     /// IPOPT's internal error.
     InternalError,
+    /// The wall-clock limit `max_wall_time_s` was reached (ours, not an
+    /// IPOPT code: IPOPT sees a user stop).
+    MaximumWallTimeExceeded,
     /// A return code this wrapper does not know.
     Unknown(i32),
 }
@@ -337,6 +340,7 @@ struct Context<'a, P: Nlp> {
     last_error: Option<String>,
     started: Instant,
     max_wall: Option<f64>,
+    timed_out: bool,
 }
 
 impl<P: Nlp> Context<'_, P> {
@@ -580,6 +584,7 @@ extern "C" fn intermediate<P: Nlp>(
     };
     if let Some(limit) = ctx.max_wall {
         if ctx.started.elapsed().as_secs_f64() > limit {
+            ctx.timed_out = true;
             return 0;
         }
     }
@@ -791,6 +796,7 @@ impl Solver {
             last_error: None,
             started: Instant::now(),
             max_wall: o.max_wall_time_s,
+            timed_out: false,
         };
         let mut g = vec![0.0; m];
         let mut objective = f64::NAN;
@@ -816,8 +822,12 @@ impl Solver {
             return Err(SolveError::Panic { message });
         }
         let constraint_violation = max_violation(&bounds, &x, &g);
+        let status = match Status::from_code(code as i64) {
+            Status::UserRequestedStop if ctx.timed_out => Status::MaximumWallTimeExceeded,
+            other => other,
+        };
         Ok(SolveReport {
-            status: Status::from_code(code as i64),
+            status,
             x,
             g,
             lambda,
