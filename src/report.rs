@@ -151,7 +151,9 @@ pub fn margins(
             "q_max_degps".into(),
             limits.q_max_degps - max(&q.iter().map(|v| v.abs()).collect::<Vec<_>>()),
         );
-        m.insert("gear_height_m".into(), min(&series("*", "gear_height_m")));
+        // The main-gear height is 0 at touchdown by definition, so its
+        // minimum is no margin; its constraint is still enforced and
+        // verified at every point.
     }
     if let Some(td) = td {
         let t = &limits.touchdown;

@@ -328,8 +328,6 @@ fn margin_scale(name: &str) -> f64 {
         10.0
     } else if name == "stop_distance_m" {
         1000.0
-    } else if name == "gear_height_m" {
-        10.0
     } else if name == "normal_load_n" {
         1e5
     } else {
