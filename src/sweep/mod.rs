@@ -358,8 +358,10 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         s.objective = r.objective;
         s.touchdown = r.touchdown.clone();
         s.stop_distance_m = r.stop.as_ref().map(|x| x.distance_m);
-        s.binding = binding(&r.margins);
-        s.margins = r.margins;
+        // The main-gear height is zero at touchdown by definition: no margin
+        // (results written before it was dropped from `margins` carry it).
+        s.margins = r.margins.into_iter().filter(|(k, _)| k != "gear_height_m").collect();
+        s.binding = binding(&s.margins);
         s.iterations = r.mesh_history.iter().map(|m| m.iterations).sum();
         s.wall_time_s = r.total_time_s;
         return Some(s);
