@@ -122,6 +122,26 @@ pub fn result_to_guess(kind: PhaseKind, ph: &PhaseResult) -> Result<PhaseTraject
     })
 }
 
+/// The mesh of a results file's phases (interval fractions from the node
+/// times), for continuation: a neighbour's refined mesh is a good start.
+pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Method) -> Option<Mesh> {
+    kinds
+        .iter()
+        .map(|k| {
+            let ph = warm.phases.iter().find(|p| p.name == k.name())?;
+            let (t0, t1) = (*ph.t.first()?, *ph.t.last()?);
+            let step = match method {
+                Method::HermiteSimpson if ph.t.len() % 2 == 1 => 2,
+                Method::Trapezoidal => 1,
+                _ => return None,
+            };
+            let nodes: Vec<f64> = ph.t.iter().step_by(step).map(|t| (t - t0) / (t1 - t0)).collect();
+            let fr: Vec<f64> = nodes.windows(2).map(|w| w[1] - w[0]).collect();
+            (fr.len() >= 2 && fr.iter().all(|f| *f > 0.0)).then_some(fr)
+        })
+        .collect()
+}
+
 fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, String> {
     kinds
         .iter()
@@ -324,11 +344,16 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
     };
     let refine_spec = &problem.file.transcription.refine;
     let refine = (refine_spec.enabled && !opts.no_refine).then_some(refine_spec);
+    let method = problem.file.transcription.method;
     let mesh_for = |ks: &[PhaseKind]| -> Mesh {
         match &opts.mesh {
             Some(m) if m.len() == ks.len() => m.clone(),
             Some(m) if ks == LANDING && m.len() == 4 => m[2..].to_vec(),
             Some(m) if m.len() == 4 => m[..2].to_vec(),
+            // Refining from a warm start begins on the warm file's mesh.
+            _ if refine.is_some() && opts.warm_start.and_then(|w| warm_mesh(w, ks, method)).is_some() => {
+                opts.warm_start.and_then(|w| warm_mesh(w, ks, method)).unwrap_or_default()
+            }
             _ => match refine {
                 Some(r) => uniform_mesh(&r.start_intervals, ks),
                 None => default_mesh(problem, ks),
