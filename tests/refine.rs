@@ -69,3 +69,19 @@ fn a_verified_start_mesh_is_kept() {
     assert_eq!(r.mesh_history.len(), 1, "a verified solution is not refined further");
     assert_eq!(r.mesh_history[0].intervals["derotation"], 60);
 }
+
+#[test]
+fn continuation_starts_from_the_warm_files_refined_mesh() {
+    use touchdown::model::dynamics::PhaseKind;
+    let p = landing();
+    let first = solve_problem(&p, SolveOptions::default()).unwrap();
+    let last = first.mesh_history.last().unwrap().clone();
+    let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = touchdown::solve::warm_mesh(&first, &kinds, Method::HermiteSimpson).unwrap();
+    assert_eq!(mesh[0].len(), last.intervals["derotation"]);
+    assert_eq!(mesh[1].len(), last.intervals["braking"]);
+    assert!(mesh.iter().all(|m| (m.iter().sum::<f64>() - 1.0).abs() < 1e-9));
+    let again = solve_problem(&p, SolveOptions { warm_start: Some(&first), ..Default::default() }).unwrap();
+    assert!(again.feasible);
+    assert_eq!(again.mesh_history.len(), 1, "the warm mesh already meets the tolerance");
+}
