@@ -440,6 +440,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
         )?;
         solved.push(second);
     }
+    let mut fallback = None;
     if via_sequential {
         let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
         let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
@@ -456,9 +457,22 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
             2,
             &mut history,
         )?;
-        solved = vec![merged];
+        // The sequential solution satisfies every constraint of the merged
+        // problem; when the joint NLP does not verify, it is the answer to
+        // "can it land?", reported with a note.
+        if merged.feasible() || !solved.iter().all(Solved::feasible) {
+            solved = vec![merged];
+        } else {
+            fallback = Some(status_name(merged.report.status));
+        }
     }
     let mut res = results(problem, &solved);
+    if let Some(status) = fallback {
+        res.notes.push(format!(
+            "the merged NLP ended with {status} without verifying; reported is the sequential solution \
+             (descent, then landing from its touchdown), which satisfies every constraint of the merged problem"
+        ));
+    }
     res.mesh_history = history;
     res.total_time_s = t_setup.elapsed().as_secs_f64();
     Ok(res)
