@@ -12,7 +12,7 @@
 //! ```
 //!
 //! - [`nlp`]: the [`nlp::Nlp`] trait and the derivative checker.
-//! - [`ipopt`]: the only `unsafe` code; a safe, serialised IPOPT solver.
+//! - [`ipopt`]: the FFI boundary to IPOPT; a safe, serialised solver.
 
 pub mod cli;
 pub mod io;

@@ -243,6 +243,27 @@ struct AeroForces<const N: usize> {
     edges: Edges,
 }
 
+impl<const N: usize> AeroForces<N> {
+    /// Derived quantities on the runway (gamma 0, alpha = theta, V = vx).
+    fn on_ground(&self, theta: Jet<N>, vx: Jet<N>, weight: Jet<N>, normal: Jet<N>) -> Derived<N> {
+        let zero = Jet::constant(0.0);
+        Derived {
+            alpha: theta,
+            gamma: zero,
+            airspeed: vx,
+            mach: self.mach,
+            qbar: self.qbar,
+            lift: self.lift,
+            drag: self.drag,
+            nz: self.lift / weight,
+            nz_body: self.fzb / weight,
+            gear_height: zero,
+            normal_load: normal,
+            edges: self.edges,
+        }
+    }
+}
+
 impl Model {
     /// Height of the CG above the main-gear contact point, `rz(theta)`, and
     /// the forward distance of the CG from it, `rx(theta)` (Earth frame).
@@ -349,22 +370,7 @@ impl Model {
         let vx_dot = (a.fx - normal * veh.mu_roll) / m;
         let inertia = rx.sq() * m + veh.iy_kgm2;
         let q_dot = (a.m_cg + rx * (a.fz - weight) - rz * a.fx + rz * (vx_dot + rx * q.sq()) * m) / inertia;
-        let f = [vx, vx_dot, q, q_dot, u[0], u[1]];
-        let derived = Derived {
-            alpha: theta,
-            gamma: zero,
-            airspeed: vx,
-            mach: a.mach,
-            qbar: a.qbar,
-            lift: a.lift,
-            drag: a.drag,
-            nz: a.lift / weight,
-            nz_body: a.fzb / weight,
-            gear_height: zero,
-            normal_load: normal,
-            edges: a.edges,
-        };
-        Rhs { f, derived }
+        Rhs { f: [vx, vx_dot, q, q_dot, u[0], u[1]], derived: a.on_ground(theta, vx, weight, normal) }
     }
 
     /// Braking-roll right-hand side: all gear down at `theta = 0`.
@@ -380,22 +386,7 @@ impl Model {
         let weight = g * m;
         let normal = weight - a.lift;
         let vx_dot = (-a.drag - normal * veh.mu_brake) / m;
-        let f = [vx, vx_dot, u[0], u[1]];
-        let derived = Derived {
-            alpha: zero,
-            gamma: zero,
-            airspeed: vx,
-            mach: a.mach,
-            qbar: a.qbar,
-            lift: a.lift,
-            drag: a.drag,
-            nz: a.lift / weight,
-            nz_body: a.fzb / weight,
-            gear_height: zero,
-            normal_load: normal,
-            edges: a.edges,
-        };
-        Rhs { f, derived }
+        Rhs { f: [vx, vx_dot, u[0], u[1]], derived: a.on_ground(zero, vx, weight, normal) }
     }
 
     /// The main-gear impact map (SPEC §2.6): from the pre-impact pitch,
