@@ -350,12 +350,12 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
             Some(m) if m.len() == ks.len() => m.clone(),
             Some(m) if ks == LANDING && m.len() == 4 => m[2..].to_vec(),
             Some(m) if m.len() == 4 => m[..2].to_vec(),
-            // Refining from a warm start begins on the warm file's mesh.
-            _ if refine.is_some() && opts.warm_start.and_then(|w| warm_mesh(w, ks, method)).is_some() => {
-                opts.warm_start.and_then(|w| warm_mesh(w, ks, method)).unwrap_or_default()
-            }
             _ => match refine {
-                Some(r) => uniform_mesh(&r.start_intervals, ks),
+                // Refining from a warm start begins on the warm file's mesh.
+                Some(r) => opts
+                    .warm_start
+                    .and_then(|w| warm_mesh(w, ks, method))
+                    .unwrap_or_else(|| uniform_mesh(&r.start_intervals, ks)),
                 None => default_mesh(problem, ks),
             },
         }

@@ -224,8 +224,8 @@ impl Sweep {
     /// The problem JSON of a case (not yet validated).
     pub fn case_problem(&self, case: &Case) -> Result<Value, String> {
         let mut p = self.base.clone();
-        for (a, &i) in self.axes.iter().zip(&case.grid_index) {
-            set_path(&mut p, a, self.values[self.axes.iter().position(|x| x == a).unwrap_or(0)][i])?;
+        for (a, (axis, &i)) in self.axes.iter().zip(&case.grid_index).enumerate() {
+            set_path(&mut p, axis, self.values[a][i])?;
         }
         p["name"] = Value::from(format!("case_{:03}", case.index));
         Ok(p)

@@ -100,12 +100,6 @@ pub struct TrajectoryNlp {
 }
 
 impl TrajectoryNlp {
-    /// First variable of the parameters: phases must have been laid out
-    /// contiguously from 0 up to here.
-    pub fn param_var(phases_vars: usize, k: usize) -> usize {
-        phases_vars + k
-    }
-
     /// Assembles the NLP. Phases must occupy variables `0..` contiguously
     /// and rows `0..` contiguously, in order.
     pub fn new(
