@@ -218,6 +218,15 @@ pub fn print_summary(res: &Results) {
     }
 }
 
+/// Which method `solve` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Direct collocation with exact derivatives (the tool's method).
+    Collocation,
+    /// The thesis' single-shooting baseline (SPEC §5).
+    Shooting,
+}
+
 /// `touchdown solve`.
 pub fn solve(
     path: &Path,
@@ -225,8 +234,18 @@ pub fn solve(
     warm: Option<&Path>,
     verbose: bool,
     no_refine: bool,
+    method: MethodArg,
 ) -> Result<()> {
     let p = Problem::load(path)?;
+    if method == MethodArg::Shooting {
+        let res = crate::shooting::solve_shooting(&p);
+        print_summary(&res);
+        print_stages(&res);
+        let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, "_shooting"));
+        write_json_atomic(&out, &res).with_context(|| format!("cannot write {}", out.display()))?;
+        println!("wrote {}", out.display());
+        return Ok(());
+    }
     let warm = warm.map(read_results).transpose()?;
     let mut log = |it: &crate::ipopt::Iteration| {
         println!(
@@ -249,14 +268,28 @@ pub fn solve(
     };
     let res = crate::solve::solve_problem(&p, opts)?;
     print_summary(&res);
-    let out = out.map(Path::to_path_buf).unwrap_or_else(|| {
-        let stem =
-            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
-        Path::new("results").join(format!("{stem}.json"))
-    });
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, ""));
     write_json_atomic(&out, &res).with_context(|| format!("cannot write {}", out.display()))?;
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// `results/STEM{suffix}.json` for a problem file.
+fn default_out(path: &Path, suffix: &str) -> std::path::PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
+    Path::new("results").join(format!("{stem}{suffix}.json"))
+}
+
+/// Prints the stages of a shooting result.
+pub fn print_stages(res: &Results) {
+    let Some(sh) = &res.shooting else { return };
+    for s in &sh.stages {
+        println!(
+            "  {:<9} cost {:.5e}, violation {:.2e}; swarm {} sims {:.1} s (fitness {:.4e}); IPOPT-FD {} in {} it, {} sims {:.1} s; kept {}",
+            s.name, s.cost, s.max_violation, s.swarm_simulations, s.swarm_time_s, s.swarm_fitness,
+            s.local_status, s.local_iterations, s.local_simulations, s.local_time_s, s.kept
+        );
+    }
 }
 
 /// `touchdown bench`: wall time (set-up and solve), iterations and the
@@ -330,7 +363,13 @@ fn bench_row(name: &str, mesh: &str, intervals: String, res: &Results) {
 }
 
 /// `touchdown sweep`.
-pub fn sweep(path: &Path, jobs: Option<usize>, out: Option<&Path>, shard: Option<&str>) -> Result<()> {
+pub fn sweep(
+    path: &Path,
+    jobs: Option<usize>,
+    out: Option<&Path>,
+    shard: Option<&str>,
+    method: MethodArg,
+) -> Result<()> {
     let shard = shard
         .map(|s| -> Result<(usize, usize)> {
             let (k, n) = s.split_once('/').ok_or_else(|| anyhow::anyhow!("--shard {s}: expected K/N"))?;
@@ -349,9 +388,20 @@ pub fn sweep(path: &Path, jobs: Option<usize>, out: Option<&Path>, shard: Option
     };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let summary = crate::sweep::run(path, &out, jobs, shard)?;
+    let summary = crate::sweep::run(path, &out, jobs, shard, method)?;
     crate::sweep::print_summary(&summary);
     println!("wrote {}", out.join("summary.json").display());
+    Ok(())
+}
+
+/// `touchdown compare`.
+pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<()> {
+    let c = crate::compare::compare(path, out, jobs)?;
+    print!("{}", crate::compare::table(&c));
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir =
+        out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(format!("compare_{stem}")));
+    println!("wrote {}", dir.join("comparison.json").display());
     Ok(())
 }
 

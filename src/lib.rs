@@ -15,12 +15,14 @@
 //! - [`ipopt`]: the FFI boundary to IPOPT; a safe, serialised solver.
 
 pub mod cli;
+pub mod compare;
 pub mod io;
 pub mod ipopt;
 pub mod model;
 pub mod nlp;
 pub mod ocp;
 pub mod report;
+pub mod shooting;
 pub mod sim;
 pub mod solve;
 pub mod sweep;

@@ -46,6 +46,9 @@ enum Command {
         /// Solve once on the problem's mesh instead of refining it.
         #[arg(long)]
         no_refine: bool,
+        /// `collocation` (default) or the thesis' `shooting` baseline.
+        #[arg(long, value_enum, default_value_t = touchdown::cli::MethodArg::Collocation)]
+        method: touchdown::cli::MethodArg,
     },
     /// Benchmark the solver on problems at multiples of their mesh.
     Bench {
@@ -68,6 +71,21 @@ enum Command {
         /// Run only slice K of N (1-based), e.g. 2/8.
         #[arg(long)]
         shard: Option<String>,
+        /// `collocation` (default) or the thesis' `shooting` baseline.
+        #[arg(long, value_enum, default_value_t = touchdown::cli::MethodArg::Collocation)]
+        method: touchdown::cli::MethodArg,
+    },
+    /// Run collocation and the thesis' shooting baseline on a problem or a
+    /// sweep's cases and print the side-by-side table.
+    Compare {
+        /// Problem file or sweep file.
+        file: PathBuf,
+        /// Output directory (default: results/compare_NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker processes for a sweep (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Combine the output directories of sharded sweeps into one summary.
     Merge {
@@ -95,9 +113,14 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Check { problem } => touchdown::cli::check(problem),
         Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
-        Command::Solve { problem, out, warm_start, verbose, no_refine } => {
-            touchdown::cli::solve(problem, out.as_deref(), warm_start.as_deref(), *verbose, *no_refine)
-        }
+        Command::Solve { problem, out, warm_start, verbose, no_refine, method } => touchdown::cli::solve(
+            problem,
+            out.as_deref(),
+            warm_start.as_deref(),
+            *verbose,
+            *no_refine,
+            *method,
+        ),
         Command::Bench { problems, scales } => {
             let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
                 .iter()
@@ -105,9 +128,10 @@ fn main() -> ExitCode {
                 .collect();
             touchdown::cli::bench(if problems.is_empty() { &defaults } else { problems }, scales)
         }
-        Command::Sweep { sweep, jobs, out, shard } => {
-            touchdown::cli::sweep(sweep, *jobs, out.as_deref(), shard.as_deref())
+        Command::Sweep { sweep, jobs, out, shard, method } => {
+            touchdown::cli::sweep(sweep, *jobs, out.as_deref(), shard.as_deref(), *method)
         }
+        Command::Compare { file, out, jobs } => touchdown::cli::compare(file, out.as_deref(), *jobs),
         Command::Merge { dirs } => touchdown::cli::merge(dirs),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)

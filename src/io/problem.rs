@@ -403,6 +403,64 @@ impl Default for RefineSpec {
     }
 }
 
+/// Settings of the single-shooting baseline (`touchdown compare`, SPEC §5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShootingSpec {
+    /// Seed of the particle swarms (a seed repeats a run exactly).
+    pub seed: u64,
+    /// Particles per swarm.
+    pub particles: usize,
+    /// Swarm iterations per stage.
+    pub swarm_iterations: usize,
+    /// Penalty on the summed scaled constraint violations in the swarm.
+    pub penalty: f64,
+    /// IPOPT iterations of the finite-difference refinement per stage.
+    pub local_max_iter: i32,
+    /// IPOPT tolerance of the refinement.
+    pub local_tol: f64,
+    /// Forward-difference step in the unit box of the decision variables.
+    pub fd_step: f64,
+    /// RK4 step of the guidance stage, s (thesis: 0.5).
+    pub guidance_dt_s: f64,
+    /// RK4 step (and PID sample time) of the controlled descent, s.
+    pub control_dt_s: f64,
+    /// RK4 step of the landing, s.
+    pub landing_dt_s: f64,
+    /// Time constant of the rate-limited first-order actuators, s.
+    pub actuator_tau_s: f64,
+    /// Knots per surface of the landing (thesis: 50).
+    pub landing_knots: usize,
+    /// Bounds of the guidance's glide target gamma0, deg.
+    pub gamma0_range_deg: [f64; 2],
+    /// Upper bounds of Kp (1/rad), Ki (1/(rad s)), Kd (s/rad).
+    pub gains_max: [f64; 3],
+    /// Bounds of the landing's free duration T, s.
+    pub landing_time_range_s: [f64; 2],
+}
+
+impl Default for ShootingSpec {
+    fn default() -> Self {
+        ShootingSpec {
+            seed: 1,
+            particles: 24,
+            swarm_iterations: 30,
+            penalty: 100.0,
+            local_max_iter: 50,
+            local_tol: 1e-6,
+            fd_step: 1e-6,
+            guidance_dt_s: 0.5,
+            control_dt_s: 0.05,
+            landing_dt_s: 0.05,
+            actuator_tau_s: 0.2,
+            landing_knots: 50,
+            gamma0_range_deg: [-35.0, -5.0],
+            gains_max: [100.0, 50.0, 50.0],
+            landing_time_range_s: [5.0, 200.0],
+        }
+    }
+}
+
 /// The problem file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -441,6 +499,9 @@ pub struct ProblemFile {
     /// IPOPT options.
     #[serde(default)]
     pub solver: SolverOptions,
+    /// The single-shooting baseline.
+    #[serde(default)]
+    pub shooting: ShootingSpec,
 }
 
 /// A resolved problem: the model and the file (validated).
@@ -605,6 +666,38 @@ impl ProblemFile {
                     return err(at, "expected a non-empty list of positive numbers".into());
                 }
             }
+        }
+        let sh = &self.shooting;
+        for (at, v) in [
+            ("$.shooting.penalty", sh.penalty),
+            ("$.shooting.local_tol", sh.local_tol),
+            ("$.shooting.fd_step", sh.fd_step),
+            ("$.shooting.guidance_dt_s", sh.guidance_dt_s),
+            ("$.shooting.control_dt_s", sh.control_dt_s),
+            ("$.shooting.landing_dt_s", sh.landing_dt_s),
+            ("$.shooting.actuator_tau_s", sh.actuator_tau_s),
+            ("$.shooting.gains_max[0]", sh.gains_max[0]),
+            ("$.shooting.gains_max[1]", sh.gains_max[1]),
+            ("$.shooting.gains_max[2]", sh.gains_max[2]),
+        ] {
+            pos(at, v)?;
+        }
+        if sh.fd_step >= 0.1 {
+            return err("$.shooting.fd_step", format!("{} must be below 0.1 (a unit-box step)", sh.fd_step));
+        }
+        if sh.particles == 0 {
+            return err("$.shooting.particles", "must be at least 1".into());
+        }
+        if !(2..=500).contains(&sh.landing_knots) {
+            return err("$.shooting.landing_knots", format!("{}: expected 2 to 500", sh.landing_knots));
+        }
+        if sh.local_max_iter < 0 {
+            return err("$.shooting.local_max_iter", "must be non-negative".into());
+        }
+        rng("$.shooting.gamma0_range_deg", sh.gamma0_range_deg)?;
+        rng("$.shooting.landing_time_range_s", sh.landing_time_range_s)?;
+        if sh.landing_time_range_s[0] <= 0.0 {
+            return err("$.shooting.landing_time_range_s", "the shortest duration must be positive".into());
         }
         if self.solver.max_iter < 0 {
             return err("$.solver.max_iter", "must be non-negative".into());

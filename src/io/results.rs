@@ -201,4 +201,8 @@ pub struct Results {
     pub mesh_history: Vec<MeshPass>,
     /// Wall time of the whole solve (guess, every pass, verification), s.
     pub total_time_s: f64,
+    /// The shooting baseline's stages and guidance profile
+    /// (`method: "shooting"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shooting: Option<crate::shooting::ShootingReport>,
 }

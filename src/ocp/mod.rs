@@ -92,7 +92,7 @@ fn names(kind: PhaseKind) -> Vec<String> {
 }
 
 /// The phase description of `kind` under the problem's limits.
-fn phase_spec(
+pub fn phase_spec(
     problem: &Problem,
     kind: PhaseKind,
     fractions: Vec<f64>,

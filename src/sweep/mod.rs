@@ -415,7 +415,13 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64) -> Summary {
 }
 
 /// Runs a sweep (or one shard of it) into `out` with `jobs` workers.
-pub fn run(path: &Path, out: &Path, jobs: usize, shard: Option<(usize, usize)>) -> Result<Summary> {
+pub fn run(
+    path: &Path,
+    out: &Path,
+    jobs: usize,
+    shard: Option<(usize, usize)>,
+    method: crate::cli::MethodArg,
+) -> Result<Summary> {
     let t0 = Instant::now();
     let sweep = Sweep::load(path)?;
     std::fs::create_dir_all(out.join("problems"))
@@ -494,7 +500,11 @@ pub fn run(path: &Path, out: &Path, jobs: usize, shard: Option<(usize, usize)>) 
             let (prob, res, _) = case_paths(out, i);
             let mut cmd = Command::new(&exe);
             cmd.arg("solve").arg(&prob).arg("--out").arg(&res);
-            if let Some(w) = src.and_then(feasible_source) {
+            if method == crate::cli::MethodArg::Shooting {
+                // The thesis' method has no warm start: every case is
+                // optimised from its own swarm.
+                cmd.arg("--method").arg("shooting");
+            } else if let Some(w) = src.and_then(feasible_source) {
                 cmd.arg("--warm-start").arg(w);
             }
             cmd.stdout(Stdio::null()).stderr(Stdio::piped());
