@@ -405,6 +405,19 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
     Ok(())
 }
 
+/// `touchdown plot`.
+pub fn plot(files: &[std::path::PathBuf], out: Option<&Path>) -> Result<()> {
+    for f in files {
+        let dir = out.map(Path::to_path_buf).unwrap_or_else(|| {
+            f.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).join("figures")
+        });
+        for w in crate::plot::plot(f, &dir)? {
+            println!("wrote {}", w.display());
+        }
+    }
+    Ok(())
+}
+
 /// `touchdown merge`.
 pub fn merge(dirs: &[std::path::PathBuf]) -> Result<()> {
     let summary = crate::sweep::merge(dirs)?;

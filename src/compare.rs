@@ -161,7 +161,7 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 /// The table as text.
 pub fn table(c: &Comparison) -> String {
     let mut s = format!(
-        "{:<12} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9} {:>9} {:>6}\n",
+        "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9} {:>9} {:>6}\n",
         "case",
         "method",
         "status",
@@ -181,7 +181,7 @@ pub fn table(c: &Comparison) -> String {
         let mut status = r.status.clone();
         status.truncate(28);
         s += &format!(
-            "{:<12} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9.2} {:>9} {:>6}\n",
+            "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9.2} {:>9} {:>6}\n",
             r.case,
             r.method,
             status,

@@ -21,6 +21,7 @@ pub mod ipopt;
 pub mod model;
 pub mod nlp;
 pub mod ocp;
+pub mod plot;
 pub mod report;
 pub mod shooting;
 pub mod sim;

@@ -92,6 +92,16 @@ enum Command {
         /// Output directories of the shards (the first receives the summary).
         dirs: Vec<PathBuf>,
     },
+    /// Draw the figures of results files, sweep summaries or comparisons
+    /// (PNG and SVG).
+    Plot {
+        /// Files to plot.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output directory (default: a `figures` directory beside each file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print the trim elevon versus angle of attack.
     Trim {
         /// Problem file (vehicle and aerodynamics).
@@ -133,6 +143,7 @@ fn main() -> ExitCode {
         }
         Command::Compare { file, out, jobs } => touchdown::cli::compare(file, out.as_deref(), *jobs),
         Command::Merge { dirs } => touchdown::cli::merge(dirs),
+        Command::Plot { files, out } => touchdown::cli::plot(files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
         }

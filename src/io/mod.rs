@@ -11,14 +11,28 @@ use std::path::Path;
 /// the same directory, flushed and then renamed over the target, so a
 /// reader never sees a half-written file.
 pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
+    write_atomic(path, |f| {
+        serde_json::to_writer_pretty(&mut *f, value).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")
+    })
+}
+
+/// Writes `text` to `path` atomically (as [`write_json_atomic`]).
+pub fn write_text_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+    write_atomic(path, |f| f.write_all(text.as_bytes()))
+}
+
+fn write_atomic(
+    path: &Path,
+    body: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        serde_json::to_writer_pretty(&mut f, value).map_err(std::io::Error::other)?;
-        f.write_all(b"\n")?;
+        body(&mut f)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();

@@ -1,0 +1,714 @@
+//! Figures, drawn from files only (SPEC §7): a results file gives the
+//! descent time histories (thesis Figures 5.5-5.13) and the landing ones
+//! (5.14-5.19); a sweep summary the feasibility map (6.1) with the binding
+//! margins and the smallest feasible wing area; a comparison file bars of
+//! time, evaluations and verified cases per method. Each figure is written
+//! as PNG and SVG, atomically. Limits are dashed lines.
+//!
+//! Text uses DejaVu Sans, embedded in the binary (`assets/`), so figures
+//! render the same on a machine without fonts.
+
+use crate::compare::{Comparison, COMPARISON_SCHEMA};
+use crate::io::problem::{Limits, ProblemFile};
+use crate::io::results::{PhaseResult, Results, RESULTS_SCHEMA};
+use crate::sweep::{Summary, SUMMARY_SCHEMA};
+use anyhow::{bail, Context, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const SANS: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in; a failure here is a build defect that
+        // shows as missing text, not a reason to stop.
+        let _ = plotters::style::register_font(SANS, FontStyle::Normal, FONT);
+    });
+}
+
+/// Colours of the series in a panel, in order.
+const PALETTE: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+const LIMIT: RGBColor = RGBColor(90, 90, 90);
+
+/// One curve.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates.
+    pub y: Vec<f64>,
+}
+
+/// One chart of a figure.
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    /// Title.
+    pub title: String,
+    /// Abscissa label with unit.
+    pub x_label: String,
+    /// Ordinate label with unit.
+    pub y_label: String,
+    /// Curves.
+    pub series: Vec<Series>,
+    /// Horizontal limit lines: value and label.
+    pub limits: Vec<(f64, String)>,
+    /// Vertical event lines: abscissa and label.
+    pub events: Vec<(f64, String)>,
+}
+
+/// Tick text: at most three decimals, trailing zeros dropped.
+fn tick(v: &f64) -> String {
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.06).max(1e-6 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (x0, x1) = range(p.series.iter().flat_map(|s| s.x.iter().copied()));
+    let (y0, y1) =
+        range(p.series.iter().flat_map(|s| s.y.iter().copied()).chain(p.limits.iter().map(|l| l.0)));
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, (SANS, 17))
+        .margin(10)
+        .x_label_area_size(38)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(p.x_label.as_str())
+        .y_desc(p.y_label.as_str())
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((SANS, 13))
+        .axis_desc_style((SANS, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for (v, label) in &p.limits {
+        chart
+            .draw_series(DashedLineSeries::new([(x0, *v), (x1, *v)], 8, 5, LIMIT.stroke_width(1)))
+            .map_err(e)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (x0 + 0.01 * (x1 - x0), *v),
+                (SANS, 12).into_font().color(&LIMIT),
+            )))
+            .map_err(e)?;
+    }
+    for (v, label) in &p.events {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(*v, y0), (*v, y1)],
+                4,
+                4,
+                RGBColor(150, 150, 150).stroke_width(1),
+            ))
+            .map_err(e)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (*v, y1 - 0.04 * (y1 - y0)),
+                (SANS, 12).into_font().color(&LIMIT),
+            )))
+            .map_err(e)?;
+    }
+    for (k, s) in p.series.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(s.x.iter().copied().zip(s.y.iter().copied()), c.stroke_width(2)))
+            .map_err(e)?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
+    }
+    if p.series.len() > 1 {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((SANS, 12))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// A figure of panels on a grid, with a title.
+fn draw_grid<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel],
+    cols: usize,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, (SANS, 22)).map_err(e)?;
+    let rows = panels.len().div_ceil(cols);
+    for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
+        draw_panel(area, p)?;
+    }
+    root.present().map_err(e)
+}
+
+/// What a figure is made of.
+#[derive(Debug, Clone)]
+enum Figure {
+    Grid { title: String, panels: Vec<Panel>, cols: usize },
+    Map(MapFigure),
+    Bars(BarFigure),
+}
+
+fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
+    match fig {
+        Figure::Grid { title, panels, cols } => draw_grid(root, title, panels, *cols),
+        Figure::Map(m) => draw_map(root, m),
+        Figure::Bars(b) => draw_bars(root, b),
+    }
+}
+
+/// Writes `stem.png` and `stem.svg`, each through a temporary file.
+fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBuf>> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    // The bitmap encoder picks the format by extension: keep `.png` last.
+    let tmp_png = stem.with_extension("tmp.png");
+    draw_figure(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &fig)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("cannot draw {}", png.display()))?;
+    std::fs::rename(&tmp_png, &png).with_context(|| format!("cannot write {}", png.display()))?;
+    let mut text = String::new();
+    draw_figure(SVGBackend::with_string(&mut text, size).into_drawing_area(), &fig)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("cannot draw {}", svg.display()))?;
+    crate::io::write_text_atomic(&svg, &text)?;
+    Ok(vec![png, svg])
+}
+
+fn series(label: &str, x: &[f64], y: &[f64]) -> Series {
+    Series { label: label.into(), x: x.to_vec(), y: y.to_vec() }
+}
+
+fn get(ph: &[&PhaseResult], key: &str) -> Vec<f64> {
+    ph.iter()
+        .flat_map(|p| {
+            let v = p.states.get(key).or_else(|| p.derived.get(key)).or_else(|| p.controls.get(key));
+            v.cloned().unwrap_or_else(|| vec![0.0; p.t.len()])
+        })
+        .collect()
+}
+
+fn limits_of(res: &Results) -> Limits {
+    serde_json::from_value::<ProblemFile>(res.problem.clone()).map(|p| p.limits).unwrap_or_default()
+}
+
+fn pair(r: [f64; 2], what: &str) -> Vec<(f64, String)> {
+    vec![(r[0], format!("{what} min")), (r[1], format!("{what} max"))]
+}
+
+/// Panels of the descent (glide and flare), thesis Figures 5.5-5.13.
+pub fn descent_panels(res: &Results) -> Option<Vec<Panel>> {
+    let ph: Vec<&PhaseResult> =
+        res.phases.iter().filter(|p| p.name == "glide" || p.name == "flare").collect();
+    if ph.is_empty() {
+        return None;
+    }
+    let l = limits_of(res);
+    let t: Vec<f64> = ph.iter().flat_map(|p| p.t.iter().copied()).collect();
+    let flare = res.phases.iter().find(|p| p.name == "flare").and_then(|p| p.t.first().copied());
+    let events: Vec<(f64, String)> = flare.map(|f| vec![(f, "flare".to_string())]).unwrap_or_default();
+    let time = "time, s";
+    let mk = |title: &str, y: &str, s: Vec<Series>, limits: Vec<(f64, String)>| Panel {
+        title: title.into(),
+        x_label: time.into(),
+        y_label: y.into(),
+        series: s,
+        limits,
+        events: events.clone(),
+    };
+    let td = &l.touchdown;
+    let mut alpha = vec![series("alpha", &t, &get(&ph, "alpha_deg"))];
+    if let Some(sh) = &res.shooting {
+        if sh.alpha_command_deg.len() == t.len() {
+            alpha.push(series("alpha_id(z), PID command", &t, &sh.alpha_command_deg));
+        }
+        alpha.push(series("guidance profile (point mass)", &sh.guidance.t, &sh.guidance.alpha_deg));
+    }
+    let mut gamma_limits = Vec::new();
+    if let Some(g0) = res.parameters.get("gamma0_deg") {
+        gamma_limits.push((*g0, "gamma0".to_string()));
+    }
+    Some(vec![
+        mk("Altitude of the CG", "z, m", vec![series("z", &t, &get(&ph, "z_m"))], vec![]),
+        mk(
+            "Velocity",
+            "m/s",
+            vec![series("vx", &t, &get(&ph, "vx_mps")), series("vz", &t, &get(&ph, "vz_mps"))],
+            vec![(td.vx_max_mps, "touchdown vx max".into())],
+        ),
+        mk(
+            "Pitch attitude",
+            "theta, deg",
+            vec![series("theta", &t, &get(&ph, "theta_deg"))],
+            pair(td.theta_range_deg, "touchdown theta"),
+        ),
+        mk("Angle of attack", "alpha, deg", alpha, pair(l.alpha_deg, "alpha")),
+        mk(
+            "Flight-path angle",
+            "gamma, deg",
+            vec![series("gamma", &t, &get(&ph, "gamma_deg"))],
+            gamma_limits,
+        ),
+        mk(
+            "Pitch rate",
+            "q, deg/s",
+            vec![series("q", &t, &get(&ph, "q_degps"))],
+            vec![(-l.q_max_degps, "q min".into()), (l.q_max_degps, "q max".into())],
+        ),
+        mk(
+            "Body flap",
+            "deg",
+            vec![series("body flap", &t, &get(&ph, "bodyflap_deg"))],
+            pair(l.bodyflap_range_deg, "body flap"),
+        ),
+        mk(
+            "Elevon",
+            "deg",
+            vec![series("elevon", &t, &get(&ph, "elevon_deg"))],
+            pair(l.elevon_range_deg, "elevon"),
+        ),
+        mk(
+            "Load factor and Mach",
+            "-",
+            vec![series("nz", &t, &get(&ph, "nz")), series("Mach", &t, &get(&ph, "mach"))],
+            vec![(l.nz_max, "nz max".into()), (l.mach_max, "Mach max".into())],
+        ),
+    ])
+}
+
+/// Panels of the landing (derotation and braking), thesis Figures 5.14-5.19.
+pub fn landing_panels(res: &Results) -> Option<Vec<Panel>> {
+    let ph: Vec<&PhaseResult> =
+        res.phases.iter().filter(|p| p.name == "derotation" || p.name == "braking").collect();
+    let t0 = ph.first()?.t.first().copied()?;
+    let l = limits_of(res);
+    let t: Vec<f64> = ph.iter().flat_map(|p| p.t.iter().map(|t| t - t0)).collect();
+    let nose = res.phases.iter().find(|p| p.name == "braking").and_then(|p| p.t.first()).map(|b| b - t0);
+    let events: Vec<(f64, String)> =
+        nose.map(|n| vec![(n, "nose gear down".to_string())]).unwrap_or_default();
+    let mk = |title: &str, y: &str, key: &str, limits: Vec<(f64, String)>| Panel {
+        title: title.into(),
+        x_label: "time from touchdown, s".into(),
+        y_label: y.into(),
+        series: vec![series(key, &t, &get(&ph, key))],
+        limits,
+        events: events.clone(),
+    };
+    let nq = l.nose_contact_q_max_degps;
+    Some(vec![
+        mk(
+            "Distance from touchdown",
+            "x, m",
+            "x_m",
+            vec![(l.stop_distance_max_m, "stop distance max".into())],
+        ),
+        mk("Speed", "vx, m/s", "vx_mps", vec![(l.stop_speed_mps, "stop speed".into())]),
+        mk("Pitch attitude", "theta, deg", "theta_deg", vec![]),
+        mk("Pitch rate", "q, deg/s", "q_degps", vec![(-nq, "nose-contact q limit".into())]),
+        mk("Body flap", "deg", "bodyflap_deg", pair(l.bodyflap_range_deg, "body flap")),
+        mk("Elevon", "deg", "elevon_deg", pair(l.elevon_range_deg, "elevon")),
+    ])
+}
+
+/// The feasibility map of a sweep summary.
+#[derive(Debug, Clone)]
+struct MapFigure {
+    title: String,
+    x_axis: String,
+    y_axis: String,
+    panel_axis: Option<String>,
+    panel_values: Vec<f64>,
+    /// (panel value, x, y, feasible, failed, label)
+    points: Vec<(f64, f64, f64, bool, bool, String)>,
+    /// (panel value, [(x_min_feasible, y)])
+    boundary: Vec<(f64, Vec<(f64, f64)>)>,
+}
+
+fn short_margin(name: &str) -> String {
+    name.replace("touchdown_", "td ")
+        .replace("_max", "")
+        .replace("_min", "")
+        .replace("_mps", "")
+        .replace("_degps", "")
+        .replace("_deg", "")
+        .replace("_m", "")
+        .replace("_n", "")
+        .replace('_', " ")
+}
+
+fn map_figure(s: &Summary) -> MapFigure {
+    let names: Vec<String> = s.axes.keys().cloned().collect();
+    let find = |k: &str| names.iter().find(|n| n.as_str() == k || n.ends_with(k)).cloned();
+    let y_axis = find("mass_kg").or_else(|| names.first().cloned()).unwrap_or_default();
+    let x_axis =
+        find("wing_area_m2").or_else(|| names.iter().find(|n| **n != y_axis).cloned()).unwrap_or_default();
+    let panel_axis = names.iter().find(|n| **n != x_axis && **n != y_axis).cloned();
+    let panel_values = panel_axis.as_ref().and_then(|a| s.axes.get(a).cloned()).unwrap_or_else(|| vec![0.0]);
+    let val = |c: &crate::sweep::CaseSummary, k: &str| c.config.get(k).copied().unwrap_or(0.0);
+    let points = s
+        .cases
+        .iter()
+        .map(|c| {
+            let pv = panel_axis.as_ref().map_or(0.0, |a| val(c, a));
+            let failed = c.status == "failed" || c.status == "crashed";
+            let binding = c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default();
+            let label = match c.status.as_str() {
+                _ if failed => c.status.clone(),
+                "solve_succeeded" => binding,
+                "maximum_wall_time_exceeded" => format!("time limit; {binding}"),
+                other => format!("{}; {binding}", other.replace('_', " ")),
+            };
+            (pv, val(c, &x_axis), val(c, &y_axis), c.feasible, failed, label)
+        })
+        .collect::<Vec<_>>();
+    let ys = s.axes.get(&y_axis).cloned().unwrap_or_default();
+    let boundary = panel_values
+        .iter()
+        .map(|&pv| {
+            let line = ys
+                .iter()
+                .filter_map(|&y| {
+                    points
+                        .iter()
+                        .filter(|p| p.0 == pv && p.2 == y && p.3)
+                        .map(|p| p.1)
+                        .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.min(x))))
+                        .map(|x| (x, y))
+                })
+                .collect();
+            (pv, line)
+        })
+        .collect();
+    MapFigure {
+        title: format!("{}: verified feasibility ({} of {} cases)", s.name, s.feasible, s.cases.len()),
+        x_axis,
+        y_axis,
+        panel_axis,
+        panel_values,
+        points,
+        boundary,
+    }
+}
+
+fn axis_label(name: &str) -> String {
+    match name.rsplit('.').next().unwrap_or(name) {
+        "mass_kg" => "mass, kg".into(),
+        "wing_area_m2" => "wing area, m^2".into(),
+        "xld" => "XLD (lift factor)".into(),
+        other => other.replace('_', " "),
+    }
+}
+
+fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(&m.title, (SANS, 22)).map_err(e)?;
+    let (body, legend) = root.split_vertically(root.dim_in_pixel().1 as i32 - 40);
+    let (x0, x1) = range(m.points.iter().map(|p| p.1));
+    let (y0, y1) = range(m.points.iter().map(|p| p.2));
+    let (x0, x1) = (x0 - 0.12 * (x1 - x0), x1 + 0.12 * (x1 - x0));
+    let (y0, y1) = (y0 - 0.08 * (y1 - y0), y1 + 0.08 * (y1 - y0));
+    let green = RGBColor(44, 160, 44);
+    let red = RGBColor(214, 39, 40);
+    let grey = RGBColor(150, 150, 150);
+    for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
+        let title = m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {pv}", axis_label(a)));
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, (SANS, 17))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(axis_label(&m.x_axis))
+            .y_desc(axis_label(&m.y_axis))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .label_style((SANS, 13))
+            .axis_desc_style((SANS, 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(e)?;
+        if let Some((_, line)) = m.boundary.iter().find(|b| b.0 == pv) {
+            if line.len() > 1 {
+                chart
+                    .draw_series(DashedLineSeries::new(line.clone(), 8, 5, LIMIT.stroke_width(2)))
+                    .map_err(e)?;
+            }
+        }
+        for p in m.points.iter().filter(|p| p.0 == pv) {
+            let c = if p.4 {
+                grey
+            } else if p.3 {
+                green
+            } else {
+                red
+            };
+            chart.draw_series(std::iter::once(Circle::new((p.1, p.2), 9, c.filled()))).map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    p.5.clone(),
+                    (p.1 + 0.035 * (x1 - x0), p.2 + 0.012 * (y1 - y0)),
+                    (SANS, 11),
+                )))
+                .map_err(e)?;
+        }
+    }
+    let items = [
+        (green, "verified feasible (binding margin)"),
+        (red, "not verified (status; binding margin)"),
+        (grey, "failed"),
+        (LIMIT, "dashed: smallest feasible wing area per mass"),
+    ];
+    let w = legend.dim_in_pixel().0 as i32 / items.len() as i32;
+    for (k, (c, text)) in items.iter().enumerate() {
+        let x = 20 + k as i32 * w;
+        if k + 1 == items.len() {
+            legend.draw(&PathElement::new([(x - 8, 18), (x + 8, 18)], c.stroke_width(2))).map_err(e)?;
+        } else {
+            legend.draw(&Circle::new((x, 18), 7, c.filled())).map_err(e)?;
+        }
+        legend.draw(&Text::new(*text, (x + 14, 10), (SANS, 14))).map_err(e)?;
+    }
+    root.present().map_err(e)
+}
+
+/// Bars of a comparison: one group per quantity, one bar per method.
+#[derive(Debug, Clone)]
+struct BarFigure {
+    title: String,
+    methods: Vec<String>,
+    /// (panel title, unit, log scale, value per method)
+    panels: Vec<(String, String, bool, Vec<f64>)>,
+}
+
+fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(&b.title, (SANS, 22)).map_err(e)?;
+    let n = b.methods.len().max(1);
+    for (area, (title, unit, log, values)) in
+        root.split_evenly((1, b.panels.len().max(1))).iter().zip(&b.panels)
+    {
+        let top = values.iter().copied().fold(0.0_f64, f64::max).max(1e-9);
+        let names = b.methods.clone();
+        let fmt = move |x: &f64| {
+            let i = x.floor() as usize;
+            if (x - x.floor() - 0.5).abs() < 0.26 {
+                names.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        let bar = |chart_values: &[f64]| -> Vec<(usize, f64)> {
+            chart_values.iter().copied().enumerate().collect()
+        };
+        if *log {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (SANS, 17))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..n as f64, (0.5..top * 3.0).log_scale())
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(4 * n)
+                .x_label_formatter(&fmt)
+                .y_desc(unit.as_str())
+                .label_style((SANS, 13))
+                .axis_desc_style((SANS, 14))
+                .draw()
+                .map_err(e)?;
+            for (i, v) in bar(values) {
+                let c = PALETTE[i % PALETTE.len()];
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(i as f64 + 0.2, 0.5), (i as f64 + 0.8, v.max(0.5))],
+                        c.filled(),
+                    )))
+                    .map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format_value(v),
+                        (i as f64 + 0.3, v.max(0.5) * 1.3),
+                        (SANS, 13),
+                    )))
+                    .map_err(e)?;
+            }
+        } else {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (SANS, 17))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..n as f64, 0.0..top * 1.2)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(4 * n)
+                .x_label_formatter(&fmt)
+                .y_desc(unit.as_str())
+                .label_style((SANS, 13))
+                .axis_desc_style((SANS, 14))
+                .draw()
+                .map_err(e)?;
+            for (i, v) in bar(values) {
+                let c = PALETTE[i % PALETTE.len()];
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(i as f64 + 0.2, 0.0), (i as f64 + 0.8, v)],
+                        c.filled(),
+                    )))
+                    .map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format_value(v),
+                        (i as f64 + 0.3, v + 0.04 * top),
+                        (SANS, 13),
+                    )))
+                    .map_err(e)?;
+            }
+        }
+    }
+    root.present().map_err(e)
+}
+
+fn format_value(v: f64) -> String {
+    if v >= 1000.0 {
+        format!("{v:.0}")
+    } else if v >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn bar_figure(c: &Comparison) -> BarFigure {
+    let methods: Vec<String> = c.totals.iter().map(|t| t.method.clone()).collect();
+    let cases = c.totals.first().map_or(0, |t| t.cases);
+    BarFigure {
+        title: format!(
+            "{}: collocation and the shooting baseline ({cases} case{})",
+            c.name,
+            if cases == 1 { "" } else { "s" }
+        ),
+        methods,
+        panels: vec![
+            ("Wall time".into(), "s".into(), true, c.totals.iter().map(|t| t.wall_time_s).collect()),
+            (
+                "Evaluations (NLP callbacks / simulations)".into(),
+                "count".into(),
+                true,
+                c.totals.iter().map(|t| t.evaluations as f64).collect(),
+            ),
+            (
+                "Verified feasible".into(),
+                "cases".into(),
+                false,
+                c.totals.iter().map(|t| t.feasible as f64).collect(),
+            ),
+        ],
+    }
+}
+
+/// Draws every figure a file gives into `out` (PNG and SVG each); returns
+/// the files written.
+pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or_default().to_string();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "figure".into());
+    let mut written = Vec::new();
+    match schema.as_str() {
+        RESULTS_SCHEMA => {
+            let res: Results = serde_json::from_value(v)
+                .with_context(|| format!("{}: not a results file", path.display()))?;
+            let who = format!(
+                "{} ({}, {})",
+                res.name,
+                res.method,
+                if res.feasible { "verified feasible" } else { "not verified" }
+            );
+            if let Some(p) = descent_panels(&res) {
+                let fig = Figure::Grid { title: format!("Descent: {who}"), panels: p, cols: 3 };
+                written.extend(write_figure(&out.join(format!("{stem}_descent")), (1500, 1150), fig)?);
+            }
+            if let Some(p) = landing_panels(&res) {
+                let fig = Figure::Grid { title: format!("Landing: {who}"), panels: p, cols: 3 };
+                written.extend(write_figure(&out.join(format!("{stem}_landing")), (1500, 800), fig)?);
+            }
+            if written.is_empty() {
+                bail!("{}: the results file has no phases to plot", path.display());
+            }
+        }
+        SUMMARY_SCHEMA => {
+            let s: Summary = serde_json::from_value(v)
+                .with_context(|| format!("{}: not a sweep summary", path.display()))?;
+            written.extend(write_figure(
+                &out.join(format!("{stem}_map")),
+                (1600, 620),
+                Figure::Map(map_figure(&s)),
+            )?);
+        }
+        COMPARISON_SCHEMA => {
+            let c: Comparison =
+                serde_json::from_value(v).with_context(|| format!("{}: not a comparison", path.display()))?;
+            written.extend(write_figure(
+                &out.join(format!("{stem}_bars")),
+                (1400, 520),
+                Figure::Bars(bar_figure(&c)),
+            )?);
+        }
+        other => bail!(
+            "{}: $.schema: expected a results file, a sweep summary or a comparison, found {other:?}",
+            path.display()
+        ),
+    }
+    Ok(written)
+}
