@@ -557,6 +557,7 @@ fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) ->
                 .disable_x_mesh()
                 .x_labels(4 * n)
                 .x_label_formatter(&fmt)
+                .y_label_formatter(&tick)
                 .y_desc(unit.as_str())
                 .label_style((SANS, 13))
                 .axis_desc_style((SANS, 14))
@@ -591,6 +592,7 @@ fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) ->
                 .disable_x_mesh()
                 .x_labels(4 * n)
                 .x_label_formatter(&fmt)
+                .y_label_formatter(&tick)
                 .y_desc(unit.as_str())
                 .label_style((SANS, 13))
                 .axis_desc_style((SANS, 14))
@@ -618,7 +620,9 @@ fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) ->
 }
 
 fn format_value(v: f64) -> String {
-    if v >= 1000.0 {
+    if v.fract() == 0.0 {
+        format!("{v:.0}")
+    } else if v >= 1000.0 {
         format!("{v:.0}")
     } else if v >= 10.0 {
         format!("{v:.1}")

@@ -1,0 +1,114 @@
+//! Figures are drawn from files: results, sweep summaries, comparisons.
+
+use std::path::Path;
+use touchdown::compare::{Comparison, Row, COMPARISON_SCHEMA};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn assert_png_and_svg(files: &[std::path::PathBuf], must_say: &str) {
+    assert!(!files.is_empty());
+    let mut said = false;
+    for f in files {
+        let bytes = std::fs::read(f).unwrap();
+        assert!(bytes.len() > 10_000, "{} is only {} bytes", f.display(), bytes.len());
+        match f.extension().and_then(|e| e.to_str()) {
+            Some("png") => assert_eq!(&bytes[..4], b"\x89PNG", "{}", f.display()),
+            Some("svg") => {
+                let text = String::from_utf8(bytes).unwrap();
+                assert!(text.starts_with("<svg"), "{}", f.display());
+                said |= text.contains(must_say);
+            }
+            other => panic!("unexpected file {other:?}"),
+        }
+    }
+    assert!(said, "no figure says {must_say:?}");
+    // No temporary file is left behind.
+    let dir = files[0].parent().unwrap();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let n = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!n.contains(".tmp"), "left over: {n}");
+    }
+}
+
+#[test]
+fn a_sequential_result_gives_the_descent_and_the_landing_figures() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = touchdown::plot::plot(&root().join("results/shuttle_sequential.json"), tmp.path()).unwrap();
+    let names: Vec<String> =
+        files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert_eq!(
+        names,
+        [
+            "shuttle_sequential_descent.png",
+            "shuttle_sequential_descent.svg",
+            "shuttle_sequential_landing.png",
+            "shuttle_sequential_landing.svg"
+        ]
+    );
+    assert_png_and_svg(&files, "Angle of attack");
+    let landing = std::fs::read_to_string(&files[3]).unwrap();
+    assert!(landing.contains("Pitch rate") && landing.contains("nose-contact q limit"));
+}
+
+#[test]
+fn a_landing_result_gives_only_the_landing_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = touchdown::plot::plot(&root().join("results/shuttle_landing.json"), tmp.path()).unwrap();
+    assert_eq!(files.len(), 2);
+    assert_png_and_svg(&files, "Distance from touchdown");
+}
+
+#[test]
+fn a_sweep_summary_gives_the_feasibility_map() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = touchdown::plot::plot(&root().join("results/sweep_thesis/summary.json"), tmp.path()).unwrap();
+    assert_png_and_svg(&files, "verified feasible");
+    let svg = std::fs::read_to_string(&files[1]).unwrap();
+    for panel in ["= 1.5", "wing area, m^2", "mass, kg"] {
+        assert!(svg.contains(panel), "{panel}");
+    }
+}
+
+#[test]
+fn a_comparison_gives_bars_per_method() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = vec![
+        Row {
+            case: "a".into(),
+            method: "collocation".into(),
+            feasible: true,
+            wall_time_s: 2.0,
+            evaluations: 400,
+            ..Default::default()
+        },
+        Row {
+            case: "a".into(),
+            method: "shooting".into(),
+            wall_time_s: 90.0,
+            evaluations: 9000,
+            ..Default::default()
+        },
+    ];
+    let c = Comparison {
+        schema: COMPARISON_SCHEMA.into(),
+        name: "t".into(),
+        totals: touchdown::compare::totals(&rows),
+        rows,
+        notes: vec![],
+    };
+    let path = tmp.path().join("comparison.json");
+    std::fs::write(&path, serde_json::to_string(&c).unwrap()).unwrap();
+    let files = touchdown::plot::plot(&path, &tmp.path().join("fig")).unwrap();
+    assert_png_and_svg(&files, "Wall time");
+}
+
+#[test]
+fn a_file_of_another_kind_is_refused_with_its_schema() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = touchdown::plot::plot(&root().join("problems/shuttle_descent.json"), tmp.path()).unwrap_err();
+    let msg = format!("{e:#}");
+    assert!(msg.contains("$.schema") && msg.contains("touchdown.problem/1"), "{msg}");
+    assert!(touchdown::plot::plot(&tmp.path().join("missing.json"), tmp.path()).is_err());
+}
