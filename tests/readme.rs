@@ -1,0 +1,158 @@
+//! The README's commands work: each example line has a fast variant here
+//! (same subcommand and options, smaller inputs or temporary outputs) that
+//! runs the binary and checks that its outputs exist and parse. A README
+//! line without a variant, or a variant whose line left the README, fails.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[String]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).current_dir(root()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "touchdown {}: {text}", args.join(" "));
+    text
+}
+
+fn results(p: &Path) -> touchdown::io::results::Results {
+    touchdown::cli::read_results(p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()))
+}
+
+/// The README's example lines (after `cargo run --release -- `).
+fn readme_examples() -> Vec<String> {
+    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    text.lines()
+        .filter_map(|l| l.trim().strip_prefix("cargo run --release -- "))
+        .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
+        .collect()
+}
+
+/// A small shooting budget on the sequential baseline.
+fn small_shooting_problem(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("problems/shuttle_sequential.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["aero"] = root().join("problems/aero/shuttle_subsonic.json").display().to_string().into();
+    v["shooting"] =
+        serde_json::json!({"particles": 6, "swarm_iterations": 2, "local_max_iter": 2, "landing_knots": 10});
+    let p = dir.join("small.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    p
+}
+
+#[test]
+fn every_readme_command_runs_and_writes_files_that_parse() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = |name: &str| tmp.path().join(name).display().to_string();
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
+    let small = small_shooting_problem(tmp.path()).display().to_string();
+    let sweep = tmp.path().join("sweep.json");
+    std::fs::write(
+        &sweep,
+        format!(
+            r#"{{"schema": "touchdown.sweep/1", "name": "s", "base": "{}", "grid": {{"mass_kg": [85230, 90000]}}}}"#,
+            root().join("problems/shuttle_landing.json").display()
+        ),
+    )
+    .unwrap();
+    let sweep = sweep.display().to_string();
+
+    // The quick start's main command (with a temporary output).
+    let text = run(&s(&["solve", "problems/shuttle_sequential.json", "--out", &t("seq.json")]));
+    assert!(text.contains("verified feasible: true"), "{text}");
+    assert!(results(&tmp.path().join("seq.json")).feasible);
+
+    let variants: Vec<(&str, Vec<String>)> = vec![
+        (
+            "solve problems/shuttle_descent.json --out results/descent.json",
+            s(&["solve", "problems/shuttle_descent.json", "--out", &t("descent.json")]),
+        ),
+        (
+            "solve problems/shuttle_merged.json -v",
+            s(&["solve", "problems/shuttle_landing.json", "-v", "--out", &t("landing.json")]),
+        ),
+        ("plot results/shuttle_sequential.json", s(&["plot", &t("seq.json"), "--out", &t("fig")])),
+        ("compare problems/shuttle_sequential.json", s(&["compare", &small, "--out", &t("cmp")])),
+        (
+            "solve problems/shuttle_sequential.json --method shooting",
+            s(&["solve", &small, "--method", "shooting", "--out", &t("shoot.json")]),
+        ),
+        (
+            "sweep problems/sweep_thesis.json --jobs 2",
+            s(&["sweep", &sweep, "--jobs", "2", "--out", &t("sweep")]),
+        ),
+        (
+            "plot results/sweep_thesis/summary.json",
+            s(&["plot", &t("sweep/summary.json"), "--out", &t("fig")]),
+        ),
+        (
+            "simulate problems/shuttle_descent.json --out results/guess.json",
+            s(&["simulate", "problems/shuttle_descent.json", "--out", &t("guess.json")]),
+        ),
+        ("check problems/shuttle_descent.json", s(&["check", "problems/shuttle_descent.json"])),
+        (
+            "trim problems/shuttle_descent.json --mach 0.5",
+            s(&["trim", "problems/shuttle_descent.json", "--mach", "0.5"]),
+        ),
+        (
+            "bench problems/shuttle_landing.json --scales 1",
+            s(&["bench", "problems/shuttle_landing.json", "--scales", "1"]),
+        ),
+    ];
+    let examples = readme_examples();
+    for e in &examples {
+        assert!(variants.iter().any(|(l, _)| l == e), "README command without a test variant: {e}");
+    }
+    for (line, args) in &variants {
+        assert!(examples.iter().any(|e| e == line), "tested command no longer in the README: {line}");
+        run(args);
+    }
+
+    // Their outputs.
+    assert!(results(&tmp.path().join("descent.json")).touchdown.is_some());
+    assert!(results(&tmp.path().join("landing.json")).stop.is_some());
+    assert_eq!(results(&tmp.path().join("shoot.json")).method, "shooting");
+    assert_eq!(results(&tmp.path().join("guess.json")).status, "simulated");
+    let c: touchdown::compare::Comparison =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("cmp/comparison.json")).unwrap())
+            .unwrap();
+    assert_eq!(c.rows.len(), 2);
+    let sw: touchdown::sweep::Summary =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("sweep/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(sw.finished, 2);
+    for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg"] {
+        assert!(tmp.path().join("fig").join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn the_regeneration_script_writes_results_and_figures() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(readme.contains("bash results/regenerate.sh"));
+    let tmp = tempfile::tempdir().unwrap();
+    let out = Command::new("bash")
+        .arg("results/regenerate.sh")
+        .arg(tmp.path())
+        .env("QUICK", "1")
+        .env("TOUCHDOWN", env!("CARGO_BIN_EXE_touchdown"))
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for p in ["descent", "landing", "sequential", "merged"] {
+        let r = results(&tmp.path().join(format!("shuttle_{p}.json")));
+        assert!(r.feasible, "{p}: {}", r.status);
+        assert!(
+            tmp.path().join("figures").join(format!("shuttle_{p}_landing.png")).exists() || p == "descent"
+        );
+    }
+    assert!(tmp.path().join("figures/shuttle_descent_descent.svg").exists());
+}
