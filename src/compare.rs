@@ -45,7 +45,8 @@ pub struct Row {
     /// Worst scaled constraint violation of the solution (collocation: at
     /// its points; shooting: along its simulated trajectory).
     pub violation: Option<f64>,
-    /// The smallest margin and its limit.
+    /// The binding limit and its margin (the smallest margin relative to
+    /// its typical size, as in sweep summaries).
     pub binding: Option<(String, f64)>,
     /// Wall time, s.
     pub wall_time_s: f64,
@@ -115,7 +116,7 @@ pub fn row(case: &str, res: &Results) -> Row {
         touchdown_theta_deg: res.touchdown.as_ref().map(|t| t.theta_deg),
         stop_distance_m: res.stop.as_ref().map(|s| s.distance_m),
         violation: v.map(|v| v.max_constraint_violation),
-        binding: crate::report::binding_margin(&res.margins),
+        binding: crate::sweep::binding(&res.margins),
         wall_time_s: res.total_time_s,
         evaluations,
         iterations: st.iterations,

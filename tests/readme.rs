@@ -88,6 +88,14 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             s(&["plot", &t("sweep/summary.json"), "--out", &t("fig")]),
         ),
         (
+            "sweep problems/sweep_thesis.json --shard 1/2 --out results/part1",
+            s(&["sweep", &sweep, "--shard", "1/2", "--out", &t("part1")]),
+        ),
+        ("merge results/part1 results/part2", {
+            run(&s(&["sweep", &sweep, "--shard", "2/2", "--out", &t("part2")]));
+            s(&["merge", &t("part1"), &t("part2")])
+        }),
+        (
             "simulate problems/shuttle_descent.json --out results/guess.json",
             s(&["simulate", "problems/shuttle_descent.json", "--out", &t("guess.json")]),
         ),
@@ -123,6 +131,10 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
         serde_json::from_str(&std::fs::read_to_string(tmp.path().join("sweep/summary.json")).unwrap())
             .unwrap();
     assert_eq!(sw.finished, 2);
+    let merged: touchdown::sweep::Summary =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("part1/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(merged.finished, 2, "the merge of the two slices");
     for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg"] {
         assert!(tmp.path().join("fig").join(f).exists(), "{f}");
     }

@@ -136,7 +136,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         chart
             .draw_series(std::iter::once(Text::new(
                 label.clone(),
-                (*v, y1 - 0.04 * (y1 - y0)),
+                (*v + 0.005 * (x1 - x0), y1 - 0.15 * (y1 - y0)),
                 (SANS, 12).into_font().color(&LIMIT),
             )))
             .map_err(e)?;
@@ -393,7 +393,8 @@ fn map_figure(s: &Summary) -> MapFigure {
             let binding = c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default();
             let label = match c.status.as_str() {
                 _ if failed => c.status.clone(),
-                "solve_succeeded" => binding,
+                "solve_succeeded" if c.feasible => binding,
+                "solve_succeeded" => format!("not verified; {binding}"),
                 "maximum_wall_time_exceeded" => format!("time limit; {binding}"),
                 other => format!("{}; {binding}", other.replace('_', " ")),
             };
