@@ -276,6 +276,12 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<C
         }
     } else {
         let p = Problem::load(path)?;
+        if matches!(p.file.mode, crate::io::problem::Mode::Descent | crate::io::problem::Mode::Landing) {
+            c.notes.push(format!(
+                "the problem's mode is {:?}: collocation solves only that part, the shooting pipeline always flies descent and landing",
+                p.file.mode
+            ));
+        }
         let coll = crate::solve::solve_problem(&p, Default::default());
         let shoot = crate::shooting::solve_shooting(&p);
         match coll {
