@@ -7,8 +7,8 @@ use crate::io::write_json_atomic;
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::report::{self, Samples};
 use crate::sim::guess::{Flight, GuessLaw};
-use anyhow::{Context, Result};
-use std::path::Path;
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
 
 /// The guess law configured from a problem's limits and descent settings.
 pub fn guess_law(p: &Problem) -> GuessLaw {
@@ -275,7 +275,7 @@ pub fn solve(
 }
 
 /// `results/STEM{suffix}.json` for a problem file.
-fn default_out(path: &Path, suffix: &str) -> std::path::PathBuf {
+fn default_out(path: &Path, suffix: &str) -> PathBuf {
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
     Path::new("results").join(format!("{stem}{suffix}.json"))
 }
@@ -295,7 +295,7 @@ pub fn print_stages(res: &Results) {
 /// `touchdown bench`: wall time (set-up and solve), iterations and the
 /// share of the solve spent in our callbacks, for each problem at the given
 /// multiples of its mesh. One process, one solve at a time.
-pub fn bench(problems: &[std::path::PathBuf], scales: &[f64]) -> Result<()> {
+pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
     println!(
         "{:<22} {:>8} {:>24} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9}",
         "problem",
@@ -405,13 +405,39 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
     Ok(())
 }
 
-/// `touchdown plot`.
-pub fn plot(files: &[std::path::PathBuf], out: Option<&Path>) -> Result<()> {
-    for f in files {
-        let dir = out.map(Path::to_path_buf).unwrap_or_else(|| {
+/// `touchdown plot`. Figures are named after their file; files of the same
+/// name going into one directory (the two `summary.json` of a grid
+/// comparison) are told apart by their directory's name, and a clash that
+/// remains is refused before anything is drawn.
+pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    let stem = |f: &Path| f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir_of = |f: &Path| {
+        out.map(Path::to_path_buf).unwrap_or_else(|| {
             f.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).join("figures")
-        });
-        for w in crate::plot::plot(f, &dir)? {
+        })
+    };
+    let plain: Vec<(PathBuf, String)> = files.iter().map(|f| (dir_of(f), stem(f))).collect();
+    let mut targets: Vec<(PathBuf, String)> = Vec::new();
+    for (f, t) in files.iter().zip(&plain) {
+        let name = if plain.iter().filter(|o| *o == t).count() > 1 {
+            let parent = f.parent().and_then(|p| p.file_name()).map(|s| s.to_string_lossy().into_owned());
+            format!("{}_{}", parent.unwrap_or_default(), t.1)
+        } else {
+            t.1.clone()
+        };
+        let target = (t.0.clone(), name);
+        if targets.contains(&target) {
+            bail!(
+                "{}: its figures would overwrite another file's ({} in {}); plot them into separate --out directories",
+                f.display(),
+                target.1,
+                target.0.display()
+            );
+        }
+        targets.push(target);
+    }
+    for (f, (dir, name)) in files.iter().zip(&targets) {
+        for w in crate::plot::plot_as(f, dir, name)? {
             println!("wrote {}", w.display());
         }
     }
@@ -419,7 +445,7 @@ pub fn plot(files: &[std::path::PathBuf], out: Option<&Path>) -> Result<()> {
 }
 
 /// `touchdown merge`.
-pub fn merge(dirs: &[std::path::PathBuf]) -> Result<()> {
+pub fn merge(dirs: &[PathBuf]) -> Result<()> {
     let summary = crate::sweep::merge(dirs)?;
     crate::sweep::print_summary(&summary);
     if let Some(d) = dirs.first() {

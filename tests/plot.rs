@@ -112,3 +112,28 @@ fn a_file_of_another_kind_is_refused_with_its_schema() {
     assert!(msg.contains("$.schema") && msg.contains("touchdown.problem/1"), "{msg}");
     assert!(touchdown::plot::plot(&tmp.path().join("missing.json"), tmp.path()).is_err());
 }
+
+#[test]
+fn files_of_the_same_name_are_told_apart_by_their_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let summary = root().join("results/sweep_thesis/summary.json");
+    let mut files = Vec::new();
+    for d in ["collocation", "shooting"] {
+        std::fs::create_dir_all(tmp.path().join(d)).unwrap();
+        let f = tmp.path().join(d).join("summary.json");
+        std::fs::copy(&summary, &f).unwrap();
+        files.push(f);
+    }
+    let out = tmp.path().join("fig");
+    touchdown::cli::plot(&files, Some(&out)).unwrap();
+    for d in ["collocation", "shooting"] {
+        assert!(out.join(format!("{d}_summary_map.png")).is_file(), "{d}");
+    }
+    assert!(!out.join("summary_map.png").exists());
+    // The same file twice would draw over itself: refused, nothing drawn.
+    let twice = [files[0].clone(), files[0].clone()];
+    let out2 = tmp.path().join("fig2");
+    let e = touchdown::cli::plot(&twice, Some(&out2)).unwrap_err();
+    assert!(format!("{e:#}").contains("overwrite"), "{e:#}");
+    assert!(!out2.exists());
+}

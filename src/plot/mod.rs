@@ -375,6 +375,16 @@ fn short_margin(name: &str) -> String {
         .replace('_', " ")
 }
 
+/// IPOPT's status names, short enough to sit beside a point of the map.
+fn short_status(status: &str) -> String {
+    match status {
+        "maximum_wall_time_exceeded" => "time limit".into(),
+        "maximum_iterations_exceeded" => "iteration limit".into(),
+        "invalid_number_detected" => "invalid number".into(),
+        other => other.replace('_', " "),
+    }
+}
+
 fn map_figure(s: &Summary) -> MapFigure {
     let names: Vec<String> = s.axes.keys().cloned().collect();
     let find = |k: &str| names.iter().find(|n| n.as_str() == k || n.ends_with(k)).cloned();
@@ -395,8 +405,7 @@ fn map_figure(s: &Summary) -> MapFigure {
                 _ if failed => c.status.clone(),
                 "solve_succeeded" if c.feasible => binding,
                 "solve_succeeded" => format!("not verified; {binding}"),
-                "maximum_wall_time_exceeded" => format!("time limit; {binding}"),
-                other => format!("{}; {binding}", other.replace('_', " ")),
+                other => format!("{}; {binding}", short_status(other)),
             };
             (pv, val(c, &x_axis), val(c, &y_axis), c.feasible, failed, label)
         })
@@ -446,7 +455,7 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
     let (body, legend) = root.split_vertically(root.dim_in_pixel().1 as i32 - 40);
     let (x0, x1) = range(m.points.iter().map(|p| p.1));
     let (y0, y1) = range(m.points.iter().map(|p| p.2));
-    let (x0, x1) = (x0 - 0.12 * (x1 - x0), x1 + 0.12 * (x1 - x0));
+    let (x0, x1) = (x0 - 0.12 * (x1 - x0), x1 + 0.2 * (x1 - x0));
     let (y0, y1) = (y0 - 0.08 * (y1 - y0), y1 + 0.08 * (y1 - y0));
     let green = RGBColor(44, 160, 44);
     let red = RGBColor(214, 39, 40);
@@ -487,13 +496,18 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
                 red
             };
             chart.draw_series(std::iter::once(Circle::new((p.1, p.2), 9, c.filled()))).map_err(e)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    p.5.clone(),
-                    (p.1 + 0.035 * (x1 - x0), p.2 + 0.012 * (y1 - y0)),
-                    (SANS, 11),
-                )))
-                .map_err(e)?;
+            // One line per part (status, binding margin): a grid's columns
+            // leave room for short lines only.
+            for (k, part) in p.5.split("; ").enumerate() {
+                let y = p.2 + (0.025 - 0.03 * k as f64) * (y1 - y0);
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        part.to_string(),
+                        (p.1 + 0.035 * (x1 - x0), y),
+                        (SANS, 11),
+                    )))
+                    .map_err(e)?;
+            }
         }
     }
     let items = [
@@ -658,15 +672,20 @@ fn bar_figure(c: &Comparison) -> BarFigure {
     }
 }
 
-/// Draws every figure a file gives into `out` (PNG and SVG each); returns
-/// the files written.
+/// Draws every figure a file gives into `out` (PNG and SVG each), named
+/// after the file's stem; returns the files written.
 pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "figure".into());
+    plot_as(path, out, &stem)
+}
+
+/// [`plot`] with the figures named `{stem}_descent`, `{stem}_map`, ...
+pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let v: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
     let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or_default().to_string();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "figure".into());
     let mut written = Vec::new();
     match schema.as_str() {
         RESULTS_SCHEMA => {
