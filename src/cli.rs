@@ -276,7 +276,7 @@ pub fn solve(
 
 /// `results/STEM{suffix}.json` for a problem file.
 fn default_out(path: &Path, suffix: &str) -> PathBuf {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
+    let stem = crate::io::file_stem(path, "result");
     Path::new("results").join(format!("{stem}{suffix}.json"))
 }
 
@@ -381,11 +381,8 @@ pub fn sweep(
         })
         .transpose()?;
     let sw = crate::sweep::Sweep::load(path)?;
-    let name = if sw.file.name.is_empty() {
-        path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into())
-    } else {
-        sw.file.name.clone()
-    };
+    let name =
+        if sw.file.name.is_empty() { crate::io::file_stem(path, "sweep") } else { sw.file.name.clone() };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let summary = crate::sweep::run(path, &out, jobs, shard, method)?;
@@ -398,9 +395,7 @@ pub fn sweep(
 pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<()> {
     let c = crate::compare::compare(path, out, jobs)?;
     print!("{}", crate::compare::table(&c));
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let dir =
-        out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(format!("compare_{stem}")));
+    let dir = out.map_or_else(|| crate::compare::default_dir(path), Path::to_path_buf);
     println!("wrote {}", dir.join("comparison.json").display());
     Ok(())
 }
@@ -410,13 +405,13 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
 /// comparison) are told apart by their directory's name, and a clash that
 /// remains is refused before anything is drawn.
 pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
-    let stem = |f: &Path| f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let dir_of = |f: &Path| {
         out.map(Path::to_path_buf).unwrap_or_else(|| {
             f.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).join("figures")
         })
     };
-    let plain: Vec<(PathBuf, String)> = files.iter().map(|f| (dir_of(f), stem(f))).collect();
+    let plain: Vec<(PathBuf, String)> =
+        files.iter().map(|f| (dir_of(f), crate::io::file_stem(f, "figure"))).collect();
     let mut targets: Vec<(PathBuf, String)> = Vec::new();
     for (f, t) in files.iter().zip(&plain) {
         let name = if plain.iter().filter(|o| *o == t).count() > 1 {

@@ -230,11 +230,15 @@ fn is_sweep(path: &Path) -> Result<bool> {
     Ok(v.get("schema").and_then(|s| s.as_str()) == Some(crate::sweep::SWEEP_SCHEMA))
 }
 
+/// Where `compare` writes without `--out`: `results/compare_STEM/`.
+pub fn default_dir(path: &Path) -> PathBuf {
+    Path::new("results").join(format!("compare_{}", crate::io::file_stem(path, "compare")))
+}
+
 /// `touchdown compare FILE [--out DIR] [--jobs N]`: a problem or a sweep.
 pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<Comparison> {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "compare".into());
-    let out =
-        out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(format!("compare_{stem}")));
+    let stem = crate::io::file_stem(path, "compare");
+    let out = out.map_or_else(|| default_dir(path), Path::to_path_buf);
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut c = Comparison {
         schema: COMPARISON_SCHEMA.into(),

@@ -7,6 +7,12 @@ pub mod results;
 use std::io::Write;
 use std::path::Path;
 
+/// A file's name without its extension, or `fallback` when it has none:
+/// the default name of what is written from it.
+pub fn file_stem(path: &Path, fallback: &str) -> String {
+    path.file_stem().map_or_else(|| fallback.into(), |s| s.to_string_lossy().into_owned())
+}
+
 /// Writes `value` as pretty JSON to `path` atomically: a temporary file in
 /// the same directory, flushed and then renamed over the target, so a
 /// reader never sees a half-written file.

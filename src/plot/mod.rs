@@ -675,8 +675,7 @@ fn bar_figure(c: &Comparison) -> BarFigure {
 /// Draws every figure a file gives into `out` (PNG and SVG each), named
 /// after the file's stem; returns the files written.
 pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>> {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "figure".into());
-    plot_as(path, out, &stem)
+    plot_as(path, out, &crate::io::file_stem(path, "figure"))
 }
 
 /// [`plot`] with the figures named `{stem}_descent`, `{stem}_map`, ...
