@@ -1,8 +1,13 @@
-//! The `touchdown` command line: parse, run, map errors to exit codes.
+//! The `touchdown` command line: parse, run, map errors to exit codes. The
+//! commands themselves are in [`cli`]; everything they call is the
+//! library's.
 
-use clap::{Parser, Subcommand};
+mod cli;
+
+use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use touchdown::io::results::Method;
 
 #[derive(Parser)]
 #[command(
@@ -13,6 +18,24 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// Which method a command runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Direct collocation with exact derivatives (the tool's method).
+    Collocation,
+    /// The thesis' single-shooting baseline.
+    Shooting,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::Collocation => Method::Collocation,
+            MethodArg::Shooting => Method::Shooting,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -47,8 +70,8 @@ enum Command {
         #[arg(long)]
         no_refine: bool,
         /// `collocation` (default) or the thesis' `shooting` baseline.
-        #[arg(long, value_enum, default_value_t = touchdown::cli::MethodArg::Collocation)]
-        method: touchdown::cli::MethodArg,
+        #[arg(long, value_enum, default_value_t = MethodArg::Collocation)]
+        method: MethodArg,
     },
     /// Benchmark the solver on problems at multiples of their mesh.
     Bench {
@@ -72,8 +95,8 @@ enum Command {
         #[arg(long)]
         shard: Option<String>,
         /// `collocation` (default) or the thesis' `shooting` baseline.
-        #[arg(long, value_enum, default_value_t = touchdown::cli::MethodArg::Collocation)]
-        method: touchdown::cli::MethodArg,
+        #[arg(long, value_enum, default_value_t = MethodArg::Collocation)]
+        method: MethodArg,
     },
     /// Run collocation and the thesis' shooting baseline on a problem or a
     /// sweep's cases and print the side-by-side table.
@@ -116,36 +139,43 @@ enum Command {
         #[arg(long, default_value_t = 5000.0)]
         altitude_m: f64,
     },
+    /// One case of a sweep (run by `sweep`, not by hand).
+    #[command(hide = true)]
+    Worker {
+        /// The case's problem file.
+        problem: PathBuf,
+        /// Its results file.
+        #[arg(long)]
+        out: PathBuf,
+        /// A verified neighbour to start from.
+        #[arg(long)]
+        warm_start: Option<PathBuf>,
+        /// Collocation or shooting.
+        #[arg(long, value_enum, default_value_t = MethodArg::Collocation)]
+        method: MethodArg,
+    },
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match &cli.command {
-        Command::Check { problem } => touchdown::cli::check(problem),
-        Command::Simulate { problem, out } => touchdown::cli::simulate(problem, out.as_deref()),
-        Command::Solve { problem, out, warm_start, verbose, no_refine, method } => touchdown::cli::solve(
-            problem,
-            out.as_deref(),
-            warm_start.as_deref(),
-            *verbose,
-            *no_refine,
-            *method,
-        ),
-        Command::Bench { problems, scales } => {
-            let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
-                .iter()
-                .map(|n| PathBuf::from(format!("problems/{n}.json")))
-                .collect();
-            touchdown::cli::bench(if problems.is_empty() { &defaults } else { problems }, scales)
+    let args = Cli::parse();
+    let result = match args.command {
+        Command::Check { problem } => cli::check(&problem),
+        Command::Simulate { problem, out } => cli::simulate(&problem, out.as_deref()),
+        Command::Solve { problem, out, warm_start, verbose, no_refine, method } => {
+            cli::solve(&problem, out.as_deref(), warm_start.as_deref(), verbose, no_refine, method.into())
         }
+        Command::Bench { problems, scales } => cli::bench(&problems, &scales),
         Command::Sweep { sweep, jobs, out, shard, method } => {
-            touchdown::cli::sweep(sweep, *jobs, out.as_deref(), shard.as_deref(), *method)
+            cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into())
         }
-        Command::Compare { file, out, jobs } => touchdown::cli::compare(file, out.as_deref(), *jobs),
-        Command::Merge { dirs } => touchdown::cli::merge(dirs),
-        Command::Plot { files, out } => touchdown::cli::plot(files, out.as_deref()),
+        Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
+        Command::Merge { dirs } => cli::merge(&dirs),
+        Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
-            touchdown::cli::trim(problem, mach, *bodyflap_deg, *altitude_m)
+            cli::trim(&problem, &mach, bodyflap_deg, altitude_m)
+        }
+        Command::Worker { problem, out, warm_start, method } => {
+            cli::worker(touchdown::sweep::Job { problem, out, warm_start, method: method.into() })
         }
     };
     match result {

@@ -1,34 +1,49 @@
-//! Solving a problem file: initial guess (guess law or warm start), the
-//! NLP of each mode (descent, landing, sequential, merged), IPOPT,
-//! verification by re-integration, and the results file.
+//! Solving a problem file by collocation: initial guess (guess law or warm
+//! start), the NLP of each mode (descent, landing, sequential, merged),
+//! IPOPT, verification by re-integration, mesh refinement, and the results
+//! file.
 
-use crate::cli::{fly_guess, guess_law};
 use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{
-    MeshPass, PhaseResult, Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA,
-};
+use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Verification, WorstEntry};
 use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
-use crate::model::dynamics::PhaseKind;
-use crate::model::jet::Jet;
-use crate::ocp::{build, default_mesh, uniform_mesh, LandingStart, Mesh, Transcribed, GAMMA0, H_FLARE};
-use crate::report::{self, Samples};
-use crate::sim::guess::SimPhase;
+use crate::model::dynamics::{PhaseKind, AIR_NX};
+use crate::ocp::{
+    build, default_mesh, uniform_mesh, LandingStart, Mesh, OcpError, Transcribed, GAMMA0, H_FLARE,
+};
+use crate::report::{self, Samples, LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
+use crate::sim::guess::{GuessLaw, SimPhase};
+use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::verify::{verify_phase, PhaseCheck};
-use crate::transcription::Method;
+use crate::transcription::Scheme;
 use std::collections::BTreeMap;
 use std::time::Instant;
-
-/// SPEC §3.4: worst local error accepted, in state scales.
-pub const LOCAL_TOLERANCE: f64 = 1e-3;
-/// SPEC §3.4: worst constraint violation accepted, in constraint scales.
-pub const VIOLATION_TOLERANCE: f64 = 1e-6;
 
 const DESCENT: [PhaseKind; 2] = [PhaseKind::Glide, PhaseKind::Flare];
 const LANDING: [PhaseKind; 2] = [PhaseKind::Derotation, PhaseKind::Braking];
 const MERGED: [PhaseKind; 4] =
     [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+
+/// Why a collocation solve could not produce a results file.
+#[derive(Debug, thiserror::Error)]
+pub enum CollocationError {
+    /// The problem could not be built into an NLP.
+    #[error(transparent)]
+    Ocp(#[from] OcpError),
+    /// IPOPT could not be run.
+    #[error("IPOPT: {0}")]
+    Ipopt(#[from] crate::ipopt::SolveError),
+    /// The guess law failed to fly.
+    #[error(transparent)]
+    Guess(SimError),
+    /// The re-integration of a solution failed.
+    #[error("verification: {0}")]
+    Verify(SimError),
+    /// The warm-start file does not fit the problem.
+    #[error("warm start: {0}")]
+    WarmStart(String),
+}
 
 /// Options of a solve beyond the problem file.
 #[derive(Default)]
@@ -66,11 +81,10 @@ impl Solved {
         self.transcribed.nlp.phases.iter().map(|ph| ph.spec().fractions.clone()).collect()
     }
 
-    /// Verified feasible in the sense of SPEC §3.4.
+    /// Verified feasible ([`report::verified`]).
     pub fn feasible(&self) -> bool {
-        self.report.status.is_success()
-            && self.report.constraint_violation <= VIOLATION_TOLERANCE
-            && self.checks.iter().all(|c| c.max_local_error <= LOCAL_TOLERANCE)
+        let local = self.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
+        report::verified(&report::status(self.report.status), self.report.constraint_violation, local)
     }
 
     /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
@@ -96,15 +110,19 @@ pub fn sim_to_guess(ph: &SimPhase) -> PhaseTrajectory {
 }
 
 /// A results phase as a guess (units converted back to SI).
-pub fn result_to_guess(kind: PhaseKind, ph: &PhaseResult) -> Result<PhaseTrajectory, String> {
+pub fn result_to_guess(kind: PhaseKind, ph: &PhaseResult) -> Result<PhaseTrajectory, CollocationError> {
     let n = ph.t.len();
+    let bad = |m: String| CollocationError::WarmStart(m);
     if n < 2 {
-        return Err(format!("phase {} has {n} samples", ph.name));
+        return Err(bad(format!("phase {} has {n} samples", ph.name)));
     }
-    let col = |map: &BTreeMap<String, Vec<f64>>, name: &str, k: f64| -> Result<Vec<f64>, String> {
-        let v = map.get(name).ok_or_else(|| format!("phase {} lacks {name}", ph.name))?;
+    let col = |map: &BTreeMap<String, Vec<f64>>, name: &str, k: f64| -> Result<Vec<f64>, CollocationError> {
+        let v = map.get(name).ok_or_else(|| bad(format!("phase {} lacks {name}", ph.name)))?;
         if v.len() != n {
-            return Err(format!("phase {}: {name} has {} samples, t has {n}", ph.name, v.len()));
+            return Err(bad(format!("phase {}: {name} has {} samples, t has {n}", ph.name, v.len())));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(bad(format!("phase {}: {name} is not finite", ph.name)));
         }
         Ok(v.iter().map(|x| x / k).collect())
     };
@@ -124,15 +142,15 @@ pub fn result_to_guess(kind: PhaseKind, ph: &PhaseResult) -> Result<PhaseTraject
 
 /// The mesh of a results file's phases (interval fractions from the node
 /// times), for continuation: a neighbour's refined mesh is a good start.
-pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Method) -> Option<Mesh> {
+pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Scheme) -> Option<Mesh> {
     kinds
         .iter()
         .map(|k| {
             let ph = warm.phases.iter().find(|p| p.name == k.name())?;
             let (t0, t1) = (*ph.t.first()?, *ph.t.last()?);
             let step = match method {
-                Method::HermiteSimpson if ph.t.len() % 2 == 1 => 2,
-                Method::Trapezoidal => 1,
+                Scheme::HermiteSimpson if ph.t.len() % 2 == 1 => 2,
+                Scheme::Trapezoidal => 1,
                 _ => return None,
             };
             let nodes: Vec<f64> = ph.t.iter().step_by(step).map(|t| (t - t0) / (t1 - t0)).collect();
@@ -142,15 +160,13 @@ pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Method) -> Option<
         .collect()
 }
 
-fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, String> {
+fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, CollocationError> {
     kinds
         .iter()
         .map(|&k| {
-            let ph = warm
-                .phases
-                .iter()
-                .find(|p| p.name == k.name())
-                .ok_or_else(|| format!("the warm-start file has no phase {}", k.name()))?;
+            let ph = warm.phases.iter().find(|p| p.name == k.name()).ok_or_else(|| {
+                CollocationError::WarmStart(format!("the warm-start file has no phase {}", k.name()))
+            })?;
             result_to_guess(k, ph)
         })
         .collect()
@@ -191,23 +207,24 @@ pub fn solve_nlp(
     guesses: &[PhaseTrajectory],
     params: Option<[f64; 2]>,
     sink: &mut dyn IterationSink,
-) -> anyhow::Result<Solved> {
+) -> Result<Solved, CollocationError> {
     let t0 = Instant::now();
-    let mut transcribed = build(problem, kinds, mesh, start, guesses, params).map_err(anyhow::Error::msg)?;
+    let mut transcribed = build(problem, kinds, mesh, start, guesses, params)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    let solver = Solver::new(problem.file.solver.clone());
+    let options = crate::ocp::solver_options(&problem.file.solver);
+    let solver = Solver::new(options.clone());
     let mut guard = StallGuard { inner: sink, best: f64::INFINITY, since: 0, stalled: false };
     let mut report = solver.solve(&mut transcribed.nlp, &mut guard)?;
     let stalled = guard.stalled;
-    // SPEC §3.4 prescribes the monotone barrier update; when it fails (seen:
-    // two iterates alternating until max_iter), one retry from the same
-    // guess with the adaptive update usually converges.
+    // The monotone barrier update is the default (adaptive took 2-4x more
+    // iterations); when it fails (seen: two iterates alternating until
+    // max_iter), one retry from the same guess with the adaptive update
+    // usually converges.
     let out_of_time = matches!(report.status, Status::UserRequestedStop | Status::MaximumWallTimeExceeded);
     let retry = (!report.status.is_success() && !out_of_time || stalled)
-        && problem.file.solver.mu_strategy == MuStrategy::Monotone;
+        && options.mu_strategy == MuStrategy::Monotone;
     if retry {
-        let options =
-            crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..problem.file.solver.clone() };
+        let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..options };
         let second = Solver::new(options).solve(&mut transcribed.nlp, sink)?;
         if second.status.is_success() || stalled || second.constraint_violation < report.constraint_violation
         {
@@ -225,8 +242,8 @@ pub fn solve_nlp(
         .phases
         .iter()
         .map(|ph| verify_phase(ph.as_ref(), &report.x))
-        .collect::<Result<Vec<_>, String>>()
-        .map_err(anyhow::Error::msg)?;
+        .collect::<Result<Vec<_>, SimError>>()
+        .map_err(CollocationError::Verify)?;
     Ok(Solved { transcribed, report, setup_s, checks })
 }
 
@@ -235,10 +252,10 @@ pub fn solve_nlp(
 /// order of the local error in the interval length (Hermite-Simpson 5,
 /// trapezoidal 3): Betts-style, never coarsening. Returns `None` when no
 /// interval exceeds the tolerance.
-pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, method: Method) -> Option<Mesh> {
-    let q = match method {
-        Method::HermiteSimpson => 5.0,
-        Method::Trapezoidal => 3.0,
+pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, scheme: Scheme) -> Option<Mesh> {
+    let q = match scheme {
+        Scheme::HermiteSimpson => 5.0,
+        Scheme::Trapezoidal => 3.0,
     };
     let mut changed = false;
     let out = mesh
@@ -275,7 +292,7 @@ pub fn solve_refined(
     refine: Option<&RefineSpec>,
     stage: usize,
     history: &mut Vec<MeshPass>,
-) -> anyhow::Result<Solved> {
+) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
@@ -288,7 +305,7 @@ pub fn solve_refined(
             pass,
             intervals: kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect(),
             max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
-            status: status_name(solved.report.status),
+            status: report::status(solved.report.status),
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(),
@@ -298,8 +315,8 @@ pub fn solve_refined(
             return Ok(solved);
         }
         let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
-        let method = solved.transcribed.nlp.phases[0].spec().method;
-        let Some(next) = split_mesh(&mesh, &errors, r.tolerance, method) else {
+        let scheme = solved.transcribed.nlp.phases[0].spec().method;
+        let Some(next) = split_mesh(&mesh, &errors, r.tolerance, scheme) else {
             // Every interval meets the tolerance: what is left is the NLP's own outcome.
             return Ok(solved);
         };
@@ -312,21 +329,8 @@ pub fn solve_refined(
     }
 }
 
-fn status_name(status: Status) -> String {
-    serde_json::to_value(status)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_else(|| format!("{status:?}"))
-}
-
-/// Post-impact derotation state from an airborne touchdown state.
-pub fn after_impact(problem: &Problem, td: &[f64]) -> [f64; 6] {
-    let (qp, _) = problem.model.impact(Jet::<0>::constant(td[4]), Jet::constant(td[5]), Jet::constant(td[3]));
-    [0.0, td[2], td[4], qp.v, td[6], td[7]]
-}
-
 /// Solves the problem in its mode and returns the results file.
-pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Results> {
+pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, CollocationError> {
     let mut quiet = Quiet;
     let sink: &mut dyn IterationSink = match opts.sink {
         Some(s) => s,
@@ -344,7 +348,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
     };
     let refine_spec = &problem.file.transcription.refine;
     let refine = (refine_spec.enabled && !opts.no_refine).then_some(refine_spec);
-    let method = problem.file.transcription.method;
+    let scheme = problem.file.transcription.method;
     let mesh_for = |ks: &[PhaseKind]| -> Mesh {
         match &opts.mesh {
             Some(m) if m.len() == ks.len() => m.clone(),
@@ -354,27 +358,15 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
                 // Refining from a warm start begins on the warm file's mesh.
                 Some(r) => opts
                     .warm_start
-                    .and_then(|w| warm_mesh(w, ks, method))
+                    .and_then(|w| warm_mesh(w, ks, scheme))
                     .unwrap_or_else(|| uniform_mesh(&r.start_intervals, ks)),
                 None => default_mesh(problem, ks),
             },
         }
     };
     let mut history = Vec::new();
-    let start_fixed = || {
-        let t = &problem.file.landing.touchdown;
-        let td = [
-            0.0,
-            0.0,
-            t.vx_mps,
-            t.vz_mps,
-            t.theta_deg.to_radians(),
-            t.q_degps.to_radians(),
-            t.bodyflap_deg.to_radians(),
-            t.elevon_deg.to_radians(),
-        ];
-        after_impact(problem, &td)
-    };
+    let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
+    let law = GuessLaw::from_problem(problem);
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
@@ -382,14 +374,14 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
     let via_sequential = mode == Mode::Merged && opts.warm_start.is_none();
     let first_kinds: &[PhaseKind] = if via_sequential { &DESCENT } else { kinds };
     let guesses: Vec<PhaseTrajectory> = match (opts.warm_start, mode) {
-        (Some(w), _) => warm_guesses(w, kinds).map_err(anyhow::Error::msg)?,
+        (Some(w), _) => warm_guesses(w, kinds)?,
         (None, Mode::Landing) => {
-            let law = guess_law(problem);
-            let phases = law.fly_landing(&problem.model, 0.0, &start_fixed()).map_err(anyhow::Error::msg)?;
+            let phases =
+                law.fly_landing(&problem.model, 0.0, &start_fixed()).map_err(CollocationError::Guess)?;
             phases.iter().map(sim_to_guess).collect()
         }
         (None, _) => {
-            let flight = fly_guess(problem)?;
+            let flight = law.fly_problem(problem).map_err(CollocationError::Guess)?;
             flight.phases.iter().take(first_kinds.len()).map(sim_to_guess).collect()
         }
     };
@@ -415,13 +407,13 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
     let mut solved = vec![first];
     if mode == Mode::Sequential || via_sequential {
         let traj = solved[0].trajectories();
-        let td = traj[1].x.last().cloned().unwrap_or_default();
-        let x_d = after_impact(problem, &td);
+        let last = traj[1].x.last().cloned().unwrap_or_default();
+        let td: [f64; AIR_NX] = std::array::from_fn(|i| last.get(i).copied().unwrap_or(0.0));
+        let x_d = problem.model.after_impact(&td);
         let guesses: Vec<PhaseTrajectory> = match opts.warm_start.map(|w| warm_guesses(w, &LANDING)) {
             Some(Ok(g)) => g,
             _ => {
-                let law = guess_law(problem);
-                let phases = law.fly_landing(&problem.model, 0.0, &x_d).map_err(anyhow::Error::msg)?;
+                let phases = law.fly_landing(&problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?;
                 phases.iter().map(sim_to_guess).collect()
             }
         };
@@ -463,7 +455,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> anyhow::Result<Re
         if merged.feasible() || !solved.iter().all(Solved::feasible) {
             solved = vec![merged];
         } else {
-            fallback = Some(status_name(merged.report.status));
+            fallback = Some(report::status(merged.report.status));
         }
     }
     let mut res = results(problem, &solved);
@@ -484,14 +476,6 @@ fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {
 
 /// Assembles the results file of one or more solved NLPs (in order).
 pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
-    let mut res = Results {
-        schema: RESULTS_SCHEMA.into(),
-        method: "collocation".into(),
-        name: problem.file.name.clone(),
-        problem: serde_json::to_value(&problem.file).unwrap_or_default(),
-        vehicle: Some(problem.model.vehicle),
-        ..Default::default()
-    };
     let mut stats = SolverStats::default();
     let mut statuses = Vec::new();
     let mut ver = Verification {
@@ -501,7 +485,8 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
     };
     let mut objective = 0.0;
     let mut t_offset = 0.0;
-    let mut samples: Vec<(PhaseKind, Vec<f64>, PhaseTrajectory, bool)> = Vec::new();
+    let mut parameters = BTreeMap::new();
+    let mut trajectories: Vec<(PhaseKind, Vec<f64>, PhaseTrajectory)> = Vec::new();
     for s in solved {
         let r = &s.report;
         statuses.push(r.status);
@@ -524,21 +509,13 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
         }
         objective += r.objective / s.transcribed.nlp.objective_scale;
         if let Some([g0, hf]) = s.params() {
-            res.parameters.insert("gamma0_deg".into(), g0.to_degrees());
-            res.parameters.insert("h_flare_m".into(), hf);
+            parameters.insert("gamma0_deg".to_string(), g0.to_degrees());
+            parameters.insert("h_flare_m".to_string(), hf);
         }
-        for ((ph, traj), (kind, gear)) in s
-            .transcribed
-            .nlp
-            .phases
-            .iter()
-            .zip(s.trajectories())
-            .zip(s.transcribed.kinds.iter().zip(&s.transcribed.gear_down))
-        {
-            let _ = ph;
+        for (traj, kind) in s.trajectories().into_iter().zip(&s.transcribed.kinds) {
             let t: Vec<f64> = traj.t.iter().map(|x| t_offset + x * traj.duration).collect();
             t_offset += traj.duration;
-            samples.push((*kind, t, traj, *gear));
+            trajectories.push((*kind, t, traj));
         }
         for c in &s.checks {
             if c.max_local_error >= ver.max_local_error {
@@ -553,43 +530,17 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             }
         }
     }
+    let samples: Vec<Samples> =
+        trajectories.iter().map(|(k, t, tr)| Samples { kind: *k, t, x: &tr.x, u: &tr.u }).collect();
+    let mut res = report::results(problem, Method::Collocation, &samples);
     ver.max_constraint_violation = stats.constraint_violation;
     stats.objective = objective;
     let status = statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
-    stats.status = serde_json::to_value(status)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_else(|| format!("{status:?}"));
+    stats.status = report::status(status);
     res.status = stats.status.clone();
     res.objective = Some(objective);
     res.feasible = solved.iter().all(Solved::feasible);
-    let model = &problem.model;
-    let smp: Vec<Samples> = samples
-        .iter()
-        .map(|(k, t, tr, g)| Samples { kind: *k, t, x: &tr.x, u: &tr.u, gear_down: *g })
-        .collect();
-    for s in &smp {
-        let (ph, e, note) = report::phase_result_with_note(model, s);
-        if s.kind.airborne() {
-            res.edges = res.edges.union(e);
-        }
-        res.notes.extend(note);
-        res.phases.push(ph);
-    }
-    if let Some(i) = smp.iter().position(|s| s.kind == PhaseKind::Flare) {
-        let s = &smp[i];
-        if let (Some(t), Some(x)) = (s.t.last(), s.x.last()) {
-            res.touchdown = Some(report::touchdown(model, *t, x));
-        }
-    }
-    if let (Some(d), Some(b)) = (
-        smp.iter().find(|s| s.kind == PhaseKind::Derotation),
-        smp.iter().find(|s| s.kind == PhaseKind::Braking),
-    ) {
-        res.stop = report::stop(d, b);
-    }
-    res.margins =
-        report::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
+    res.parameters = parameters;
     res.solver = Some(stats);
     res.verification = Some(ver);
     res

@@ -7,7 +7,7 @@ use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::nlp::{Nlp, INF};
 use touchdown::transcription::phase::{Phase, PhaseTrajectory};
 use touchdown::transcription::trajectory::TrajectoryNlp;
-use touchdown::transcription::{Method, PhaseSpec, PointModel};
+use touchdown::transcription::{PhaseLayout, PhaseSpec, PointModel, Scheme};
 
 const G: f64 = 9.80665;
 
@@ -36,7 +36,7 @@ impl PointModel for Brachistochrone {
     }
 }
 
-fn build(method: Method, n: usize) -> TrajectoryNlp {
+fn build(method: Scheme, n: usize) -> TrajectoryNlp {
     let free = (-INF, INF);
     let spec = PhaseSpec {
         name: "arc".into(),
@@ -58,7 +58,8 @@ fn build(method: Method, n: usize) -> TrajectoryNlp {
         cost_weight: 1.0,
         params: vec![],
     };
-    let phase = Phase::<_, 2>::new(spec, Brachistochrone, 0, 0, vec![], &[1.0, 8.0, 3.0, 1.0]).unwrap();
+    let layout = PhaseLayout::of(method, n, &Brachistochrone);
+    let phase = Phase::<_, 2>::new(spec, Brachistochrone, layout, vec![], &[1.0, 8.0, 3.0, 1.0]).unwrap();
     let guess = PhaseTrajectory {
         duration: 2.0,
         t: vec![0.0, 1.0],
@@ -72,7 +73,7 @@ fn build(method: Method, n: usize) -> TrajectoryNlp {
     nlp
 }
 
-fn solve(method: Method, n: usize) -> (f64, TrajectoryNlp) {
+fn solve(method: Scheme, n: usize) -> (f64, TrajectoryNlp) {
     let mut nlp = build(method, n);
     let report = Solver::default().solve(&mut nlp, &mut Quiet).unwrap();
     assert_eq!(report.status, Status::SolveSucceeded, "{method:?} {n}");
@@ -81,15 +82,15 @@ fn solve(method: Method, n: usize) -> (f64, TrajectoryNlp) {
 
 #[test]
 fn hermite_simpson_finds_the_known_minimum_time() {
-    let (t, _) = solve(Method::HermiteSimpson, 30);
+    let (t, _) = solve(Scheme::HermiteSimpson, 30);
     assert!((t - 1.8016).abs() < 2e-4, "T = {t}");
 }
 
 #[test]
 fn trapezoidal_converges_to_the_same_minimum_at_second_order() {
-    let (t_hs, _) = solve(Method::HermiteSimpson, 80);
-    let e1 = (solve(Method::Trapezoidal, 20).0 - t_hs).abs();
-    let e2 = (solve(Method::Trapezoidal, 40).0 - t_hs).abs();
+    let (t_hs, _) = solve(Scheme::HermiteSimpson, 80);
+    let e1 = (solve(Scheme::Trapezoidal, 20).0 - t_hs).abs();
+    let e2 = (solve(Scheme::Trapezoidal, 40).0 - t_hs).abs();
     assert!(e1 < 5e-3, "trapezoidal error {e1}");
     let ratio = e1 / e2;
     assert!(ratio > 3.0 && ratio < 5.5, "error ratio {ratio} on doubling (second order: 4)");
@@ -97,7 +98,7 @@ fn trapezoidal_converges_to_the_same_minimum_at_second_order() {
 
 #[test]
 fn nlp_derivatives_match_finite_differences() {
-    for method in [Method::HermiteSimpson, Method::Trapezoidal] {
+    for method in [Scheme::HermiteSimpson, Scheme::Trapezoidal] {
         let mut nlp = build(method, 5);
         // A perturbed point away from the guess.
         let x: Vec<f64> =
@@ -105,6 +106,6 @@ fn nlp_derivatives_match_finite_differences() {
         let report = check_derivatives(&mut nlp, &x, &CheckOptions::default()).unwrap();
         assert!(report.passed(), "{method:?}\n{report}");
         assert!(report.hessian.unwrap().compared > 10);
-        assert_eq!(nlp.num_constraints(), if method == Method::HermiteSimpson { 30 } else { 15 });
+        assert_eq!(nlp.num_constraints(), if method == Scheme::HermiteSimpson { 30 } else { 15 });
     }
 }

@@ -3,11 +3,12 @@
 //! schemes converging to each other.
 
 use std::path::PathBuf;
-use touchdown::cli::fly_guess;
-use touchdown::io::problem::{Method, Problem};
+use touchdown::io::problem::{Problem, Scheme};
+use touchdown::io::results::Status;
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::ocp::{build, LandingStart};
+use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{sim_to_guess, solve_problem, SolveOptions};
 
 fn problem(name: &str) -> Problem {
@@ -17,10 +18,10 @@ fn problem(name: &str) -> Problem {
 #[test]
 fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
     let p = problem("shuttle_merged.json");
-    let flight = fly_guess(&p).unwrap();
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
     let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
     let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
-    for method in [Method::HermiteSimpson, Method::Trapezoidal] {
+    for method in [Scheme::HermiteSimpson, Scheme::Trapezoidal] {
         let mut p = p.clone();
         p.file.transcription.method = method;
         let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
@@ -44,7 +45,7 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
 fn baseline_descent_solves_and_verifies_on_the_spec_mesh() {
     let p = problem("shuttle_descent.json");
     let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
-    assert_eq!(res.status, "solve_succeeded");
+    assert_eq!(res.status, Status::SolveSucceeded);
     assert!(res.feasible, "not verified: {:?}", res.verification);
     let v = res.verification.as_ref().unwrap();
     assert!(v.max_local_error <= 1e-3 && v.max_constraint_violation <= 1e-6);
@@ -79,20 +80,20 @@ fn baseline_landing_solves_and_verifies_and_stops_on_the_runway() {
 #[test]
 fn schemes_agree_and_converge_as_the_mesh_doubles() {
     let base = problem("shuttle_landing.json");
-    let solve = |method: Method, n: usize| {
+    let solve = |method: Scheme, n: usize| {
         let mut p = base.clone();
         p.file.transcription.method = method;
         p.file.transcription.intervals.derotation = n;
         p.file.transcription.intervals.braking = n;
         let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
-        assert_eq!(res.status, "solve_succeeded", "{method:?} {n}");
+        assert_eq!(res.status, Status::SolveSucceeded, "{method:?} {n}");
         (res.objective.unwrap(), res.stop.unwrap().distance_m)
     };
-    let (j_ref, d_ref) = solve(Method::HermiteSimpson, 160);
+    let (j_ref, d_ref) = solve(Scheme::HermiteSimpson, 160);
     let errs: Vec<(f64, f64)> = [20, 40, 80]
         .iter()
         .map(|&n| {
-            let (j, d) = solve(Method::Trapezoidal, n);
+            let (j, d) = solve(Scheme::Trapezoidal, n);
             ((j - j_ref).abs() / j_ref, (d - d_ref).abs())
         })
         .collect();
@@ -101,7 +102,7 @@ fn schemes_agree_and_converge_as_the_mesh_doubles() {
     assert!(errs[1].0 < errs[0].0 && errs[2].0 < errs[1].0, "{errs:?}");
     assert!(errs[1].1 < errs[0].1 && errs[2].1 < errs[1].1, "{errs:?}");
     // Hermite-Simpson at 40 intervals already agrees with 160.
-    let (j40, d40) = solve(Method::HermiteSimpson, 40);
+    let (j40, d40) = solve(Scheme::HermiteSimpson, 40);
     assert!(
         (j40 - j_ref).abs() / j_ref < 1e-3 && (d40 - d_ref).abs() < 0.5,
         "{j40} {d40} vs {j_ref} {d_ref}"

@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use touchdown::cli::{flight_results, fly_guess};
 use touchdown::io::problem::Problem;
+use touchdown::report::flight_results;
+use touchdown::sim::guess::GuessLaw;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -13,7 +14,7 @@ fn root() -> PathBuf {
 #[test]
 fn guess_law_flies_the_baseline_to_the_runway_and_to_a_stop() {
     let p = Problem::load(&root().join("problems/shuttle_descent.json")).unwrap();
-    let flight = fly_guess(&p).unwrap();
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
     let names: Vec<&str> = flight.phases.iter().map(|ph| ph.name.as_str()).collect();
     assert_eq!(names, ["glide", "flare", "derotation", "braking"]);
     let res = flight_results(&p, &flight);

@@ -1,7 +1,8 @@
 //! Figures are drawn from files: results, sweep summaries, comparisons.
 
 use std::path::Path;
-use touchdown::compare::{Comparison, Row, COMPARISON_SCHEMA};
+use touchdown::io::compare::{Comparison, Row, COMPARISON_SCHEMA};
+use touchdown::io::results::Method;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -77,7 +78,7 @@ fn a_comparison_gives_bars_per_method() {
     let rows = vec![
         Row {
             case: "a".into(),
-            method: "collocation".into(),
+            method: Method::Collocation,
             feasible: true,
             wall_time_s: 2.0,
             evaluations: 400,
@@ -85,7 +86,7 @@ fn a_comparison_gives_bars_per_method() {
         },
         Row {
             case: "a".into(),
-            method: "shooting".into(),
+            method: Method::Shooting,
             wall_time_s: 90.0,
             evaluations: 9000,
             ..Default::default()
@@ -125,7 +126,7 @@ fn files_of_the_same_name_are_told_apart_by_their_directory() {
         files.push(f);
     }
     let out = tmp.path().join("fig");
-    touchdown::cli::plot(&files, Some(&out)).unwrap();
+    touchdown::plot::plot_files(&files, Some(&out)).unwrap();
     for d in ["collocation", "shooting"] {
         assert!(out.join(format!("{d}_summary_map.png")).is_file(), "{d}");
     }
@@ -133,7 +134,7 @@ fn files_of_the_same_name_are_told_apart_by_their_directory() {
     // The same file twice would draw over itself: refused, nothing drawn.
     let twice = [files[0].clone(), files[0].clone()];
     let out2 = tmp.path().join("fig2");
-    let e = touchdown::cli::plot(&twice, Some(&out2)).unwrap_err();
+    let e = touchdown::plot::plot_files(&twice, Some(&out2)).unwrap_err();
     assert!(format!("{e:#}").contains("overwrite"), "{e:#}");
     assert!(!out2.exists());
 }

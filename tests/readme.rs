@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use touchdown::io::results::{Method, Status};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -18,7 +19,7 @@ fn run(args: &[String]) -> String {
 }
 
 fn results(p: &Path) -> touchdown::io::results::Results {
-    touchdown::cli::read_results(p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()))
+    touchdown::io::results::Results::read(p).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The README's example lines (after `cargo run --release -- `).
@@ -28,6 +29,20 @@ fn readme_examples() -> Vec<String> {
         .filter_map(|l| l.trim().strip_prefix("cargo run --release -- "))
         .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
         .collect()
+}
+
+/// The merged baseline on a coarse mesh with one refinement pass: the same
+/// command, seconds instead of a quarter of a minute.
+fn coarse_merged_problem(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("problems/shuttle_merged.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["aero"] = root().join("problems/aero/shuttle_subsonic.json").display().to_string().into();
+    v["transcription"] = serde_json::json!({"refine": {
+        "start_intervals": {"glide": 40, "flare": 20, "derotation": 10, "braking": 6}, "max_passes": 1
+    }});
+    let p = dir.join("merged.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    p
 }
 
 /// A small shooting budget on the sequential baseline.
@@ -48,6 +63,7 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
     let t = |name: &str| tmp.path().join(name).display().to_string();
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
     let small = small_shooting_problem(tmp.path()).display().to_string();
+    let coarse_merged = coarse_merged_problem(tmp.path()).display().to_string();
     let sweep = tmp.path().join("sweep.json");
     std::fs::write(
         &sweep,
@@ -71,7 +87,7 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
         ),
         (
             "solve problems/shuttle_merged.json -v",
-            s(&["solve", "problems/shuttle_landing.json", "-v", "--out", &t("landing.json")]),
+            s(&["solve", &coarse_merged, "-v", "--out", &t("merged.json")]),
         ),
         ("plot results/shuttle_sequential.json", s(&["plot", &t("seq.json"), "--out", &t("fig")])),
         ("compare problems/shuttle_sequential.json", s(&["compare", &small, "--out", &t("cmp")])),
@@ -115,32 +131,40 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
     }
     for (line, args) in &variants {
         assert!(examples.iter().any(|e| e == line), "tested command no longer in the README: {line}");
-        run(args);
+        let text = run(args);
+        if line.ends_with(" -v") {
+            assert!(text.contains("inf_pr"), "{line} prints no iteration log: {text}");
+        }
     }
 
     // Their outputs.
     assert!(results(&tmp.path().join("descent.json")).touchdown.is_some());
-    assert!(results(&tmp.path().join("landing.json")).stop.is_some());
-    assert_eq!(results(&tmp.path().join("shoot.json")).method, "shooting");
-    assert_eq!(results(&tmp.path().join("guess.json")).status, "simulated");
-    let c: touchdown::compare::Comparison =
-        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("cmp/comparison.json")).unwrap())
-            .unwrap();
+    assert!(results(&tmp.path().join("merged.json")).stop.is_some());
+    assert_eq!(results(&tmp.path().join("shoot.json")).method, Method::Shooting);
+    assert_eq!(results(&tmp.path().join("guess.json")).status, Status::Simulated);
+    let merged_run = results(&tmp.path().join("merged.json"));
+    let names: Vec<&str> = merged_run.phases.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["glide", "flare", "derotation", "braking"],
+        "the merged problem flies all four phases"
+    );
+    let c = touchdown::io::compare::Comparison::read(&tmp.path().join("cmp/comparison.json")).unwrap();
     assert_eq!(c.rows.len(), 2);
-    let sw: touchdown::sweep::Summary =
-        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("sweep/summary.json")).unwrap())
-            .unwrap();
+    let sw = touchdown::io::sweep::Summary::read(&tmp.path().join("sweep/summary.json")).unwrap();
     assert_eq!(sw.finished, 2);
-    let merged: touchdown::sweep::Summary =
-        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("part1/summary.json")).unwrap())
-            .unwrap();
+    let merged = touchdown::io::sweep::Summary::read(&tmp.path().join("part1/summary.json")).unwrap();
     assert_eq!(merged.finished, 2, "the merge of the two slices");
     for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg"] {
         assert!(tmp.path().join("fig").join(f).exists(), "{f}");
     }
 }
 
+/// Opt-in (`cargo nextest run --release --run-ignored only`): it runs the
+/// four example solves end to end, minutes on two cores, which the default
+/// suite leaves to the faster variants above.
 #[test]
+#[ignore = "slow end-to-end regeneration; run with --run-ignored only"]
 fn the_regeneration_script_writes_results_and_figures() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     assert!(readme.contains("bash results/regenerate.sh"));

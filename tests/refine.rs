@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
 use touchdown::solve::{solve_problem, split_mesh, SolveOptions};
-use touchdown::transcription::Method;
+use touchdown::transcription::Scheme;
 
 fn landing() -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_landing.json")).unwrap()
@@ -13,12 +13,12 @@ fn landing() -> Problem {
 fn split_mesh_splits_only_the_intervals_over_tolerance() {
     let mesh = vec![vec![0.25, 0.25, 0.5], vec![1.0]];
     let errors = vec![vec![1e-4, 3.2e-2, 1e-3], vec![5e-4]];
-    let new = split_mesh(&mesh, &errors, 1e-3, Method::HermiteSimpson).unwrap();
+    let new = split_mesh(&mesh, &errors, 1e-3, Scheme::HermiteSimpson).unwrap();
     // 32x the tolerance: ceil(1.5 * 32^(1/5)) = 3 pieces.
     assert_eq!(new[0], vec![0.25, 0.25 / 3.0, 0.25 / 3.0, 0.25 / 3.0, 0.5]);
     assert_eq!(new[1], vec![1.0]);
     assert!((new[0].iter().sum::<f64>() - 1.0).abs() < 1e-15);
-    assert!(split_mesh(&mesh, &[vec![1e-4; 3], vec![1e-3]], 1e-3, Method::HermiteSimpson).is_none());
+    assert!(split_mesh(&mesh, &[vec![1e-4; 3], vec![1e-3]], 1e-3, Scheme::HermiteSimpson).is_none());
 }
 
 #[test]
@@ -77,7 +77,7 @@ fn continuation_starts_from_the_warm_files_refined_mesh() {
     let first = solve_problem(&p, SolveOptions::default()).unwrap();
     let last = first.mesh_history.last().unwrap().clone();
     let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
-    let mesh = touchdown::solve::warm_mesh(&first, &kinds, Method::HermiteSimpson).unwrap();
+    let mesh = touchdown::solve::warm_mesh(&first, &kinds, Scheme::HermiteSimpson).unwrap();
     assert_eq!(mesh[0].len(), last.intervals["derotation"]);
     assert_eq!(mesh[1].len(), last.intervals["braking"]);
     assert!(mesh.iter().all(|m| (m.iter().sum::<f64>() - 1.0).abs() < 1e-9));

@@ -3,8 +3,10 @@
 
 use std::path::{Path, PathBuf};
 use touchdown::io::problem::Problem;
-use touchdown::io::results::Results;
+use touchdown::io::results::{Method, Results, Status};
+use touchdown::shooting::fd::Shot;
 use touchdown::shooting::solve_shooting;
+use touchdown::shooting::stages::{GuidanceShot, Setup};
 
 /// The sequential baseline with a small shooting budget, written into `dir`.
 fn small_problem(dir: &Path, particles: usize, iterations: usize, local: i32) -> PathBuf {
@@ -23,7 +25,7 @@ fn small_problem(dir: &Path, particles: usize, iterations: usize, local: i32) ->
 /// The verdict follows the collocation's rules from the recorded numbers.
 fn assert_judged_by_the_rules(res: &Results) {
     let v = res.verification.as_ref().expect("a verification section");
-    let rules = res.status == "solve_succeeded"
+    let rules = res.status == Status::SolveSucceeded
         && v.max_local_error <= v.local_tolerance
         && v.max_constraint_violation <= v.violation_tolerance;
     assert_eq!(res.feasible, rules, "status {}, verification {v:?}", res.status);
@@ -42,8 +44,8 @@ fn the_baseline_pipeline_touches_down_and_is_verified_by_the_collocation_rules()
     let dir = tempfile::tempdir().unwrap();
     let p = Problem::load(&small_problem(dir.path(), 8, 3, 3)).unwrap();
     let res = solve_shooting(&p);
-    assert_eq!(res.method, "shooting");
-    assert_ne!(res.status, "simulation_failed", "notes: {:?}", res.notes);
+    assert_eq!(res.method, Method::Shooting);
+    assert_ne!(res.status, Status::SimulationFailed, "notes: {:?}", res.notes);
     let names: Vec<&str> = res.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["glide", "flare", "derotation", "braking"]);
     // The descent ends on the runway: main gear at zero height.
@@ -59,7 +61,19 @@ fn the_baseline_pipeline_touches_down_and_is_verified_by_the_collocation_rules()
     assert_judged_by_the_rules(&res);
     let sh = res.shooting.as_ref().unwrap();
     assert_eq!(sh.stages.len(), 3);
-    assert!(sh.optimizer.contains("SNOPT"), "the output says SNOPT is not used");
+    // The report holds the point each stage kept: flying the recorded
+    // guidance variables again gives the recorded cost.
+    let guidance = &sh.stages[0];
+    let x: Vec<f64> =
+        ["alpha1", "alpha2", "T1", "T2", "gamma0"].iter().map(|k| guidance.variables[*k]).collect();
+    let setup = Setup::new(&p);
+    let again = GuidanceShot(&setup).evaluate(&x).unwrap();
+    assert!(
+        (again.cost - guidance.cost).abs() <= 1e-9 * guidance.cost.abs().max(1.0),
+        "{} vs {}",
+        again.cost,
+        guidance.cost
+    );
     // Every stage ran its swarm and its refinement.
     for s in &sh.stages {
         assert_eq!(s.swarm_simulations, 8 * 4, "{}", s.name);
@@ -99,7 +113,7 @@ fn compare_writes_both_rows_with_the_same_fields() {
     let dir = tempfile::tempdir().unwrap();
     let path = small_problem(dir.path(), 6, 2, 2);
     let out = dir.path().join("cmp");
-    let c = touchdown::compare::compare(&path, Some(&out), None).unwrap();
+    let c = touchdown::compare::compare(&path, Some(&out), 1, &mut |_| {}).unwrap();
     let methods: Vec<&str> = c.rows.iter().map(|r| r.method.as_str()).collect();
     assert_eq!(methods, ["collocation", "shooting"]);
     // The collocation baseline is verified feasible (SPEC §3.4).
@@ -111,9 +125,11 @@ fn compare_writes_both_rows_with_the_same_fields() {
     assert_eq!(keys(&json["rows"][0]), keys(&json["rows"][1]));
     assert_eq!(json["totals"].as_array().unwrap().len(), 2);
     for f in ["collocation.json", "shooting.json"] {
-        let r = touchdown::cli::read_results(&out.join(f)).unwrap();
+        let r = Results::read(&out.join(f)).unwrap();
         assert_judged_by_the_rules(&r);
     }
-    let table = touchdown::compare::table(&c);
-    assert!(table.contains("collocation") && table.contains("shooting") && table.contains("totals"));
+    assert_eq!(
+        c.totals.iter().map(|t| t.method).collect::<Vec<_>>(),
+        [Method::Collocation, Method::Shooting]
+    );
 }

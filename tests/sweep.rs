@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use touchdown::sweep::Summary;
+use touchdown::io::results::Status;
+use touchdown::io::sweep::Summary;
 
 fn write_sweep(dir: &Path, grid: &str) -> PathBuf {
     let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_landing.json");
@@ -53,8 +54,9 @@ fn jobs_one_and_two_give_identical_results() {
     assert_eq!(sa.cases[2].warm_start_from, Some(0));
     // Heavier vehicles need more runway.
     assert!(sa.cases[2].stop_distance_m.unwrap() > sa.cases[0].stop_distance_m.unwrap());
-    // The requirement read-out is absent for axes it does not cover, the
-    // margins are present.
+    // The requirement read-out is absent for axes it does not cover (no
+    // wing area or XLD axis here), the margins are present.
+    assert!(sa.min_wing_area_m2.is_empty() && sa.min_xld.is_empty());
     assert!(sa.cases[0].margins.contains_key("stop_distance_m"));
 }
 
@@ -91,7 +93,7 @@ fn a_broken_case_is_reported_and_the_others_finish() {
     assert_eq!(s.finished, 2);
     assert_eq!(s.failed, 1);
     let broken = &s.cases[1];
-    assert_eq!(broken.status, "failed");
+    assert_eq!(broken.status, Status::Failed);
     assert!(broken.error.as_deref().unwrap_or("").contains("xld"), "{broken:?}");
     assert!(s.cases[0].feasible);
 }

@@ -1,11 +1,54 @@
-//! File formats at the edge of the program: problem files in, results out.
-//! Degrees and named units live here; everything inside is SI and radians.
+//! Every file format of the program, at the bottom of the crate: problem
+//! files in ([`problem`]), results ([`results`], the shooting report
+//! included), sweep files and summaries ([`sweep`]) and comparisons
+//! ([`compare`]) out. Degrees and named units live here; everything inside
+//! the program is SI and radians.
+//!
+//! This module depends on nothing above the model types. Files are written
+//! atomically (a temporary file in the same directory, renamed over the
+//! target) and read through one reader per format that checks the schema
+//! tag and names the file, the JSON path and the reason of every error.
 
+pub mod compare;
 pub mod problem;
 pub mod results;
+pub mod sweep;
 
+use serde::de::DeserializeOwned;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why a file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The operating system refused.
+    #[error("{path}: {action}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What was tried (`cannot read`, `cannot write`, ...).
+        action: &'static str,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The content is not what the format requires, at a JSON path.
+    #[error("{path}: {at}: {reason}")]
+    Format {
+        /// The file.
+        path: String,
+        /// JSON path inside it (`$` for the whole file).
+        at: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl FileError {
+    /// A format error in `path` at JSON path `at`.
+    pub fn format(path: &Path, at: &str, reason: impl Into<String>) -> Self {
+        FileError::Format { path: path.display().to_string(), at: at.into(), reason: reason.into() }
+    }
+}
 
 /// A file's name without its extension, or `fallback` when it has none:
 /// the default name of what is written from it.
@@ -13,10 +56,59 @@ pub fn file_stem(path: &Path, fallback: &str) -> String {
     path.file_stem().map_or_else(|| fallback.into(), |s| s.to_string_lossy().into_owned())
 }
 
+/// Reads a whole text file.
+pub fn read_text(path: &Path) -> Result<String, FileError> {
+    std::fs::read_to_string(path).map_err(|source| FileError::Io {
+        path: path.display().to_string(),
+        action: "cannot read",
+        source,
+    })
+}
+
+/// The JSON path of a `serde_path_to_error` path (`$` for the root).
+pub fn json_path(p: &serde_path_to_error::Path) -> String {
+    let at = p.to_string();
+    if at == "." || at.contains('?') {
+        "$".into()
+    } else {
+        format!("$.{at}")
+    }
+}
+
+/// Parses JSON text into `T`; an error names the JSON path.
+pub fn parse_json<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, FileError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de)
+        .map_err(|e| FileError::format(path, &json_path(e.path()), e.into_inner().to_string()))
+}
+
+/// Reads a JSON file whose top-level `schema` must be `schema`, into `T`.
+/// The schema is checked first, so a file of another kind is named as such
+/// rather than by its first unexpected field.
+pub fn read_schema<T: DeserializeOwned>(path: &Path, schema: &str) -> Result<T, FileError> {
+    let text = read_text(path)?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| FileError::format(path, "$", format!("not JSON: {e}")))?;
+    let found = schema_of(&value);
+    if found.as_deref() != Some(schema) {
+        return Err(FileError::format(
+            path,
+            "$.schema",
+            format!("expected \"{schema}\", found {}", found.map_or("none".into(), |s| format!("{s:?}"))),
+        ));
+    }
+    parse_json(&text, path)
+}
+
+/// The `schema` tag of a parsed JSON document, when it has one.
+pub fn schema_of(value: &serde_json::Value) -> Option<String> {
+    value.get("schema").and_then(|s| s.as_str()).map(String::from)
+}
+
 /// Writes `value` as pretty JSON to `path` atomically: a temporary file in
 /// the same directory, flushed and then renamed over the target, so a
 /// reader never sees a half-written file.
-pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
+pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), FileError> {
     write_atomic(path, |f| {
         serde_json::to_writer_pretty(&mut *f, value).map_err(std::io::Error::other)?;
         f.write_all(b"\n")
@@ -24,19 +116,19 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> std::io
 }
 
 /// Writes `text` to `path` atomically (as [`write_json_atomic`]).
-pub fn write_text_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+pub fn write_text_atomic(path: &Path, text: &str) -> Result<(), FileError> {
     write_atomic(path, |f| f.write_all(text.as_bytes()))
 }
 
 fn write_atomic(
     path: &Path,
     body: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
+) -> Result<(), FileError> {
+    let dir = parent_dir(path);
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
+        std::fs::create_dir_all(dir)?;
         let mut f = std::fs::File::create(&tmp)?;
         body(&mut f)?;
         f.sync_all()?;
@@ -45,5 +137,59 @@ fn write_atomic(
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result
+    result.map_err(|source| FileError::Io {
+        path: path.display().to_string(),
+        action: "cannot write",
+        source,
+    })
+}
+
+/// The directory a file lives in (`.` for a bare name).
+pub fn parent_dir(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// `target` written relative to the directory `base`, both made absolute
+/// first (the current directory completes relative ones), so that a file
+/// that names another stays valid wherever the pair is moved together.
+pub fn relative_to(target: &Path, base: &Path) -> PathBuf {
+    let absolute = |p: &Path| {
+        let p = if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+        };
+        std::fs::canonicalize(&p).unwrap_or(p)
+    };
+    let (t, b) = (absolute(target), absolute(base));
+    pathdiff::diff_paths(&t, &b).unwrap_or(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_paths_climb_out_of_the_base() {
+        let tmp = std::env::temp_dir().join(format!("touchdown-rel-{}", std::process::id()));
+        std::fs::create_dir_all(tmp.join("a/b")).unwrap();
+        std::fs::create_dir_all(tmp.join("c")).unwrap();
+        std::fs::write(tmp.join("c/x.json"), "{}").unwrap();
+        assert_eq!(relative_to(&tmp.join("c/x.json"), &tmp.join("a/b")), Path::new("../../c/x.json"));
+        assert_eq!(relative_to(&tmp.join("c/x.json"), &tmp.join("c")), Path::new("x.json"));
+        std::fs::remove_dir_all(&tmp).unwrap();
+    }
+
+    #[test]
+    fn a_file_of_another_kind_is_named_by_its_schema() {
+        let tmp = std::env::temp_dir().join(format!("touchdown-schema-{}.json", std::process::id()));
+        std::fs::write(&tmp, r#"{"schema": "touchdown.problem/1", "mode": "descent"}"#).unwrap();
+        let e = read_schema::<serde_json::Value>(&tmp, "touchdown.results/1").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("$.schema") && msg.contains("touchdown.problem/1"), "{msg}");
+        std::fs::write(&tmp, "[1, 2]").unwrap();
+        let msg = read_schema::<serde_json::Value>(&tmp, "touchdown.results/1").unwrap_err().to_string();
+        assert!(msg.contains("found none"), "{msg}");
+        std::fs::remove_file(&tmp).unwrap();
+    }
 }

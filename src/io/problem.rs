@@ -5,18 +5,101 @@
 //!
 //! The resolved form ([`Problem`]) is SI and radians throughout.
 
-use crate::ipopt::Options as SolverOptions;
 use crate::model::aero::{Aero, Polynomial, Tables};
 use crate::model::atmosphere::air;
-use crate::model::dynamics::{Environment, Model};
+use crate::model::dynamics::{Environment, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
 use crate::model::vehicle::{Vehicle, VehicleSpec};
-pub use crate::transcription::Method;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Schema tag of problem files.
 pub const PROBLEM_SCHEMA: &str = "touchdown.problem/1";
+
+/// The collocation scheme (`transcription.method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Hermite-Simpson, separated form.
+    #[default]
+    HermiteSimpson,
+    /// Trapezoidal.
+    Trapezoidal,
+}
+
+/// IPOPT's barrier-parameter update rule (`solver.mu_strategy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MuStrategy {
+    /// Fiacco-McCormick monotone decrease; adaptive took 2 to 4 times more
+    /// iterations on these problems.
+    #[default]
+    Monotone,
+    /// Adaptive update.
+    Adaptive,
+}
+
+/// How the Lagrangian Hessian is obtained (`solver.hessian`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HessianMode {
+    /// The exact Hessian of the transcription.
+    #[default]
+    Exact,
+    /// IPOPT's limited-memory BFGS approximation.
+    LimitedMemory,
+}
+
+/// A raw IPOPT option value (`solver.raw`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OptionValue {
+    /// Integer option.
+    Int(i32),
+    /// Numeric option.
+    Num(f64),
+    /// String option.
+    Str(String),
+}
+
+/// Solver settings (`solver`): the typed ones the project relies on, and a
+/// pass-through map of any other IPOPT option by IPOPT's own name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Convergence tolerance (`tol`).
+    pub tol: f64,
+    /// Iteration limit (`max_iter`).
+    pub max_iter: i32,
+    /// Barrier update (`mu_strategy`).
+    pub mu_strategy: MuStrategy,
+    /// Linear solver (`linear_solver`); Debian's build has `mumps`.
+    pub linear_solver: String,
+    /// Exact Hessian or limited memory.
+    pub hessian: HessianMode,
+    /// IPOPT's console output level (0 = silent).
+    pub print_level: i32,
+    /// Wall-clock limit per solve in seconds, enforced between iterations.
+    pub max_wall_time_s: Option<f64>,
+    /// Any other IPOPT option, by IPOPT's own name.
+    pub raw: BTreeMap<String, OptionValue>,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            tol: 1e-8,
+            max_iter: 3000,
+            mu_strategy: MuStrategy::Monotone,
+            linear_solver: "mumps".into(),
+            hessian: HessianMode::Exact,
+            print_level: 0,
+            max_wall_time_s: None,
+            raw: BTreeMap::new(),
+        }
+    }
+}
 
 /// An input error: file, JSON path, reason.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -42,6 +125,18 @@ pub enum Mode {
     Sequential,
     /// Glide, flare, derotation and braking in one NLP.
     Merged,
+}
+
+impl Mode {
+    /// The name in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Descent => "descent",
+            Mode::Landing => "landing",
+            Mode::Sequential => "sequential",
+            Mode::Merged => "merged",
+        }
+    }
 }
 
 /// Where the aerodynamics come from.
@@ -100,7 +195,9 @@ impl Default for InitialSpec {
     }
 }
 
-/// Touchdown limits (SPEC §3.1).
+/// Touchdown limits: the box the state at main-gear contact must lie in
+/// (thesis §5.3.1, its sink-rate box read as `-4 < vz < 0`; see
+/// `docs/model.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TouchdownLimits {
@@ -125,7 +222,8 @@ impl Default for TouchdownLimits {
     }
 }
 
-/// Path, range, rate and event limits (SPEC §3.1-3.2).
+/// Path, range, rate and event limits of the descent and the landing
+/// (`docs/problem-file.md` gives each default and its source).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Limits {
@@ -180,7 +278,8 @@ impl Default for Limits {
     }
 }
 
-/// Descent objective and flare settings (SPEC §3.1).
+/// Descent objective and flare settings: glide-slope tracking, the
+/// exponential flare law and the rate regularisation (`docs/model.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DescentSpec {
@@ -274,6 +373,23 @@ pub struct TouchdownState {
     pub bodyflap_deg: f64,
 }
 
+impl TouchdownState {
+    /// The airborne state `[x, z, vx, vz, theta, q, db, de]` (SI, rad) at
+    /// this touchdown, at the origin of the runway coordinates.
+    pub fn airborne_state(&self) -> [f64; AIR_NX] {
+        [
+            0.0,
+            0.0,
+            self.vx_mps,
+            self.vz_mps,
+            self.theta_deg.to_radians(),
+            self.q_degps.to_radians(),
+            self.bodyflap_deg.to_radians(),
+            self.elevon_deg.to_radians(),
+        ]
+    }
+}
+
 impl Default for TouchdownState {
     fn default() -> Self {
         TouchdownState {
@@ -287,7 +403,8 @@ impl Default for TouchdownState {
     }
 }
 
-/// Landing objective and initial state (SPEC §3.2).
+/// Landing objective and initial state: derotation-rate tracking
+/// (thesis eq. 5.14, squared) and the rate regularisation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LandingSpec {
@@ -340,8 +457,10 @@ impl Default for Intervals {
 #[serde(deny_unknown_fields, default)]
 pub struct TranscriptionSpec {
     /// Scheme.
-    pub method: Method,
-    /// Uniform intervals per phase: the mesh without refinement (SPEC §3.4).
+    pub method: Scheme,
+    /// Uniform intervals per phase: the mesh without refinement (400, 120,
+    /// 40, 40: the smallest uniform mesh found whose every interval meets
+    /// the 1e-3 local-error tolerance on the baseline).
     pub intervals: Intervals,
     /// Explicit interval fractions per phase (a non-uniform mesh; each list
     /// is normalised to sum 1). Overrides `intervals` for that phase.
@@ -353,7 +472,7 @@ pub struct TranscriptionSpec {
 impl Default for TranscriptionSpec {
     fn default() -> Self {
         TranscriptionSpec {
-            method: Method::HermiteSimpson,
+            method: Scheme::HermiteSimpson,
             intervals: Intervals::default(),
             fractions: PhaseFractions::default(),
             refine: RefineSpec::default(),
@@ -383,7 +502,7 @@ pub struct RefineSpec {
     pub enabled: bool,
     /// Uniform start mesh of the refinement.
     pub start_intervals: Intervals,
-    /// Local-error tolerance, in state scales (SPEC §3.4: 1e-3).
+    /// Local-error tolerance, in state scales (1e-3).
     pub tolerance: f64,
     /// Most solve passes.
     pub max_passes: usize,
@@ -403,7 +522,8 @@ impl Default for RefineSpec {
     }
 }
 
-/// Settings of the single-shooting baseline (`touchdown compare`, SPEC §5).
+/// Settings of the thesis' single-shooting baseline (`touchdown compare`,
+/// thesis chapters 4-5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShootingSpec {
@@ -498,7 +618,7 @@ pub struct ProblemFile {
     pub transcription: TranscriptionSpec,
     /// IPOPT options.
     #[serde(default)]
-    pub solver: SolverOptions,
+    pub solver: SolverSpec,
     /// The single-shooting baseline.
     #[serde(default)]
     pub shooting: ShootingSpec,
@@ -707,6 +827,29 @@ impl ProblemFile {
 }
 
 impl Problem {
+    /// Landing gear down in phase `kind` (its drag increment applies): never
+    /// in the glide, in the flare when `descent.gear_down_in_flare`, always
+    /// on the runway.
+    pub fn gear_down(&self, kind: PhaseKind) -> bool {
+        match kind {
+            PhaseKind::Glide => false,
+            PhaseKind::Flare => self.file.descent.gear_down_in_flare,
+            PhaseKind::Derotation | PhaseKind::Braking => true,
+        }
+    }
+
+    /// The problem as results echo it (`$.problem`): every default filled in
+    /// and the aerodynamic database named by its absolute path, which the
+    /// results writer makes relative to the results file.
+    pub fn echo(&self) -> serde_json::Value {
+        let mut file = self.file.clone();
+        if let AeroSource::File(rel) = &file.aero {
+            let p = crate::io::parent_dir(&self.path).join(rel);
+            file.aero = AeroSource::File(std::fs::canonicalize(&p).unwrap_or(p).display().to_string());
+        }
+        serde_json::to_value(&file).unwrap_or_default()
+    }
+
     /// Reads, parses, validates and resolves a problem file.
     pub fn load(path: &Path) -> Result<Problem, InputError> {
         let name = path.display().to_string();

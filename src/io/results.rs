@@ -14,13 +14,167 @@
 //! (with the post-impact pitch rate and sink rate beside it); `stop` the
 //! end of the braking roll, distances from the touchdown point.
 
+use super::FileError;
 use crate::model::aero::Edges;
 use crate::model::vehicle::Vehicle;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// Schema tag of results files.
 pub const RESULTS_SCHEMA: &str = "touchdown.results/1";
+
+/// How a results file was produced (`method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Direct collocation with exact derivatives (the tool's method).
+    #[default]
+    Collocation,
+    /// The thesis' single-shooting baseline.
+    Shooting,
+    /// A flight of the closed-loop guess law.
+    Simulation,
+}
+
+impl Method {
+    /// The name in files and tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Collocation => "collocation",
+            Method::Shooting => "shooting",
+            Method::Simulation => "simulation",
+        }
+    }
+}
+
+/// How a solve, a simulation or a sweep case ended (`status`). Written as
+/// the snake-case strings of IPOPT's return codes, plus the outcomes that
+/// are not IPOPT's; a string this build does not know is kept as
+/// [`Status::Other`], so older and newer files still read.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(from = "String", into = "String")]
+pub enum Status {
+    /// Converged to the requested tolerance.
+    SolveSucceeded,
+    /// Converged to IPOPT's "acceptable" tolerances only.
+    SolvedToAcceptableLevel,
+    /// IPOPT's restoration phase found the constraints locally infeasible.
+    InfeasibleProblemDetected,
+    /// The search direction became too small to make progress.
+    SearchDirectionBecomesTooSmall,
+    /// The iterates diverged.
+    DivergingIterates,
+    /// The solve was stopped by the caller.
+    UserRequestedStop,
+    /// A feasible point was found (square problems).
+    FeasiblePointFound,
+    /// The iteration limit was reached.
+    MaximumIterationsExceeded,
+    /// The restoration phase failed.
+    RestorationFailed,
+    /// The linear system of a step could not be solved.
+    ErrorInStepComputation,
+    /// IPOPT's CPU-time limit was reached.
+    MaximumCpuTimeExceeded,
+    /// Fewer free variables than equality constraints.
+    NotEnoughDegreesOfFreedom,
+    /// IPOPT rejected the problem definition.
+    InvalidProblemDefinition,
+    /// IPOPT rejected an option.
+    InvalidOption,
+    /// A callback returned NaN or infinity where IPOPT could not back off.
+    InvalidNumberDetected,
+    /// IPOPT threw an unrecoverable exception.
+    UnrecoverableException,
+    /// A non-IPOPT exception was thrown.
+    NonIpoptExceptionThrown,
+    /// IPOPT ran out of memory.
+    InsufficientMemory,
+    /// IPOPT's internal error.
+    InternalError,
+    /// The opt-in wall-clock limit `solver.max_wall_time_s` was reached.
+    MaximumWallTimeExceeded,
+    /// A guess-law flight (`touchdown simulate`), not a solve.
+    Simulated,
+    /// A shooting stage could not fly its simulation.
+    SimulationFailed,
+    /// A sweep case whose worker reported an error.
+    Failed,
+    /// A sweep case whose worker died.
+    Crashed,
+    /// Not yet set.
+    #[default]
+    Unset,
+    /// A status string this build does not know.
+    Other(String),
+}
+
+const STATUS_NAMES: [(Status, &str); 25] = [
+    (Status::SolveSucceeded, "solve_succeeded"),
+    (Status::SolvedToAcceptableLevel, "solved_to_acceptable_level"),
+    (Status::InfeasibleProblemDetected, "infeasible_problem_detected"),
+    (Status::SearchDirectionBecomesTooSmall, "search_direction_becomes_too_small"),
+    (Status::DivergingIterates, "diverging_iterates"),
+    (Status::UserRequestedStop, "user_requested_stop"),
+    (Status::FeasiblePointFound, "feasible_point_found"),
+    (Status::MaximumIterationsExceeded, "maximum_iterations_exceeded"),
+    (Status::RestorationFailed, "restoration_failed"),
+    (Status::ErrorInStepComputation, "error_in_step_computation"),
+    (Status::MaximumCpuTimeExceeded, "maximum_cpu_time_exceeded"),
+    (Status::NotEnoughDegreesOfFreedom, "not_enough_degrees_of_freedom"),
+    (Status::InvalidProblemDefinition, "invalid_problem_definition"),
+    (Status::InvalidOption, "invalid_option"),
+    (Status::InvalidNumberDetected, "invalid_number_detected"),
+    (Status::UnrecoverableException, "unrecoverable_exception"),
+    (Status::NonIpoptExceptionThrown, "non_ipopt_exception_thrown"),
+    (Status::InsufficientMemory, "insufficient_memory"),
+    (Status::InternalError, "internal_error"),
+    (Status::MaximumWallTimeExceeded, "maximum_wall_time_exceeded"),
+    (Status::Simulated, "simulated"),
+    (Status::SimulationFailed, "simulation_failed"),
+    (Status::Failed, "failed"),
+    (Status::Crashed, "crashed"),
+    (Status::Unset, ""),
+];
+
+impl Status {
+    /// The name in files.
+    pub fn as_str(&self) -> &str {
+        match self {
+            Status::Other(s) => s,
+            known => STATUS_NAMES.iter().find(|(k, _)| k == known).map_or("", |(_, n)| n),
+        }
+    }
+
+    /// Converged to the requested tolerance.
+    pub fn is_success(&self) -> bool {
+        matches!(self, Status::SolveSucceeded | Status::FeasiblePointFound)
+    }
+
+    /// A sweep case that left no results (its worker failed or died).
+    pub fn is_failure(&self) -> bool {
+        matches!(self, Status::Failed | Status::Crashed)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<String> for Status {
+    fn from(s: String) -> Self {
+        STATUS_NAMES.iter().find(|(_, n)| *n == s).map_or(Status::Other(s), |(k, _)| k.clone())
+    }
+}
+
+impl From<Status> for String {
+    fn from(s: Status) -> Self {
+        s.as_str().to_string()
+    }
+}
 
 /// One phase's time histories.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -79,7 +233,7 @@ pub struct StopResult {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverStats {
     /// IPOPT status (snake case).
-    pub status: String,
+    pub status: Status,
     /// Iterations (summed over passes).
     pub iterations: i64,
     /// Objective.
@@ -113,7 +267,9 @@ pub struct WorstEntry {
     pub value: f64,
 }
 
-/// Re-simulation check of a solution (SPEC §4).
+/// Re-simulation check of a solution: the local error that judges the
+/// discretisation, the open-loop drift that is reported only, and the
+/// constraint violations.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Verification {
     /// Worst local error: each interval re-integrated from its own start
@@ -150,7 +306,7 @@ pub struct MeshPass {
     /// Worst scaled local error.
     pub max_local_error: f64,
     /// IPOPT status.
-    pub status: String,
+    pub status: Status,
     /// IPOPT iterations.
     pub iterations: i64,
     /// Wall time of the pass (set-up, solve, verification), s.
@@ -165,16 +321,19 @@ pub struct Results {
     /// `touchdown.results/1`.
     pub schema: String,
     /// `collocation`, `simulation` or `shooting`.
-    pub method: String,
+    pub method: Method,
     /// Outcome: `simulated`, or the solver status.
-    pub status: String,
-    /// Verified feasible (SPEC §3.4); false for simulations.
+    pub status: Status,
+    /// Verified feasible: solver success, every constraint within 1e-6 of
+    /// its scale and every local re-integration error within 1e-3 of its
+    /// state's scale; false for simulations.
     pub feasible: bool,
     /// Objective in the problem's own terms (absent for simulations).
     pub objective: Option<f64>,
     /// Problem name.
     pub name: String,
-    /// The problem file, defaults filled in.
+    /// The problem file, defaults filled in; its `aero` path is relative to
+    /// the results file.
     pub problem: serde_json::Value,
     /// The resolved vehicle.
     pub vehicle: Option<Vehicle>,
@@ -204,5 +363,119 @@ pub struct Results {
     /// The shooting baseline's stages and guidance profile
     /// (`method: "shooting"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shooting: Option<crate::shooting::ShootingReport>,
+    pub shooting: Option<ShootingReport>,
+}
+
+impl Results {
+    /// Reads a results file: checks the schema and names the file, the JSON
+    /// path and the reason of any error.
+    pub fn read(path: &Path) -> Result<Results, FileError> {
+        super::read_schema(path, RESULTS_SCHEMA)
+    }
+
+    /// Writes the file atomically, with `$.problem.aero` made relative to
+    /// the file's directory so that no absolute path of this machine is
+    /// written.
+    pub fn write(&self, path: &Path) -> Result<(), FileError> {
+        let mut out = self.clone();
+        if let Some(a) = out.problem.get_mut("aero") {
+            if let Some(s) = a.as_str().filter(|s| Path::new(s).is_absolute()) {
+                let dir = super::parent_dir(path);
+                std::fs::create_dir_all(dir).map_err(|source| FileError::Io {
+                    path: dir.display().to_string(),
+                    action: "cannot create",
+                    source,
+                })?;
+                *a = super::relative_to(Path::new(s), dir).display().to_string().into();
+            }
+        }
+        super::write_json_atomic(path, &out)
+    }
+}
+
+/// One stage of the shooting pipeline, as run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageReport {
+    /// `guidance`, `control` or `landing`.
+    pub name: String,
+    /// Decision variables by name (SI, rad).
+    pub variables: BTreeMap<String, f64>,
+    /// Cost of the kept point, in the thesis' terms.
+    pub cost: f64,
+    /// Worst scaled constraint violation of the kept point.
+    pub max_violation: f64,
+    /// Constraint values of the kept point by name.
+    pub constraints: BTreeMap<String, f64>,
+    /// Best penalised fitness of the swarm.
+    pub swarm_fitness: f64,
+    /// Simulations of the swarm.
+    pub swarm_simulations: usize,
+    /// Wall time of the swarm, s.
+    pub swarm_time_s: f64,
+    /// IPOPT status of the refinement.
+    pub local_status: Status,
+    /// IPOPT iterations.
+    pub local_iterations: i64,
+    /// Simulations of the refinement (finite differences included).
+    pub local_simulations: usize,
+    /// Wall time of the refinement, s.
+    pub local_time_s: f64,
+    /// Which point was kept.
+    pub kept: Kept,
+}
+
+/// Which point a shooting stage kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kept {
+    /// The IPOPT refinement's point.
+    #[default]
+    Ipopt,
+    /// The swarm's best, because the refinement ended worse than it started.
+    Swarm,
+}
+
+/// The guidance profile, for plots of the tracking.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GuidanceHistory {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Prescribed angle of attack, deg.
+    pub alpha_deg: Vec<f64>,
+    /// CG altitude, m.
+    pub z_m: Vec<f64>,
+    /// Flight-path angle, deg.
+    pub gamma_deg: Vec<f64>,
+}
+
+/// The shooting part of a results file (`method: "shooting"`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShootingReport {
+    /// The optimizer used.
+    pub optimizer: String,
+    /// The stages in order.
+    pub stages: Vec<StageReport>,
+    /// The guidance flight (point mass).
+    pub guidance: GuidanceHistory,
+    /// The commanded angle of attack `alpha_id(z)` along the controlled
+    /// descent (glide then flare samples), deg.
+    pub alpha_command_deg: Vec<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statuses_read_and_write_as_their_strings() {
+        for (s, name) in STATUS_NAMES.iter() {
+            let v = serde_json::to_value(s).unwrap();
+            assert_eq!(v, serde_json::Value::from(*name));
+            assert_eq!(&serde_json::from_value::<Status>(v).unwrap(), s);
+        }
+        let odd: Status = serde_json::from_value("cycled_forever".into()).unwrap();
+        assert_eq!(odd, Status::Other("cycled_forever".into()));
+        assert_eq!(serde_json::to_value(&odd).unwrap(), "cycled_forever");
+        assert_eq!(serde_json::to_value(Method::Shooting).unwrap(), "shooting");
+    }
 }

@@ -28,7 +28,6 @@ mod sys {
 }
 
 use crate::nlp::{max_violation, EvalError, Nlp};
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::os::raw::{c_int, c_void};
@@ -40,8 +39,7 @@ use std::time::{Duration, Instant};
 static SOLVE_LOCK: Mutex<()> = Mutex::new(());
 
 /// How a solve ended: one variant per IPOPT `ApplicationReturnStatus`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
     /// Converged to the requested tolerance.
     SolveSucceeded,
@@ -124,8 +122,7 @@ impl Status {
 }
 
 /// How the Lagrangian Hessian is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HessianMode {
     /// The problem's exact Hessian (falls back to limited memory when the
     /// problem declares none).
@@ -136,10 +133,9 @@ pub enum HessianMode {
 }
 
 /// IPOPT's barrier-parameter update rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MuStrategy {
-    /// Fiacco-McCormick monotone decrease (SPEC §3.4 default).
+    /// Fiacco-McCormick monotone decrease.
     #[default]
     Monotone,
     /// Adaptive update.
@@ -147,8 +143,7 @@ pub enum MuStrategy {
 }
 
 /// A raw IPOPT option value.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum OptionValue {
     /// Integer option.
     Int(i32),
@@ -160,8 +155,7 @@ pub enum OptionValue {
 
 /// Solver options: the typed ones the project relies on, and a pass-through
 /// map of any other IPOPT option (each checked against IPOPT's answer).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// Convergence tolerance (`tol`).
     pub tol: f64,
@@ -197,7 +191,7 @@ impl Default for Options {
 }
 
 /// One IPOPT iteration, as the intermediate callback reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Iteration {
     /// Iteration number.
     pub iter: i32,
@@ -255,7 +249,7 @@ impl<F: FnMut(&Iteration) -> Flow> IterationSink for F {
 }
 
 /// How often each callback ran.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EvalCounts {
     /// Objective evaluations.
     pub objective: u64,
@@ -272,7 +266,7 @@ pub struct EvalCounts {
 }
 
 /// Everything a solve produced.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SolveReport {
     /// How IPOPT ended.
     pub status: Status,

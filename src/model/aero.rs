@@ -84,6 +84,25 @@ impl Edges {
     }
 }
 
+impl std::fmt::Display for Edges {
+    /// The edges touched, by name (`alpha, elevon`), or `none`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = [
+            (self.mach_low, "low Mach"),
+            (self.mach_high, "high Mach"),
+            (self.alpha, "alpha"),
+            (self.elevon, "elevon"),
+            (self.bodyflap, "body flap"),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .map(|(_, n)| *n)
+        .collect();
+        f.write_str(if names.is_empty() { "none" } else { "" })?;
+        f.write_str(&names.join(", "))
+    }
+}
+
 /// Aerodynamic coefficients at one flight condition.
 #[derive(Debug, Clone, Copy)]
 pub struct Coefficients<const N: usize> {
@@ -205,7 +224,7 @@ pub enum Aero {
     Polynomial(Polynomial),
 }
 
-const DEG: f64 = 180.0 / std::f64::consts::PI;
+use super::DEG_PER_RAD;
 
 fn sum_monomials<const N: usize>(terms: &[Monomial], c: &Condition<N>) -> Jet<N> {
     let mut out = Jet::constant(0.0);
@@ -276,9 +295,9 @@ impl Tables {
         let mach_lo = self.clean[0].breaks(0)[0];
         let c = &Condition { mach: smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND), ..*c };
         let raw_mach_low = c.mach.v <= mach_lo;
-        let alpha = c.alpha * DEG;
-        let de = c.elevon * DEG;
-        let db = c.bodyflap * DEG;
+        let alpha = c.alpha * DEG_PER_RAD;
+        let de = c.elevon * DEG_PER_RAD;
+        let db = c.bodyflap * DEG_PER_RAD;
         let mut edges = Edges::default();
         let mut note = |flags: [bool; 3], third: Option<&mut bool>| {
             if flags[0] && !raw_mach_low {

@@ -1,4 +1,4 @@
-//! Equations of motion of every phase (SPEC §2.5-2.7), written once over
+//! Equations of motion of every phase (`docs/model.md`), written once over
 //! [`Jet`]: with `Jet<0>` they are the simulator's right-hand sides, with
 //! jets seeded on states and controls they give the exact Jacobians and
 //! Hessians that the collocation NLP needs.
@@ -58,6 +58,42 @@ pub mod air_ix {
     pub const DE: usize = 7;
 }
 
+/// Derotation state indices: `[x, vx, theta, q, db, de]`.
+pub mod derot_ix {
+    /// Runway distance of the CG from the touchdown point, m.
+    pub const X: usize = 0;
+    /// Horizontal velocity of the CG, m/s.
+    pub const VX: usize = 1;
+    /// Pitch attitude, rad.
+    pub const THETA: usize = 2;
+    /// Pitch rate, rad/s.
+    pub const Q: usize = 3;
+    /// Body flap, rad.
+    pub const DB: usize = 4;
+    /// Elevon, rad.
+    pub const DE: usize = 5;
+}
+
+/// Braking state indices: `[x, vx, db, de]`.
+pub mod brake_ix {
+    /// Runway distance of the CG from the touchdown point, m.
+    pub const X: usize = 0;
+    /// Horizontal velocity, m/s.
+    pub const VX: usize = 1;
+    /// Body flap, rad.
+    pub const DB: usize = 2;
+    /// Elevon, rad.
+    pub const DE: usize = 3;
+}
+
+/// Control indices of every phase: the deflection rates.
+pub mod u_ix {
+    /// Body-flap rate, rad/s.
+    pub const DDB: usize = 0;
+    /// Elevon rate, rad/s.
+    pub const DDE: usize = 1;
+}
+
 /// The environment: runway and optional effects.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -102,7 +138,7 @@ pub enum PhaseKind {
 /// How a state is written in files: name with unit, and the factor from SI.
 pub type Named = (&'static str, f64);
 
-const DEG: f64 = 180.0 / std::f64::consts::PI;
+use super::DEG_PER_RAD;
 
 impl PhaseKind {
     /// Phase name in files.
@@ -136,20 +172,21 @@ impl PhaseKind {
             ("z_m", 1.0),
             ("vx_mps", 1.0),
             ("vz_mps", 1.0),
-            ("theta_deg", DEG),
-            ("q_degps", DEG),
-            ("bodyflap_deg", DEG),
-            ("elevon_deg", DEG),
+            ("theta_deg", DEG_PER_RAD),
+            ("q_degps", DEG_PER_RAD),
+            ("bodyflap_deg", DEG_PER_RAD),
+            ("elevon_deg", DEG_PER_RAD),
         ];
         const DEROT: [Named; 6] = [
             ("x_m", 1.0),
             ("vx_mps", 1.0),
-            ("theta_deg", DEG),
-            ("q_degps", DEG),
-            ("bodyflap_deg", DEG),
-            ("elevon_deg", DEG),
+            ("theta_deg", DEG_PER_RAD),
+            ("q_degps", DEG_PER_RAD),
+            ("bodyflap_deg", DEG_PER_RAD),
+            ("elevon_deg", DEG_PER_RAD),
         ];
-        const BRAKE: [Named; 4] = [("x_m", 1.0), ("vx_mps", 1.0), ("bodyflap_deg", DEG), ("elevon_deg", DEG)];
+        const BRAKE: [Named; 4] =
+            [("x_m", 1.0), ("vx_mps", 1.0), ("bodyflap_deg", DEG_PER_RAD), ("elevon_deg", DEG_PER_RAD)];
         match self {
             PhaseKind::Glide | PhaseKind::Flare => &AIR,
             PhaseKind::Derotation => &DEROT,
@@ -159,7 +196,7 @@ impl PhaseKind {
 
     /// Control names (with units) and factors from SI.
     pub fn controls(self) -> &'static [Named] {
-        &[("bodyflap_rate_degps", DEG), ("elevon_rate_degps", DEG)]
+        &[("bodyflap_rate_degps", DEG_PER_RAD), ("elevon_rate_degps", DEG_PER_RAD)]
     }
 }
 
@@ -389,7 +426,19 @@ impl Model {
         Rhs { f: [vx, vx_dot, u[0], u[1]], derived: a.on_ground(zero, vx, weight, normal) }
     }
 
-    /// The main-gear impact map (SPEC §2.6): from the pre-impact pitch,
+    /// The derotation state right after main-gear contact: runway `x = 0`,
+    /// `vx`, pitch and deflections continuous, the pitch rate through the
+    /// impact map ([`Model::impact`]). The pitch is held at 1e-6 rad or more
+    /// so that a touchdown at zero pitch still starts a derotation (its
+    /// nose-contact event is a falling crossing of zero).
+    pub fn after_impact(&self, td: &[f64; AIR_NX]) -> [f64; DEROT_NX] {
+        use air_ix as a;
+        let (qp, _) =
+            self.impact(Jet::<0>::constant(td[a::THETA]), Jet::constant(td[a::Q]), Jet::constant(td[a::VZ]));
+        [0.0, td[a::VX], td[a::THETA].max(1e-6), qp.v, td[a::DB], td[a::DE]]
+    }
+
+    /// The main-gear impact map (`docs/model.md`): from the pre-impact pitch,
     /// pitch rate and sink rate to the post-impact pitch rate and CG
     /// vertical velocity, conserving angular momentum about the gear.
     pub fn impact<const N: usize>(&self, theta: Jet<N>, q: Jet<N>, vz: Jet<N>) -> (Jet<N>, Jet<N>) {

@@ -54,6 +54,12 @@ pub enum InterpError {
     /// More than three axes.
     #[error("{0} axes: at most 3 are supported")]
     TooManyAxes(usize),
+    /// The interpolation conditions of an axis have no unique solution.
+    #[error("axis {axis}: the interpolation matrix is singular")]
+    Singular {
+        /// Axis index.
+        axis: usize,
+    },
 }
 
 /// The spline basis of one axis.
@@ -178,7 +184,7 @@ impl Axis {
     }
 
     /// Inverse of the interpolation matrix `A[i][j] = B_j(x_i)`.
-    fn inverse_collocation(&self) -> DMatrix<f64> {
+    fn inverse_collocation(&self, axis: usize) -> Result<DMatrix<f64>, InterpError> {
         let n = self.n();
         let mut a = DMatrix::<f64>::zeros(n, n);
         for (i, &x) in self.breaks.iter().enumerate() {
@@ -188,8 +194,9 @@ impl Axis {
             }
         }
         // Square, banded and non-singular for strictly increasing breaks
-        // (Schoenberg-Whitney holds for these knots).
-        a.try_inverse().unwrap_or_else(|| DMatrix::identity(n, n))
+        // (Schoenberg-Whitney holds for these knots); a singular matrix
+        // would mean breakpoints too close for f64, reported, not patched.
+        a.try_inverse().ok_or(InterpError::Singular { axis })
     }
 }
 
@@ -240,7 +247,7 @@ impl Spline {
         // Solve the interpolation conditions along each axis in turn.
         let mut coef = values.to_vec();
         for (ax, axis) in axes.iter().enumerate() {
-            let inv = axis.inverse_collocation();
+            let inv = axis.inverse_collocation(ax)?;
             let n = axis.n();
             let stride = strides[ax];
             let mut line = vec![0.0; n];
@@ -423,6 +430,15 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_singular_interpolation_matrix_is_an_error() {
+        // Two equal breakpoints (which `Axis::new` refuses) make two equal
+        // rows of the interpolation matrix.
+        let breaks = vec![0.0, 1.0, 1.0, 2.0, 3.0];
+        let axis = Axis { knots: vec![0.0, 0.0, 0.0, 0.0, 1.0, 3.0, 3.0, 3.0, 3.0], breaks, degree: 3 };
+        assert_eq!(axis.inverse_collocation(4), Err(InterpError::Singular { axis: 4 }));
     }
 
     #[test]

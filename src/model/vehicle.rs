@@ -1,5 +1,5 @@
 //! The vehicle: mass properties, reference geometry, gear geometry, runway
-//! friction and the lift factor XLD, with the scaling laws of SPEC §2.4.
+//! friction and the lift factor XLD, with the scaling laws below.
 //!
 //! Baseline (thesis §5.1.1, JSBSim Shuttle gear): m0 = 85230 kg,
 //! S0 = 249.91 m^2, cbar0 = 12.06 m, span0 = 23.79 m, Iy0 = 9.68e6 kg m^2;

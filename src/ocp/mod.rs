@@ -1,20 +1,68 @@
-//! The landing problem as optimal control (SPEC §3): phases with their
-//! bounds, path constraints and costs, the static parameters (`gamma0`,
-//! `h_flare`), the linkages between phases (continuity, the glide-end and
-//! touchdown events, the impact map) and the extra objective terms; built
-//! into one [`TrajectoryNlp`].
+//! The landing problem as optimal control (`docs/model.md`): phases with
+//! their bounds, path constraints and costs, the static parameters
+//! (`gamma0`, `h_flare`), the linkages between phases (continuity, the
+//! glide-end and touchdown events, the impact map) and the extra objective
+//! terms, built into one [`TrajectoryNlp`]; and the problem file's solver
+//! settings as the IPOPT wrapper's options.
 
 pub mod points;
 
-use crate::io::problem::{ObjectiveTerm, Problem};
-use crate::model::dynamics::{Model, PhaseKind};
+use crate::io::problem::{ObjectiveTerm, Problem, SolverSpec};
+use crate::ipopt;
+use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, PhaseKind};
 use crate::model::jet::Jet;
 use crate::nlp::INF;
 use crate::transcription::phase::{Phase, PhaseNlp, PhaseTrajectory};
 use crate::transcription::trajectory::{Block, BlockKind, Param, TrajectoryNlp, BLOCK_N};
-use crate::transcription::{Method, PhaseSpec, PointModel, Range};
+use crate::transcription::{place, PhaseLayout, PhaseSpec, Range, TranscriptionError};
 use points::{state_scales, AirPoint, BrakingPoint, DerotationPoint, AIR_PATH};
 use std::sync::Arc;
+
+/// Why a problem could not be built into an NLP.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OcpError {
+    /// The transcription rejected a phase or a block.
+    #[error(transparent)]
+    Transcription(#[from] TranscriptionError),
+    /// Two phases that cannot follow each other.
+    #[error("phases {0} and {1} cannot follow each other")]
+    Sequence(&'static str, &'static str),
+    /// The mesh or the guesses do not match the phases.
+    #[error("{0}")]
+    Mismatch(String),
+}
+
+/// The IPOPT wrapper's options from the problem file's `solver` section.
+pub fn solver_options(spec: &SolverSpec) -> ipopt::Options {
+    use crate::io::problem::{HessianMode as H, MuStrategy as M, OptionValue as V};
+    ipopt::Options {
+        tol: spec.tol,
+        max_iter: spec.max_iter,
+        mu_strategy: match spec.mu_strategy {
+            M::Monotone => ipopt::MuStrategy::Monotone,
+            M::Adaptive => ipopt::MuStrategy::Adaptive,
+        },
+        linear_solver: spec.linear_solver.clone(),
+        hessian: match spec.hessian {
+            H::Exact => ipopt::HessianMode::Exact,
+            H::LimitedMemory => ipopt::HessianMode::LimitedMemory,
+        },
+        print_level: spec.print_level,
+        max_wall_time_s: spec.max_wall_time_s,
+        raw: spec
+            .raw
+            .iter()
+            .map(|(k, v)| {
+                let v = match v {
+                    V::Int(i) => ipopt::OptionValue::Int(*i),
+                    V::Num(x) => ipopt::OptionValue::Num(*x),
+                    V::Str(s) => ipopt::OptionValue::Str(s.clone()),
+                };
+                (k.clone(), v)
+            })
+            .collect(),
+    }
+}
 
 /// Index of `gamma0` among the parameters.
 pub const GAMMA0: usize = 0;
@@ -163,25 +211,25 @@ pub fn phase_spec(
                 spec.params = vec![GAMMA0];
             } else {
                 if l.flare_no_climb {
-                    spec.state_bounds[3].1 = 0.0;
+                    spec.state_bounds[air_ix::VZ].1 = 0.0;
                 }
                 let t = &l.touchdown;
-                spec.final_bounds[2] = (-INF, t.vx_max_mps);
-                spec.final_bounds[3] = (t.vz_range_mps[0], t.vz_range_mps[1]);
-                spec.final_bounds[4] = deg(t.theta_range_deg);
+                spec.final_bounds[air_ix::VX] = (-INF, t.vx_max_mps);
+                spec.final_bounds[air_ix::VZ] = (t.vz_range_mps[0], t.vz_range_mps[1]);
+                spec.final_bounds[air_ix::THETA] = deg(t.theta_range_deg);
                 spec.path_scale = vec![0.1, 1.0, 1.0, 10.0];
                 spec.duration = (1.0, 500.0);
             }
         }
         PhaseKind::Derotation => {
             spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), (0.0, 0.6), (-0.5, 0.5), db, de];
-            spec.initial_bounds[0] = (0.0, 0.0);
+            spec.initial_bounds[derot_ix::X] = (0.0, 0.0);
             if let Some(LandingStart::Fixed(s)) = start {
                 spec.initial_bounds = s.iter().map(|&v| (v, v)).collect();
             }
             let nq = l.nose_contact_q_max_degps.to_radians();
-            spec.final_bounds[2] = (0.0, 0.0);
-            spec.final_bounds[3] = (-nq, nq);
+            spec.final_bounds[derot_ix::THETA] = (0.0, 0.0);
+            spec.final_bounds[derot_ix::Q] = (-nq, nq);
             spec.path_names = vec!["normal_load".into()];
             spec.path_bounds = vec![(0.0, INF)];
             spec.path_scale = vec![weight];
@@ -189,8 +237,8 @@ pub fn phase_spec(
         }
         PhaseKind::Braking => {
             spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), db, de];
-            spec.final_bounds[0] = (-INF, l.stop_distance_max_m);
-            spec.final_bounds[1] = (l.stop_speed_mps, l.stop_speed_mps);
+            spec.final_bounds[brake_ix::X] = (-INF, l.stop_distance_max_m);
+            spec.final_bounds[brake_ix::VX] = (l.stop_speed_mps, l.stop_speed_mps);
             spec.control_bounds = vec![(0.0, 0.0), (0.0, 0.0)];
             spec.path_names = vec!["normal_load".into()];
             spec.path_bounds = vec![(0.0, INF)];
@@ -201,31 +249,42 @@ pub fn phase_spec(
     spec
 }
 
-fn vars_rows(kind: PhaseKind, spec: &PhaseSpec) -> (usize, usize) {
-    let nx = kind.nx();
-    let n_path = spec.path_bounds.len();
-    let p = spec.method.points(spec.intervals());
-    let defects = match spec.method {
-        Method::HermiteSimpson => 2 * nx * spec.intervals(),
-        Method::Trapezoidal => nx * spec.intervals(),
-    };
-    (1 + p * (nx + 2), defects + p * n_path)
-}
-
 fn probe(guess: &PhaseTrajectory, params: &[f64]) -> Vec<f64> {
     let (x, u) = guess.at(0.5);
     x.into_iter().chain(u).chain(params.iter().copied()).collect()
 }
 
-fn boxed<M: PointModel + 'static, const N: usize>(
-    spec: PhaseSpec,
-    m: M,
-    v0: usize,
-    r0: usize,
-    params: Vec<(usize, f64)>,
-    probe: &[f64],
-) -> Result<Box<dyn PhaseNlp>, String> {
-    Ok(Box::new(Phase::<M, N>::new(spec, m, v0, r0, params, probe).map_err(|e| e.to_string())?))
+/// A phase's point model, before it is placed and boxed.
+enum PointOf {
+    Air(AirPoint),
+    Derotation(DerotationPoint),
+    Braking(BrakingPoint),
+}
+
+impl PointOf {
+    fn layout(&self, spec: &PhaseSpec) -> PhaseLayout {
+        let n = spec.intervals();
+        match self {
+            PointOf::Air(m) => PhaseLayout::of(spec.method, n, m),
+            PointOf::Derotation(m) => PhaseLayout::of(spec.method, n, m),
+            PointOf::Braking(m) => PhaseLayout::of(spec.method, n, m),
+        }
+    }
+
+    /// The transcribed phase; the jet width fits each model's seeded inputs.
+    fn phase(
+        self,
+        spec: PhaseSpec,
+        layout: PhaseLayout,
+        params: Vec<(usize, f64)>,
+        probe: &[f64],
+    ) -> Result<Box<dyn PhaseNlp>, TranscriptionError> {
+        Ok(match self {
+            PointOf::Air(m) => Box::new(Phase::<_, 8>::new(spec, m, layout, params, probe)?),
+            PointOf::Derotation(m) => Box::new(Phase::<_, 5>::new(spec, m, layout, params, probe)?),
+            PointOf::Braking(m) => Box::new(Phase::<_, 3>::new(spec, m, layout, params, probe)?),
+        })
+    }
 }
 
 /// A linear block `a - b = 0` between two variables (continuity).
@@ -247,15 +306,51 @@ pub fn build(
     start: Option<LandingStart>,
     guesses: &[PhaseTrajectory],
     params_guess: Option<[f64; 2]>,
-) -> Result<Transcribed, String> {
+) -> Result<Transcribed, OcpError> {
+    if mesh.len() != kinds.len() || guesses.len() != kinds.len() {
+        return Err(OcpError::Mismatch(format!(
+            "{} phases, {} meshes and {} guesses",
+            kinds.len(),
+            mesh.len(),
+            guesses.len()
+        )));
+    }
     let f = &problem.file;
     let model: Arc<Model> = Arc::new(problem.model.clone());
-    let specs: Vec<PhaseSpec> =
-        kinds.iter().zip(mesh).map(|(&k, fr)| phase_spec(problem, k, fr.clone(), start)).collect();
-    let sizes: Vec<(usize, usize)> = kinds.iter().zip(&specs).map(|(&k, s)| vars_rows(k, s)).collect();
-    let n_phase_vars: usize = sizes.iter().map(|s| s.0).sum();
     let has_glide = kinds.contains(&PhaseKind::Glide);
     let d = &f.descent;
+    let landing_weight = if has_glide { f.landing.merged_weight } else { 1.0 };
+    let mut specs = Vec::with_capacity(kinds.len());
+    let mut points = Vec::with_capacity(kinds.len());
+    for (&kind, fr) in kinds.iter().zip(mesh) {
+        let mut spec = phase_spec(problem, kind, fr.clone(), start);
+        let rate_w = if kind.airborne() { d.rate_weight } else { f.landing.rate_weight };
+        let point = match kind {
+            PhaseKind::Glide | PhaseKind::Flare => PointOf::Air(AirPoint::new(
+                model.clone(),
+                kind == PhaseKind::Flare,
+                problem.gear_down(kind),
+                rate_w,
+                (d.flare_weight, d.flare_tau_s, d.flare_sink_mps),
+            )),
+            PhaseKind::Derotation => {
+                spec.cost_weight = landing_weight;
+                PointOf::Derotation(DerotationPoint::new(
+                    model.clone(),
+                    f.landing.q0_degps.to_radians(),
+                    rate_w,
+                ))
+            }
+            PhaseKind::Braking => {
+                spec.cost_weight = landing_weight;
+                PointOf::Braking(BrakingPoint::new(model.clone(), rate_w))
+            }
+        };
+        specs.push(spec);
+        points.push(point);
+    }
+    let mut layouts: Vec<PhaseLayout> = points.iter().zip(&specs).map(|(m, s)| m.layout(s)).collect();
+    let (n_phase_vars, _) = place(&mut layouts);
     let mut params = Vec::new();
     if has_glide {
         let g0 = d.gamma0_range_deg.map_or((d.gamma0_deg, d.gamma0_deg), |r| (r[0], r[1]));
@@ -275,43 +370,16 @@ pub fn build(
         });
     }
     let param_var = |k: usize| (n_phase_vars + k, params[k].scale);
-    let param_values: Vec<f64> = params.iter().map(|p| p.value).collect();
 
-    let mut phases: Vec<Box<dyn PhaseNlp>> = Vec::new();
-    let (mut v0, mut r0) = (0, 0);
-    let landing_weight = if has_glide { f.landing.merged_weight } else { 1.0 };
-    for (i, (&kind, spec)) in kinds.iter().zip(specs).enumerate() {
-        let g = &guesses[i];
-        let rate_w = if kind.airborne() { d.rate_weight } else { f.landing.rate_weight };
-        let mut spec = spec;
-        let ph = match kind {
-            PhaseKind::Glide | PhaseKind::Flare => {
-                let flare = kind == PhaseKind::Flare;
-                let pv: Vec<(usize, f64)> = if flare { vec![] } else { vec![param_var(GAMMA0)] };
-                let pvals: Vec<f64> = if flare { vec![] } else { vec![param_values[GAMMA0]] };
-                let gear = flare && d.gear_down_in_flare;
-                let m = AirPoint::new(
-                    model.clone(),
-                    flare,
-                    gear,
-                    rate_w,
-                    (d.flare_weight, d.flare_tau_s, d.flare_sink_mps),
-                );
-                boxed::<_, 8>(spec, m, v0, r0, pv, &probe(g, &pvals))?
-            }
-            PhaseKind::Derotation => {
-                spec.cost_weight = landing_weight;
-                let m = DerotationPoint::new(model.clone(), f.landing.q0_degps.to_radians(), rate_w);
-                boxed::<_, 5>(spec, m, v0, r0, vec![], &probe(g, &[]))?
-            }
-            PhaseKind::Braking => {
-                spec.cost_weight = landing_weight;
-                boxed::<_, 3>(spec, BrakingPoint::new(model.clone(), rate_w), v0, r0, vec![], &probe(g, &[]))?
-            }
+    let mut phases: Vec<Box<dyn PhaseNlp>> = Vec::with_capacity(kinds.len());
+    for (i, ((point, spec), layout)) in points.into_iter().zip(specs).zip(layouts).enumerate() {
+        // Only the glide sees a parameter: its cost tracks gamma0.
+        let (pv, pvals) = if kinds[i] == PhaseKind::Glide {
+            (vec![param_var(GAMMA0)], vec![params[GAMMA0].value])
+        } else {
+            (vec![], vec![])
         };
-        v0 += sizes[i].0;
-        r0 += sizes[i].1;
-        phases.push(ph);
+        phases.push(point.phase(spec, layout, pv, &probe(&guesses[i], &pvals))?);
     }
 
     let mut blocks = Vec::new();
@@ -324,15 +392,16 @@ pub fn build(
         let pa = last(a);
         match (ka, kb) {
             (PhaseKind::Glide, PhaseKind::Flare) => {
-                for i in 0..8 {
+                for i in 0..a.spec().state_names.len() {
                     let name = format!("glide_flare.{}", a.spec().state_names[i]);
                     blocks.push(continuity(name, sv(b, 0, i), sv(a, pa, i), b.spec().state_scale[i]));
                 }
                 // Glide ends with the CG h_flare above the runway.
+                let z = sv(a, pa, air_ix::Z);
                 blocks.push(Block {
                     name: "glide_end_altitude".into(),
-                    vars: vec![sv(a, pa, 1).0, param_var(H_FLARE).0],
-                    scales: vec![sv(a, pa, 1).1, param_var(H_FLARE).1],
+                    vars: vec![z.0, param_var(H_FLARE).0],
+                    scales: vec![z.1, param_var(H_FLARE).1],
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![100.0] },
                     f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[0] - z[1] - runway]),
                 });
@@ -340,43 +409,61 @@ pub fn build(
             (PhaseKind::Flare, PhaseKind::Derotation) => {
                 // x restarts at 0 (runway coordinate); vx, theta, db, de
                 // continuous; the pitch rate through the impact map.
-                for (ia, ib) in [(2, 1), (4, 2), (6, 4), (7, 5)] {
+                for (ia, ib) in [
+                    (air_ix::VX, derot_ix::VX),
+                    (air_ix::THETA, derot_ix::THETA),
+                    (air_ix::DB, derot_ix::DB),
+                    (air_ix::DE, derot_ix::DE),
+                ] {
                     let name = format!("impact.{}", b.spec().state_names[ib]);
                     blocks.push(continuity(name, sv(b, 0, ib), sv(a, pa, ia), b.spec().state_scale[ib]));
                 }
                 let m = model.clone();
+                let ins = [
+                    sv(a, pa, air_ix::THETA),
+                    sv(a, pa, air_ix::Q),
+                    sv(a, pa, air_ix::VZ),
+                    sv(b, 0, derot_ix::Q),
+                ];
                 blocks.push(Block {
                     name: "impact.q".into(),
-                    vars: vec![sv(a, pa, 4).0, sv(a, pa, 5).0, sv(a, pa, 3).0, sv(b, 0, 3).0],
-                    scales: vec![sv(a, pa, 4).1, sv(a, pa, 5).1, sv(a, pa, 3).1, sv(b, 0, 3).1],
+                    vars: ins.iter().map(|v| v.0).collect(),
+                    scales: ins.iter().map(|v| v.1).collect(),
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![0.02] },
                     f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[3] - m.impact(z[0], z[1], z[2]).0]),
                 });
             }
             (PhaseKind::Derotation, PhaseKind::Braking) => {
-                for (ia, ib) in [(0, 0), (1, 1), (4, 2), (5, 3)] {
+                for (ia, ib) in [
+                    (derot_ix::X, brake_ix::X),
+                    (derot_ix::VX, brake_ix::VX),
+                    (derot_ix::DB, brake_ix::DB),
+                    (derot_ix::DE, brake_ix::DE),
+                ] {
                     let name = format!("nose_contact.{}", b.spec().state_names[ib]);
                     blocks.push(continuity(name, sv(b, 0, ib), sv(a, pa, ia), b.spec().state_scale[ib]));
                 }
             }
-            _ => return Err(format!("phases {} and {} cannot follow each other", ka.name(), kb.name())),
+            _ => return Err(OcpError::Sequence(ka.name(), kb.name())),
         }
     }
     if let Some(fi) = kinds.iter().position(|&k| k == PhaseKind::Flare) {
         let fl = &*phases[fi];
         let p = last(fl);
         let m = model.clone();
+        let (z, th) = (sv(fl, p, air_ix::Z), sv(fl, p, air_ix::THETA));
         blocks.push(Block {
             name: "touchdown.gear_height".into(),
-            vars: vec![sv(fl, p, 1).0, sv(fl, p, 4).0],
-            scales: vec![sv(fl, p, 1).1, sv(fl, p, 4).1],
+            vars: vec![z.0, th.0],
+            scales: vec![z.1, th.1],
             kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![1.0] },
             f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![m.gear_height(z[0], z[1])]),
         });
+        let (vx, vz) = (sv(fl, p, air_ix::VX), sv(fl, p, air_ix::VZ));
         blocks.push(Block {
             name: "touchdown.alpha".into(),
-            vars: vec![sv(fl, p, 2).0, sv(fl, p, 3).0, sv(fl, p, 4).0],
-            scales: vec![sv(fl, p, 2).1, sv(fl, p, 3).1, sv(fl, p, 4).1],
+            vars: vec![vx.0, vz.0, th.0],
+            scales: vec![vx.1, vz.1, th.1],
             kind: BlockKind::Constraint {
                 lower: vec![f.limits.touchdown.alpha_min_deg.to_radians()],
                 upper: vec![INF],
@@ -394,16 +481,16 @@ pub fn build(
                         (vec![tv(gl), tv(fl)], Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0] + z[1]]), weight)
                     }
                     ObjectiveTerm::TouchdownSpeed { weight } => {
-                        (vec![td(2)], Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0].sq()]), weight)
+                        (vec![td(air_ix::VX)], Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0].sq()]), weight)
                     }
                     ObjectiveTerm::SinkRate { weight } => {
-                        (vec![td(3)], Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0].sq()]), weight)
+                        (vec![td(air_ix::VZ)], Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0].sq()]), weight)
                     }
                     ObjectiveTerm::MaxDownrange { weight } => {
-                        (vec![td(0)], Box::new(|z: &[Jet<BLOCK_N>]| vec![-z[0]]), weight)
+                        (vec![td(air_ix::X)], Box::new(|z: &[Jet<BLOCK_N>]| vec![-z[0]]), weight)
                     }
                     ObjectiveTerm::TouchdownPoint { weight, target_m } => (
-                        vec![td(0)],
+                        vec![td(air_ix::X)],
                         Box::new(move |z: &[Jet<BLOCK_N>]| vec![(z[0] - target_m).sq()]),
                         weight,
                     ),
@@ -424,13 +511,91 @@ pub fn build(
         ph.set_guess(&mut x0, g);
     }
     nlp.x0 = x0;
-    let gear_down = kinds
-        .iter()
-        .map(|k| match k {
-            PhaseKind::Glide => false,
-            PhaseKind::Flare => d.gear_down_in_flare,
-            _ => true,
-        })
-        .collect();
+    let gear_down = kinds.iter().map(|&k| problem.gear_down(k)).collect();
     Ok(Transcribed { nlp, kinds: kinds.to_vec(), gear_down })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::Nlp;
+    use crate::sim::guess::GuessLaw;
+
+    fn baseline(mode: &str) -> Problem {
+        let text = format!(r#"{{"schema": "touchdown.problem/1", "mode": "{mode}"}}"#);
+        let file = crate::io::problem::ProblemFile::parse(&text, "t.json").unwrap();
+        let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/t.json"));
+        Problem::from_file(file, dir).unwrap()
+    }
+
+    #[test]
+    fn the_limits_become_the_bounds_of_the_phases() {
+        let p = baseline("merged");
+        let l = &p.file.limits;
+        let flare = phase_spec(&p, PhaseKind::Flare, vec![1.0], None);
+        assert_eq!(flare.final_bounds[air_ix::VX], (-INF, l.touchdown.vx_max_mps));
+        assert_eq!(flare.final_bounds[air_ix::VZ], (-4.0, 0.0));
+        assert_eq!(flare.state_bounds[air_ix::VZ].1, 0.0, "no climb in the flare");
+        assert_eq!(flare.path_bounds[0], (-10f64.to_radians(), 25f64.to_radians()));
+        assert_eq!(flare.path_bounds[1].1, 0.98);
+        let derot = phase_spec(&p, PhaseKind::Derotation, vec![1.0], None);
+        assert_eq!(derot.final_bounds[derot_ix::THETA], (0.0, 0.0));
+        let nq = 5f64.to_radians();
+        assert_eq!(derot.final_bounds[derot_ix::Q], (-nq, nq));
+        let brake = phase_spec(&p, PhaseKind::Braking, vec![1.0], None);
+        assert_eq!(brake.final_bounds[brake_ix::X], (-INF, 2629.0));
+        assert_eq!(brake.final_bounds[brake_ix::VX], (0.5, 0.5));
+        assert_eq!(brake.control_bounds, vec![(0.0, 0.0); 2], "deflections held while braking");
+        // A fixed landing start pins every state of the first node.
+        let start = [0.0, 100.0, 0.2, -0.01, 0.0, 0.1];
+        let fixed = phase_spec(&p, PhaseKind::Derotation, vec![1.0], Some(LandingStart::Fixed(start)));
+        assert!(fixed.initial_bounds.iter().zip(start).all(|(b, v)| *b == (v, v)));
+    }
+
+    #[test]
+    fn the_merged_nlp_has_the_layouts_sizes_and_names_every_row() {
+        let p = baseline("merged");
+        let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+        let guesses: Vec<_> = flight.phases.iter().map(crate::solve::sim_to_guess).collect();
+        let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+        let mesh: Mesh = vec![vec![0.5, 0.5], vec![1.0], vec![1.0], vec![1.0]];
+        let t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+        // Hermite-Simpson: 2n + 1 points of nx + 2 values, plus T; then the
+        // two parameters.
+        let vars = [(2, 8), (1, 8), (1, 6), (1, 4)].iter().map(|&(n, nx)| 1 + (2 * n + 1) * (nx + 2)).sum::<usize>();
+        assert_eq!(t.nlp.num_variables(), vars + 2);
+        for i in 0..t.nlp.num_constraints() {
+            assert!(t.nlp.constraint_name(i).is_some(), "row {i} has no name");
+        }
+        assert_eq!(t.gear_down, [false, false, true, true]);
+        // The guess satisfies the impact linkage only approximately, but the
+        // linkage rows exist with their names.
+        let names: Vec<String> = (0..t.nlp.num_constraints()).filter_map(|i| t.nlp.constraint_name(i)).collect();
+        for want in ["impact.q[0]", "touchdown.gear_height[0]", "glide_end_altitude[0]", "nose_contact.x_m[0]"] {
+            assert!(names.iter().any(|n| n == want), "{want}");
+        }
+    }
+
+    #[test]
+    fn phases_out_of_order_and_meshes_that_do_not_fit_are_refused() {
+        let p = baseline("merged");
+        let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+        let g: Vec<_> = flight.phases.iter().map(crate::solve::sim_to_guess).collect();
+        let e = build(&p, &[PhaseKind::Flare, PhaseKind::Glide], &vec![vec![1.0]; 2], None, &g[..2], None);
+        assert!(matches!(e, Err(OcpError::Sequence("flare", "glide"))), "{:?}", e.err());
+        let e = build(&p, &[PhaseKind::Glide, PhaseKind::Flare], &vec![vec![1.0]], None, &g[..2], None);
+        assert!(matches!(e, Err(OcpError::Mismatch(_))));
+    }
+
+    #[test]
+    fn the_file_settings_become_the_solver_options() {
+        let mut spec = SolverSpec::default();
+        spec.mu_strategy = crate::io::problem::MuStrategy::Adaptive;
+        spec.hessian = crate::io::problem::HessianMode::LimitedMemory;
+        spec.max_wall_time_s = Some(5.0);
+        let o = solver_options(&spec);
+        assert_eq!(o.mu_strategy, ipopt::MuStrategy::Adaptive);
+        assert_eq!(o.hessian, ipopt::HessianMode::LimitedMemory);
+        assert_eq!(o.max_wall_time_s, Some(5.0));
+    }
 }

@@ -7,7 +7,7 @@
 //! `w (ddb^2 + dde^2)`; they are declared as linear and quadratic terms, so
 //! the jets are seeded on the states (and parameters) only.
 
-use crate::model::dynamics::{Model, PhaseKind};
+use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX, NU};
 use crate::model::jet::Jet;
 use crate::transcription::PointModel;
 use std::sync::Arc;
@@ -16,7 +16,8 @@ use std::sync::Arc;
 pub const AIR_PATH: [&str; 4] = ["alpha", "mach", "nz", "gear_height"];
 
 /// Glide or flare at one point. `z = [x, z, vx, vz, theta, q, db, de, ddb,
-/// dde, gamma0]` (gamma0 only in the glide).
+/// dde, gamma0]` (gamma0 only in the glide): the states at their
+/// [`air_ix`] indices, then the controls, then the parameter.
 pub struct AirPoint {
     /// The physics.
     pub model: Arc<Model>,
@@ -47,18 +48,23 @@ impl AirPoint {
             gear_down,
             rate_weight,
             flare_law,
-            linear: [(6, 8, 1.0), (7, 9, 1.0)],
-            quadratic: [(8, rate_weight), (9, rate_weight)],
+            linear: [(air_ix::DB, AIR_DDB, 1.0), (air_ix::DE, AIR_DDE, 1.0)],
+            quadratic: [(AIR_DDB, rate_weight), (AIR_DDE, rate_weight)],
         }
     }
 }
 
+/// `z` indices of the airborne controls and of gamma0.
+const AIR_DDB: usize = AIR_NX;
+const AIR_DDE: usize = AIR_NX + 1;
+const AIR_GAMMA0: usize = AIR_NX + 2;
+
 impl PointModel for AirPoint {
     fn nx(&self) -> usize {
-        8
+        AIR_NX
     }
     fn nu(&self) -> usize {
-        2
+        NU
     }
     fn n_params(&self) -> usize {
         usize::from(!self.flare)
@@ -67,10 +73,13 @@ impl PointModel for AirPoint {
         AIR_PATH.len()
     }
     fn jet_inputs(&self) -> &[usize] {
+        // Everything but x (which nothing depends on) and the rates (linear
+        // in the dynamics, quadratic in the cost).
+        use air_ix::*;
         if self.flare {
-            &[1, 2, 3, 4, 5, 6, 7]
+            &[Z, VX, VZ, THETA, Q, DB, DE]
         } else {
-            &[1, 2, 3, 4, 5, 6, 7, 10]
+            &[Z, VX, VZ, THETA, Q, DB, DE, AIR_GAMMA0]
         }
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
@@ -80,21 +89,22 @@ impl PointModel for AirPoint {
         &self.quadratic
     }
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
-        let x: [Jet<N>; 8] = std::array::from_fn(|i| z[i]);
-        let r = self.model.airborne(&x, &[z[8], z[9]], self.gear_down);
+        let x: [Jet<N>; AIR_NX] = std::array::from_fn(|i| z[i]);
+        let (ddb, dde) = (z[AIR_DDB], z[AIR_DDE]);
+        let r = self.model.airborne(&x, &[ddb, dde], self.gear_down);
         f.copy_from_slice(&r.f);
         let d = r.derived;
         path[0] = d.alpha;
         path[1] = d.mach;
         path[2] = d.nz;
         path[3] = d.gear_height;
-        let rates = (z[8].sq() + z[9].sq()) * self.rate_weight;
+        let rates = (ddb.sq() + dde.sq()) * self.rate_weight;
         if self.flare {
             let (w, tau, sink) = self.flare_law;
             let vz_ref = -(d.gear_height / tau) - sink;
-            (z[3] - vz_ref).sq() * w + rates
+            (z[air_ix::VZ] - vz_ref).sq() * w + rates
         } else {
-            (d.gamma - z[10]).sq() + rates
+            (d.gamma - z[AIR_GAMMA0]).sq() + rates
         }
     }
 }
@@ -116,24 +126,25 @@ impl DerotationPoint {
         DerotationPoint {
             model,
             q0,
-            linear: [(4, 6, 1.0), (5, 7, 1.0)],
-            quadratic: [(6, rate_weight), (7, rate_weight)],
+            linear: [(derot_ix::DB, DEROT_NX, 1.0), (derot_ix::DE, DEROT_NX + 1, 1.0)],
+            quadratic: [(DEROT_NX, rate_weight), (DEROT_NX + 1, rate_weight)],
         }
     }
 }
 
 impl PointModel for DerotationPoint {
     fn nx(&self) -> usize {
-        6
+        DEROT_NX
     }
     fn nu(&self) -> usize {
-        2
+        NU
     }
     fn n_path(&self) -> usize {
         1
     }
     fn jet_inputs(&self) -> &[usize] {
-        &[1, 2, 3, 4, 5]
+        use derot_ix::*;
+        &[VX, THETA, Q, DB, DE]
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
         &self.linear
@@ -142,12 +153,13 @@ impl PointModel for DerotationPoint {
         &self.quadratic
     }
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
-        let x: [Jet<N>; 6] = std::array::from_fn(|i| z[i]);
-        let r = self.model.derotation(&x, &[z[6], z[7]]);
+        let x: [Jet<N>; DEROT_NX] = std::array::from_fn(|i| z[i]);
+        let (ddb, dde) = (z[DEROT_NX], z[DEROT_NX + 1]);
+        let r = self.model.derotation(&x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
         path[0] = r.derived.normal_load;
         let w = self.quadratic[0].1;
-        (z[3] - self.q0).sq() + (z[6].sq() + z[7].sq()) * w
+        (z[derot_ix::Q] - self.q0).sq() + (ddb.sq() + dde.sq()) * w
     }
 }
 
@@ -165,24 +177,25 @@ impl BrakingPoint {
     pub fn new(model: Arc<Model>, rate_weight: f64) -> Self {
         BrakingPoint {
             model,
-            linear: [(2, 4, 1.0), (3, 5, 1.0)],
-            quadratic: [(4, rate_weight), (5, rate_weight)],
+            linear: [(brake_ix::DB, BRAKE_NX, 1.0), (brake_ix::DE, BRAKE_NX + 1, 1.0)],
+            quadratic: [(BRAKE_NX, rate_weight), (BRAKE_NX + 1, rate_weight)],
         }
     }
 }
 
 impl PointModel for BrakingPoint {
     fn nx(&self) -> usize {
-        4
+        BRAKE_NX
     }
     fn nu(&self) -> usize {
-        2
+        NU
     }
     fn n_path(&self) -> usize {
         1
     }
     fn jet_inputs(&self) -> &[usize] {
-        &[1, 2, 3]
+        use brake_ix::*;
+        &[VX, DB, DE]
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
         &self.linear
@@ -191,15 +204,17 @@ impl PointModel for BrakingPoint {
         &self.quadratic
     }
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
-        let x: [Jet<N>; 4] = std::array::from_fn(|i| z[i]);
-        let r = self.model.braking(&x, &[z[4], z[5]]);
+        let x: [Jet<N>; BRAKE_NX] = std::array::from_fn(|i| z[i]);
+        let (ddb, dde) = (z[BRAKE_NX], z[BRAKE_NX + 1]);
+        let r = self.model.braking(&x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
         path[0] = r.derived.normal_load;
-        (z[4].sq() + z[5].sq()) * self.quadratic[0].1
+        (ddb.sq() + dde.sq()) * self.quadratic[0].1
     }
 }
 
-/// The SPEC §3.4 state scales of each phase (also the verification scales).
+/// The state scales of each phase, in state order (also the verification
+/// scales and the defect scales; `docs/model.md` lists them).
 pub fn state_scales(kind: PhaseKind) -> Vec<f64> {
     match kind {
         PhaseKind::Glide => vec![1e4, 1e4, 100.0, 100.0, 0.5, 0.1, 0.2, 0.3],

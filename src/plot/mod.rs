@@ -1,4 +1,4 @@
-//! Figures, drawn from files only (SPEC §7): a results file gives the
+//! Figures, drawn from files only, never from in-memory state: a results file gives the
 //! descent time histories (thesis Figures 5.5-5.13) and the landing ones
 //! (5.14-5.19); a sweep summary the feasibility map (6.1) with the binding
 //! margins and the smallest feasible wing area; a comparison file bars of
@@ -8,14 +8,47 @@
 //! Text uses DejaVu Sans, embedded in the binary (`assets/`), so figures
 //! render the same on a machine without fonts.
 
-use crate::compare::{Comparison, COMPARISON_SCHEMA};
+use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::problem::{Limits, ProblemFile};
-use crate::io::results::{PhaseResult, Results, RESULTS_SCHEMA};
-use crate::sweep::{Summary, SUMMARY_SCHEMA};
-use anyhow::{bail, Context, Result};
+use crate::io::results::{PhaseResult, Results, Status, RESULTS_SCHEMA};
+use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
+use crate::io::FileError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
+
+/// Why figures could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A file could not be read or written, or is of the wrong kind.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The drawing backend failed.
+    #[error("cannot draw {path}: {reason}")]
+    Draw {
+        /// The figure.
+        path: String,
+        /// The backend's message.
+        reason: String,
+    },
+    /// A results file without phases.
+    #[error("{0}: the results file has no phases to plot")]
+    Empty(String),
+    /// Two inputs would write figures of the same name.
+    #[error("{file}: its figures would overwrite another file's ({name} in {dir}); plot them into separate --out directories")]
+    Clash {
+        /// The second input.
+        file: String,
+        /// The figure name.
+        name: String,
+        /// The directory.
+        dir: String,
+    },
+}
+
+/// A drawing backend's error message.
+#[derive(Debug)]
+struct DrawError(String);
 
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 const SANS: &str = "sans-serif";
@@ -89,8 +122,8 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     let (x0, x1) = range(p.series.iter().flat_map(|s| s.x.iter().copied()));
     let (y0, y1) =
         range(p.series.iter().flat_map(|s| s.y.iter().copied()).chain(p.limits.iter().map(|l| l.0)));
@@ -168,8 +201,8 @@ fn draw_grid<DB: DrawingBackend>(
     title: &str,
     panels: &[Panel],
     cols: usize,
-) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+) -> Result<(), DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, (SANS, 22)).map_err(e)?;
     let rows = panels.len().div_ceil(cols);
@@ -187,7 +220,7 @@ enum Figure {
     Bars(BarFigure),
 }
 
-fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
+fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), DrawError> {
     match fig {
         Figure::Grid { title, panels, cols } => draw_grid(root, title, panels, *cols),
         Figure::Map(m) => draw_map(root, m),
@@ -196,20 +229,25 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
 }
 
 /// Writes `stem.png` and `stem.svg`, each through a temporary file.
-fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBuf>> {
+fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBuf>, PlotError> {
     register_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
+    let draw_err = |p: &Path, e: DrawError| PlotError::Draw { path: p.display().to_string(), reason: e.0 };
     // The bitmap encoder picks the format by extension: keep `.png` last.
     let tmp_png = stem.with_extension("tmp.png");
-    draw_figure(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &fig)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("cannot draw {}", png.display()))?;
-    std::fs::rename(&tmp_png, &png).with_context(|| format!("cannot write {}", png.display()))?;
+    if let Err(e) = draw_figure(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &fig) {
+        let _ = std::fs::remove_file(&tmp_png);
+        return Err(draw_err(&png, e));
+    }
+    std::fs::rename(&tmp_png, &png).map_err(|source| FileError::Io {
+        path: png.display().to_string(),
+        action: "cannot write",
+        source,
+    })?;
     let mut text = String::new();
     draw_figure(SVGBackend::with_string(&mut text, size).into_drawing_area(), &fig)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("cannot draw {}", svg.display()))?;
+        .map_err(|e| draw_err(&svg, e))?;
     crate::io::write_text_atomic(&svg, &text)?;
     Ok(vec![png, svg])
 }
@@ -376,12 +414,12 @@ fn short_margin(name: &str) -> String {
 }
 
 /// IPOPT's status names, short enough to sit beside a point of the map.
-fn short_status(status: &str) -> String {
+fn short_status(status: &Status) -> String {
     match status {
-        "maximum_wall_time_exceeded" => "time limit".into(),
-        "maximum_iterations_exceeded" => "iteration limit".into(),
-        "invalid_number_detected" => "invalid number".into(),
-        other => other.replace('_', " "),
+        Status::MaximumWallTimeExceeded => "time limit".into(),
+        Status::MaximumIterationsExceeded => "iteration limit".into(),
+        Status::InvalidNumberDetected => "invalid number".into(),
+        other => other.as_str().replace('_', " "),
     }
 }
 
@@ -393,18 +431,18 @@ fn map_figure(s: &Summary) -> MapFigure {
         find("wing_area_m2").or_else(|| names.iter().find(|n| **n != y_axis).cloned()).unwrap_or_default();
     let panel_axis = names.iter().find(|n| **n != x_axis && **n != y_axis).cloned();
     let panel_values = panel_axis.as_ref().and_then(|a| s.axes.get(a).cloned()).unwrap_or_else(|| vec![0.0]);
-    let val = |c: &crate::sweep::CaseSummary, k: &str| c.config.get(k).copied().unwrap_or(0.0);
+    let val = |c: &CaseSummary, k: &str| c.config.get(k).copied().unwrap_or(0.0);
     let points = s
         .cases
         .iter()
         .map(|c| {
             let pv = panel_axis.as_ref().map_or(0.0, |a| val(c, a));
-            let failed = c.status == "failed" || c.status == "crashed";
+            let failed = c.status.is_failure();
             let binding = c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default();
-            let label = match c.status.as_str() {
-                _ if failed => c.status.clone(),
-                "solve_succeeded" if c.feasible => binding,
-                "solve_succeeded" => format!("not verified; {binding}"),
+            let label = match &c.status {
+                _ if failed => c.status.to_string(),
+                Status::SolveSucceeded if c.feasible => binding,
+                Status::SolveSucceeded => format!("not verified; {binding}"),
                 other => format!("{}; {binding}", short_status(other)),
             };
             (pv, val(c, &x_axis), val(c, &y_axis), c.feasible, failed, label)
@@ -448,8 +486,8 @@ fn axis_label(name: &str) -> String {
     }
 }
 
-fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> Result<(), DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(&m.title, (SANS, 22)).map_err(e)?;
     let (body, legend) = root.split_vertically(root.dim_in_pixel().1 as i32 - 40);
@@ -538,8 +576,8 @@ struct BarFigure {
     panels: Vec<(String, String, bool, Vec<f64>)>,
 }
 
-fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) -> Result<(), DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(&b.title, (SANS, 22)).map_err(e)?;
     let n = b.methods.len().max(1);
@@ -645,7 +683,7 @@ fn format_value(v: f64) -> String {
 }
 
 fn bar_figure(c: &Comparison) -> BarFigure {
-    let methods: Vec<String> = c.totals.iter().map(|t| t.method.clone()).collect();
+    let methods: Vec<String> = c.totals.iter().map(|t| t.method.as_str().to_string()).collect();
     let cases = c.totals.first().map_or(0, |t| t.cases);
     BarFigure {
         title: format!(
@@ -674,26 +712,29 @@ fn bar_figure(c: &Comparison) -> BarFigure {
 
 /// Draws every figure a file gives into `out` (PNG and SVG each), named
 /// after the file's stem; returns the files written.
-pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
     plot_as(path, out, &crate::io::file_stem(path, "figure"))
 }
 
 /// [`plot`] with the figures named `{stem}_descent`, `{stem}_map`, ...
-pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+    let text = crate::io::read_text(path)?;
     let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or_default().to_string();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        serde_json::from_str(&text).map_err(|e| FileError::format(path, "$", format!("not JSON: {e}")))?;
+    let schema = crate::io::schema_of(&v).unwrap_or_default();
+    std::fs::create_dir_all(out).map_err(|source| FileError::Io {
+        path: out.display().to_string(),
+        action: "cannot create",
+        source,
+    })?;
     let mut written = Vec::new();
     match schema.as_str() {
         RESULTS_SCHEMA => {
-            let res: Results = serde_json::from_value(v)
-                .with_context(|| format!("{}: not a results file", path.display()))?;
+            let res = Results::read(path)?;
             let who = format!(
                 "{} ({}, {})",
                 res.name,
-                res.method,
+                res.method.as_str(),
                 if res.feasible { "verified feasible" } else { "not verified" }
             );
             if let Some(p) = descent_panels(&res) {
@@ -705,12 +746,11 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>> {
                 written.extend(write_figure(&out.join(format!("{stem}_landing")), (1500, 800), fig)?);
             }
             if written.is_empty() {
-                bail!("{}: the results file has no phases to plot", path.display());
+                return Err(PlotError::Empty(path.display().to_string()));
             }
         }
         SUMMARY_SCHEMA => {
-            let s: Summary = serde_json::from_value(v)
-                .with_context(|| format!("{}: not a sweep summary", path.display()))?;
+            let s = Summary::read(path)?;
             written.extend(write_figure(
                 &out.join(format!("{stem}_map")),
                 (1600, 620),
@@ -718,18 +758,56 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>> {
             )?);
         }
         COMPARISON_SCHEMA => {
-            let c: Comparison =
-                serde_json::from_value(v).with_context(|| format!("{}: not a comparison", path.display()))?;
+            let c = Comparison::read(path)?;
             written.extend(write_figure(
                 &out.join(format!("{stem}_bars")),
                 (1400, 520),
                 Figure::Bars(bar_figure(&c)),
             )?);
         }
-        other => bail!(
-            "{}: $.schema: expected a results file, a sweep summary or a comparison, found {other:?}",
-            path.display()
-        ),
+        other => {
+            return Err(FileError::format(
+                path,
+                "$.schema",
+                format!("expected a results file, a sweep summary or a comparison, found {other:?}"),
+            )
+            .into())
+        }
+    }
+    Ok(written)
+}
+
+/// Draws the figures of several files. Each goes into `out`, or else into
+/// a `figures` directory beside its file, named after the file; files of the
+/// same name going into one directory (the two `summary.json` of a grid
+/// comparison) are told apart by their directory's name, and a clash that
+/// remains is refused before anything is drawn.
+pub fn plot_files(files: &[PathBuf], out: Option<&Path>) -> Result<Vec<PathBuf>, PlotError> {
+    let dir_of =
+        |f: &Path| out.map(Path::to_path_buf).unwrap_or_else(|| crate::io::parent_dir(f).join("figures"));
+    let plain: Vec<(PathBuf, String)> =
+        files.iter().map(|f| (dir_of(f), crate::io::file_stem(f, "figure"))).collect();
+    let mut targets: Vec<(PathBuf, String)> = Vec::new();
+    for (f, t) in files.iter().zip(&plain) {
+        let name = if plain.iter().filter(|o| *o == t).count() > 1 {
+            let parent = f.parent().and_then(|p| p.file_name()).map(|s| s.to_string_lossy().into_owned());
+            format!("{}_{}", parent.unwrap_or_default(), t.1)
+        } else {
+            t.1.clone()
+        };
+        let target = (t.0.clone(), name);
+        if targets.contains(&target) {
+            return Err(PlotError::Clash {
+                file: f.display().to_string(),
+                name: target.1,
+                dir: target.0.display().to_string(),
+            });
+        }
+        targets.push(target);
+    }
+    let mut written = Vec::new();
+    for (f, (dir, name)) in files.iter().zip(&targets) {
+        written.extend(plot_as(f, dir, name)?);
     }
     Ok(written)
 }

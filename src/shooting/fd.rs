@@ -56,7 +56,7 @@ pub trait Shot: Sync {
     /// The constraints.
     fn constraints(&self) -> Vec<Constraint>;
     /// Simulates the candidate `x` (natural units).
-    fn evaluate(&self, x: &[f64]) -> Result<Outcome, String>;
+    fn evaluate(&self, x: &[f64]) -> Result<Outcome, crate::sim::SimError>;
 }
 
 /// Maps a unit-box point onto the decision variables.
@@ -124,7 +124,7 @@ impl<'a> FdNlp<'a> {
 
     fn run(&self, y: &[f64]) -> EvalResult<Outcome> {
         self.simulations.fetch_add(1, Ordering::Relaxed);
-        let o = self.shot.evaluate(&natural(self.shot, y)).map_err(EvalError)?;
+        let o = self.shot.evaluate(&natural(self.shot, y)).map_err(|e| EvalError(e.to_string()))?;
         if o.cost.is_finite() && o.g.iter().all(|v| v.is_finite()) {
             Ok(o)
         } else {
@@ -249,7 +249,7 @@ mod tests {
         fn constraints(&self) -> Vec<Constraint> {
             vec![Constraint::new("sum", 2.0, crate::nlp::INF, 2.0)]
         }
-        fn evaluate(&self, x: &[f64]) -> Result<Outcome, String> {
+        fn evaluate(&self, x: &[f64]) -> Result<Outcome, crate::sim::SimError> {
             Ok(Outcome { cost: (x[0] - 1.0).powi(2) + x[1] * x[1], g: vec![x[0] + x[1]] })
         }
     }

@@ -1,114 +1,70 @@
-//! The thesis' single-shooting baseline (SPEC §5): three black-box stages
-//! ([`stages`]), each optimised as the thesis did — a particle swarm for a
-//! global start ([`pso`]), then a gradient method on finite differences
-//! ([`fd`]). SNOPT is not available here; the local refinement is IPOPT in
-//! its limited-memory quasi-Newton mode on forward differences, the closest
-//! this machine allows.
+//! The thesis' single-shooting baseline (thesis chapters 4-5): three
+//! black-box stages ([`stages`]), each optimised as the thesis did — a
+//! particle swarm for a global start ([`pso`]), then a gradient method on
+//! finite differences ([`fd`]). SNOPT is not available here; the local
+//! refinement is IPOPT in its limited-memory quasi-Newton mode on forward
+//! differences, the closest this machine allows.
 //!
 //! The outcome is a results file of the same schema as the collocation
-//! solver's (`method: "shooting"`), verified by the same rules: the
-//! stepped trajectory re-integrated step by step by adaptive Dormand-Prince
-//! (local error, in the SPEC §3.4 state scales), open loop over each phase
-//! (drift), and every limit of the problem checked along the trajectory
-//! with the collocation's own bounds and scales.
+//! solver's (`method: "shooting"`), built by the same builder and verified
+//! by the same rules: the stepped trajectory re-integrated step by step by
+//! adaptive Dormand-Prince (local error, in the collocation's state
+//! scales), open loop over each phase (drift), and every limit of the
+//! problem checked along the trajectory with the collocation's own bounds
+//! and scales.
 
 pub mod fd;
 pub mod pso;
 pub mod stages;
 
 use crate::io::problem::{Problem, ShootingSpec};
-use crate::io::results::{Results, SolverStats, Verification, WorstEntry, RESULTS_SCHEMA};
-use crate::ipopt::{HessianMode, Options, Quiet, Solver, Status};
-use crate::model::dynamics::{PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX};
-use crate::model::jet::Jet;
+use crate::io::results::{
+    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, Verification,
+    WorstEntry,
+};
+use crate::ipopt::{HessianMode, Options, Quiet, Solver};
+use crate::model::dynamics::{air_ix, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX};
 use crate::ocp::points::state_scales;
-use crate::report::{self, Samples};
+use crate::report::{self, Samples, LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
 use crate::sim::integrate::{dopri45, Tolerances};
-use crate::solve::{LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
+use crate::sim::SimError;
 use fd::{max_violation, natural, penalised, unit, FdNlp, Shot};
-use serde::{Deserialize, Serialize};
 use stages::{AltitudeSchedule, ControlShot, Gains, GuidanceShot, LandingShot, Marched, Setup};
-use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// What the output says about the optimizer.
 pub const OPTIMIZER_NOTE: &str = "shooting: particle swarm, then IPOPT 3.11 (limited-memory BFGS) on \
      forward-difference gradients; the thesis refined with SNOPT, which is not available here";
 
-/// One stage of the shooting pipeline, as run.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct StageReport {
-    /// `guidance`, `control` or `landing`.
-    pub name: String,
-    /// Decision variables by name (SI, rad).
-    pub variables: BTreeMap<String, f64>,
-    /// Cost of the kept point, in the thesis' terms.
-    pub cost: f64,
-    /// Worst scaled constraint violation of the kept point.
-    pub max_violation: f64,
-    /// Constraint values of the kept point by name.
-    pub constraints: BTreeMap<String, f64>,
-    /// Best penalised fitness of the swarm.
-    pub swarm_fitness: f64,
-    /// Simulations of the swarm.
-    pub swarm_simulations: usize,
-    /// Wall time of the swarm, s.
-    pub swarm_time_s: f64,
-    /// IPOPT status of the refinement.
-    pub local_status: String,
-    /// IPOPT iterations.
-    pub local_iterations: i64,
-    /// Simulations of the refinement (finite differences included).
-    pub local_simulations: usize,
-    /// Wall time of the refinement, s.
-    pub local_time_s: f64,
-    /// Which point was kept: `ipopt`, or `swarm` when the refinement ended
-    /// worse than it started.
-    pub kept: String,
-}
-
-/// The guidance profile, for plots of the tracking.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct GuidanceHistory {
-    /// Times, s.
-    pub t: Vec<f64>,
-    /// Prescribed angle of attack, deg.
-    pub alpha_deg: Vec<f64>,
-    /// CG altitude, m.
-    pub z_m: Vec<f64>,
-    /// Flight-path angle, deg.
-    pub gamma_deg: Vec<f64>,
-}
-
-/// The shooting part of a results file.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ShootingReport {
-    /// The optimizer used.
-    pub optimizer: String,
-    /// The stages in order.
-    pub stages: Vec<StageReport>,
-    /// The guidance flight (point mass).
-    pub guidance: GuidanceHistory,
-    /// The commanded angle of attack `alpha_id(z)` along the controlled
-    /// descent (glide then flare samples), deg.
-    pub alpha_command_deg: Vec<f64>,
+/// Why a shooting stage could not produce a trajectory.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShootingError {
+    /// No particle of a stage's swarm flew a complete simulation.
+    #[error("{0}: no particle of the swarm flew a complete {0} stage")]
+    NoParticle(&'static str),
+    /// The kept point of a stage no longer simulates.
+    #[error("{0}: the kept point no longer simulates")]
+    Lost(&'static str),
+    /// A simulation of the kept trajectory failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
 }
 
 struct Optimised {
     x: Vec<f64>,
     report: StageReport,
-    status: Status,
+    status: crate::ipopt::Status,
 }
 
 /// Swarm, then IPOPT on finite differences, for one stage.
 fn optimise(
     shot: &dyn Shot,
-    name: &str,
+    name: &'static str,
     seeds: &[Vec<f64>],
     spec: &ShootingSpec,
     solver: &Options,
     seed_offset: u64,
-) -> Result<Optimised, String> {
+) -> Result<Optimised, ShootingError> {
     let cons = shot.constraints();
     let n = shot.lower().len();
     let t0 = Instant::now();
@@ -122,7 +78,7 @@ fn optimise(
     let swarm = pso::minimise(n, &unit_seeds, &opts, |y| penalised(shot, &cons, y, spec.penalty));
     let swarm_time_s = t0.elapsed().as_secs_f64();
     if !swarm.fitness.is_finite() {
-        return Err(format!("{name}: no particle of the swarm flew a complete {name} stage"));
+        return Err(ShootingError::NoParticle(name));
     }
     let t1 = Instant::now();
     let mut nlp = FdNlp::new(shot, swarm.best.clone(), spec.fd_step, 1.0);
@@ -143,7 +99,7 @@ fn optimise(
     let swarm_point = judge(&swarm.best);
     let (status, local_y, iterations) = match &local {
         Ok(r) => (r.status, Some(r.x.clone()), r.iterations as i64),
-        Err(_) => (Status::InternalError, None, 0),
+        Err(_) => (crate::ipopt::Status::InternalError, None, 0),
     };
     let local_point = local_y.as_deref().and_then(judge);
     // Keep IPOPT's point unless it is worse: less feasible, or as feasible
@@ -157,10 +113,10 @@ fn optimise(
         }
     };
     let (kept, y, point) = match (local_point, swarm_point) {
-        (Some(l), Some(s)) if !better(&l, &s) => ("swarm", swarm.best.clone(), s),
-        (Some(l), _) => ("ipopt", local_y.unwrap_or_default(), l),
-        (None, Some(s)) => ("swarm", swarm.best.clone(), s),
-        (None, None) => return Err(format!("{name}: the kept point no longer simulates")),
+        (Some(l), Some(s)) if !better(&l, &s) => (Kept::Swarm, swarm.best.clone(), s),
+        (Some(l), _) => (Kept::Ipopt, local_y.unwrap_or_default(), l),
+        (None, Some(s)) => (Kept::Swarm, swarm.best.clone(), s),
+        (None, None) => return Err(ShootingError::Lost(name)),
     };
     let x = natural(shot, &y);
     let report = StageReport {
@@ -172,41 +128,22 @@ fn optimise(
         swarm_fitness: swarm.fitness,
         swarm_simulations: swarm.evaluations,
         swarm_time_s,
-        local_status: status_name(status),
+        local_status: report::status(status),
         local_iterations: iterations,
         local_simulations: sims,
         local_time_s,
-        kept: kept.into(),
+        kept,
     };
     Ok(Optimised { x, report, status })
-}
-
-fn status_name(status: Status) -> String {
-    serde_json::to_value(status)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_else(|| format!("{status:?}"))
 }
 
 /// Runs the whole shooting pipeline on a problem (its descent, impact and
 /// landing; the problem's `mode` is not consulted: the thesis flies all).
 pub fn solve_shooting(problem: &Problem) -> Results {
     let t0 = Instant::now();
-    let mut res = Results {
-        schema: RESULTS_SCHEMA.into(),
-        method: "shooting".into(),
-        name: problem.file.name.clone(),
-        problem: serde_json::to_value(&problem.file).unwrap_or_default(),
-        vehicle: Some(problem.model.vehicle),
-        notes: vec![OPTIMIZER_NOTE.into()],
-        ..Default::default()
-    };
     let mut sh = ShootingReport { optimizer: OPTIMIZER_NOTE.into(), ..Default::default() };
-    if let Err(e) = pipeline(problem, &mut res, &mut sh) {
-        res.status = "simulation_failed".into();
-        res.feasible = false;
-        res.notes.push(e);
-    }
+    let mut res = pipeline(problem, &mut sh);
+    res.notes.insert(0, OPTIMIZER_NOTE.into());
     let mut stats = res.solver.take().unwrap_or_default();
     for s in &sh.stages {
         stats.iterations += s.local_iterations;
@@ -220,7 +157,7 @@ pub fn solve_shooting(problem: &Problem) -> Results {
         stats.constraints += s.constraints.len();
     }
     stats.eval_time_s = stats.wall_time_s;
-    if stats.status.is_empty() {
+    if stats.status == Status::Unset {
         stats.status = res.status.clone();
     }
     res.solver = Some(stats);
@@ -229,9 +166,28 @@ pub fn solve_shooting(problem: &Problem) -> Results {
     res
 }
 
-fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Result<(), String> {
+/// The stages in order; when one fails, the results so far (its
+/// parameters) with status `simulation_failed` and the reason as a note.
+fn pipeline(problem: &Problem, sh: &mut ShootingReport) -> Results {
+    let mut res = report::results(problem, Method::Shooting, &[]);
+    match stages_and_trajectory(problem, sh, &mut res) {
+        Ok(r) => r,
+        Err(e) => {
+            res.status = Status::SimulationFailed;
+            res.feasible = false;
+            res.notes.push(e.to_string());
+            res
+        }
+    }
+}
+
+fn stages_and_trajectory(
+    problem: &Problem,
+    sh: &mut ShootingReport,
+    res: &mut Results,
+) -> Result<Results, ShootingError> {
     let spec = &problem.file.shooting;
-    let solver = &problem.file.solver;
+    let solver = &crate::ocp::solver_options(&problem.file.solver);
     let setup = Setup::new(problem);
     let deg = |v: f64| v.to_radians();
     let mut statuses = Vec::new();
@@ -286,14 +242,16 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
     // Impact, then stage 3: landing.
     let td = descent.y.last().cloned().unwrap_or_default();
     let t_td = *descent.t.last().unwrap_or(&0.0);
-    let (qp, _) = problem.model.impact(Jet::<0>::constant(td[4]), Jet::constant(td[5]), Jet::constant(td[3]));
-    let x_d = [0.0, td[2], td[4].max(1e-6), qp.v, td[6], td[7]];
+    let td_air: [f64; AIR_NX] = std::array::from_fn(|i| td.get(i).copied().unwrap_or(0.0));
+    let x_d = problem.model.after_impact(&td_air);
     let shot = LandingShot { setup: &setup, start: x_d };
     let n = setup.knots;
     let landing_seeds: Vec<Vec<f64>> = [0.0, -10.0, -20.0]
         .iter()
-        .map(|&de| [vec![60.0], vec![td[6]; n], vec![deg(de); n]].concat())
-        .chain(std::iter::once([vec![60.0], vec![td[6]; n], vec![td[7]; n]].concat()))
+        .map(|&de| [vec![60.0], vec![td_air[air_ix::DB]; n], vec![deg(de); n]].concat())
+        .chain(std::iter::once(
+            [vec![60.0], vec![td_air[air_ix::DB]; n], vec![td_air[air_ix::DE]; n]].concat(),
+        ))
         .collect();
     let st3 = optimise(&shot, "landing", &landing_seeds, spec, solver, 2)?;
     statuses.push(st3.status);
@@ -305,7 +263,7 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
         res.parameters.insert(format!("cost_{}", s.name), s.cost);
     }
     for s in &sh.stages {
-        if s.kept == "swarm" {
+        if s.kept == Kept::Swarm {
             res.notes.push(format!(
                 "{}: the IPOPT refinement ended worse than the swarm's best ({}); the swarm's point is kept",
                 s.name, s.local_status
@@ -314,13 +272,15 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
     }
 
     // The trajectory in the results schema.
-    let split = descent.y.iter().position(|y| y[1] < z_flare).unwrap_or(descent.y.len()).max(1);
-    let model = &problem.model;
-    let air_u = |k: usize, y: &[f64]| setup.actuator_rates(&descent.held[k], [y[6], y[7]]).to_vec();
+    let split = descent.y.iter().position(|y| y[air_ix::Z] < z_flare).unwrap_or(descent.y.len()).max(1);
+    let air_u =
+        |k: usize, y: &[f64]| setup.actuator_rates(&descent.held[k], [y[air_ix::DB], y[air_ix::DE]]).to_vec();
     let glide = PhaseData::new(PhaseKind::Glide, &descent, 0..split, AIR_NX, 0.0, &air_u);
     let flare = PhaseData::new(PhaseKind::Flare, &descent, split - 1..descent.t.len(), AIR_NX, 0.0, &air_u);
-    let d_u =
-        |k: usize, y: &[f64]| setup.actuator_rates(&ctl.at(landing.derotation.t[k]), [y[4], y[5]]).to_vec();
+    use crate::model::dynamics::derot_ix;
+    let d_u = |k: usize, y: &[f64]| {
+        setup.actuator_rates(&ctl.at(landing.derotation.t[k]), [y[derot_ix::DB], y[derot_ix::DE]]).to_vec()
+    };
     let derot = PhaseData::new(
         PhaseKind::Derotation,
         &landing.derotation,
@@ -338,24 +298,16 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
         t_td,
         &b_u,
     );
-    let gear_flare = problem.file.descent.gear_down_in_flare;
-    let samples: Vec<Samples> = [(&glide, false), (&flare, gear_flare), (&derot, true), (&brake, true)]
+    let samples: Vec<Samples> = [&glide, &flare, &derot, &brake]
         .iter()
-        .map(|(p, g)| Samples { kind: p.kind, t: &p.t, x: &p.x, u: &p.u, gear_down: *g })
+        .map(|p| Samples { kind: p.kind, t: &p.t, x: &p.x, u: &p.u })
         .collect();
-    for s in &samples {
-        let (ph, e, note) = report::phase_result_with_note(model, s);
-        if s.kind.airborne() {
-            res.edges = res.edges.union(e);
-        }
-        res.notes.extend(note);
-        res.phases.push(ph);
-    }
-    res.touchdown = Some(report::touchdown(model, t_td, &td[..AIR_NX]));
-    res.stop = report::stop(&samples[2], &samples[3]);
-    res.margins =
-        report::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
-    sh.alpha_command_deg = glide.x.iter().chain(&flare.x).map(|y| schedule.at(y[1]).to_degrees()).collect();
+    let mut full = report::results(problem, Method::Shooting, &samples);
+    full.parameters = std::mem::take(&mut res.parameters);
+    full.notes = std::mem::take(&mut res.notes).into_iter().chain(full.notes).collect();
+    let mut res = full;
+    sh.alpha_command_deg =
+        glide.x.iter().chain(&flare.x).map(|y| schedule.at(y[air_ix::Z]).to_degrees()).collect();
 
     // Verification by the collocation's rules.
     let mut ver = Verification {
@@ -385,11 +337,10 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
         }
     }
     ver.max_constraint_violation = ver.resimulated_violation;
-    let status = statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
-    res.status = status_name(status);
-    res.feasible = status.is_success()
-        && ver.max_local_error <= LOCAL_TOLERANCE
-        && ver.max_constraint_violation <= VIOLATION_TOLERANCE;
+    let status =
+        statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(crate::ipopt::Status::SolveSucceeded);
+    res.status = report::status(status);
+    res.feasible = report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error);
     res.verification = Some(ver);
     res.objective = Some(sh.stages.iter().map(|s| s.cost).sum());
     res.solver = Some(SolverStats {
@@ -397,7 +348,7 @@ fn pipeline(problem: &Problem, res: &mut Results, sh: &mut ShootingReport) -> Re
         objective: res.objective.unwrap_or(0.0),
         ..Default::default()
     });
-    Ok(())
+    Ok(res)
 }
 
 /// One phase cut out of a stepped run: the model states (cost integral
@@ -442,13 +393,13 @@ fn check_phase(
     p: &PhaseData,
     run: &Marched,
     rhs: &stages::HeldRhs,
-) -> Result<PhaseVerdict, String> {
+) -> Result<PhaseVerdict, SimError> {
     let nx = p.kind.nx();
     let mut scale = state_scales(p.kind);
     // The cost integral rides along but is not judged.
     scale.push(f64::INFINITY);
     let names: Vec<&str> = p.kind.states().iter().map(|(n, _)| *n).collect();
-    let step = |k: usize, y0: &[f64]| -> Result<Vec<f64>, String> {
+    let step = |k: usize, y0: &[f64]| -> Result<Vec<f64>, SimError> {
         let (ta, tb) = (run.t[k], run.t[k + 1]);
         let held = &run.held[k];
         let mut f = |t: f64, y: &[f64], dy: &mut [f64]| rhs(t, y, held, dy);
@@ -494,7 +445,7 @@ fn check_phase(
             violation = WorstEntry { phase: p.kind.name().into(), index: i, quantity: what.into(), value: e };
         }
     };
-    let gear = p.kind == PhaseKind::Flare && problem.file.descent.gear_down_in_flare || !p.kind.airborne();
+    let gear = problem.gear_down(p.kind);
     for (i, (x, u)) in p.x.iter().zip(&p.u).enumerate() {
         for j in 0..nx {
             judge(i, &spec.state_names[j], x[j], spec.state_bounds[j], spec.state_scale[j]);

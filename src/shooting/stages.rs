@@ -1,10 +1,10 @@
-//! The thesis' three simulators (SPEC §5, thesis §5.1.2-5.1.4), each a
+//! The thesis' three simulators (thesis §5.1.2-5.1.4), each a
 //! black box from a few decision variables to a cost and constraints.
 //!
 //! - **Guidance**: point mass, `alpha` prescribed in time (`alpha1` until
 //!   `T1`, linear to `alpha2` at `T2`, held), `theta = alpha + gamma`,
 //!   fixed-step RK4 (`dt = 0.5 s`) until the main gear reaches the runway;
-//!   cost `int_0^T1 |gamma - gamma0| dt`; touchdown constraints of SPEC §3.1,
+//!   cost `int_0^T1 |gamma - gamma0| dt`; touchdown constraints of the descent,
 //!   and the problem's path limits as maxima over the flight (`nz`, Mach,
 //!   no climb after `T1`). The thesis had only the alpha range; without
 //!   these the swarm finds balloon flares (seen: a climb from 470 m to
@@ -19,7 +19,7 @@
 //!   body flap and elevon commanded by 50 + 50 knots spread over a free
 //!   duration `T` (linear between knots, the last one held), reached through
 //!   the same rate-limited actuator; derotation to nose-gear contact, then
-//!   the braking roll with the deflections held (SPEC §3.2) to the stop
+//!   the braking roll with the deflections held (as in the collocation landing) to the stop
 //!   speed; cost `int_0^T |q - q0| dt` (after the stop `q = 0`); the stop
 //!   must come by `T` within the runway, nose contact within the pitch-rate
 //!   limit, the gear loaded.
@@ -36,8 +36,9 @@ use crate::model::dynamics::{Model, AIR_NX, BRAKE_NX, DEROT_NX};
 use crate::model::jet::Jet;
 use crate::nlp::INF;
 use crate::sim::integrate::rk4_step;
+use crate::sim::SimError;
 
-const DEG: f64 = std::f64::consts::PI / 180.0;
+use crate::model::RAD_PER_DEG;
 
 /// A stepped trajectory: samples, and the command held from each sample
 /// over the following step (the last one repeated).
@@ -54,7 +55,7 @@ pub struct Marched {
 }
 
 /// Right-hand side with a held command: `(t, y, command, dy)`.
-pub type HeldRhs<'a> = dyn Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), String> + 'a;
+pub type HeldRhs<'a> = dyn Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), SimError> + 'a;
 
 /// Fixed-step RK4 with a zero-order-hold controller and a falling terminal
 /// event. `breaks` are times a step must not straddle (profile corners).
@@ -68,7 +69,7 @@ pub fn march(
     control: &mut dyn FnMut(f64, &[f64]) -> Vec<f64>,
     rhs: &HeldRhs,
     event: &dyn Fn(f64, &[f64]) -> f64,
-) -> Result<Marched, String> {
+) -> Result<Marched, SimError> {
     let mut out = Marched { t: vec![t0], y: vec![y0.to_vec()], ..Default::default() };
     let (mut t, mut y) = (t0, y0.to_vec());
     let mut next = vec![0.0; y.len()];
@@ -81,7 +82,7 @@ pub fn march(
         let mut f = |t: f64, y: &[f64], dy: &mut [f64]| rhs(t, y, &c, dy);
         rk4_step(&mut f, t, &y, h, &mut next)?;
         if !next.iter().all(|v| v.is_finite()) {
-            return Err(format!("the simulation diverged at t = {t:.2} s"));
+            return Err(SimError::Diverged { t });
         }
         out.held.push(c.clone());
         let g0 = event(t, &y);
@@ -192,12 +193,12 @@ impl<'a> Setup<'a> {
         let f = &problem.file;
         let l = &f.limits;
         let s = &f.shooting;
-        let r = |v: [f64; 2]| [v[0] * DEG, v[1] * DEG];
+        let r = |v: [f64; 2]| [v[0] * RAD_PER_DEG, v[1] * RAD_PER_DEG];
         Setup {
             problem,
             start: initial_velocity(&f.initial),
             ranges: [r(l.bodyflap_range_deg), r(l.elevon_range_deg)],
-            rates: [l.bodyflap_rate_degps * DEG, l.elevon_rate_degps * DEG],
+            rates: [l.bodyflap_rate_degps * RAD_PER_DEG, l.elevon_rate_degps * RAD_PER_DEG],
             tau: s.actuator_tau_s,
             dt: [s.guidance_dt_s, s.control_dt_s, s.landing_dt_s],
             knots: s.landing_knots,
@@ -227,7 +228,7 @@ impl<'a> Setup<'a> {
     /// `gamma + alpha1` as the guidance starts.
     pub fn theta0(&self, alpha1: f64) -> f64 {
         let s = self.start;
-        self.problem.file.initial.theta_deg.map_or(s[3].atan2(s[2]) + alpha1, |t| t * DEG)
+        self.problem.file.initial.theta_deg.map_or(s[3].atan2(s[2]) + alpha1, |t| t * RAD_PER_DEG)
     }
 }
 
@@ -253,10 +254,10 @@ const T_MAX: f64 = 1500.0;
 
 impl Setup<'_> {
     /// Flies the guidance profile with glide target `gamma0`.
-    pub fn fly_guidance(&self, prof: &AlphaProfile, gamma0: f64) -> Result<GuidanceFlight, String> {
+    pub fn fly_guidance(&self, prof: &AlphaProfile, gamma0: f64) -> Result<GuidanceFlight, SimError> {
         let s = self.start;
         let t1 = prof.t1;
-        let rhs = |t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), String> {
+        let rhs = |t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), SimError> {
             let gamma = y[3].atan2(y[2]);
             let theta = prof.at(t) + gamma;
             let x = [y[0], y[1], y[2], y[3], theta, 0.0, 0.0, 0.0];
@@ -354,9 +355,9 @@ impl Setup<'_> {
         &'s self,
         schedule: &'s AltitudeSchedule,
         z_flare: f64,
-    ) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), String> + 's {
-        let gear_flare = self.problem.file.descent.gear_down_in_flare;
-        move |_t: f64, y: &[f64], c: &[f64], dy: &mut [f64]| -> Result<(), String> {
+    ) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), SimError> + 's {
+        let gear_flare = self.problem.gear_down(crate::model::dynamics::PhaseKind::Flare);
+        move |_t: f64, y: &[f64], c: &[f64], dy: &mut [f64]| -> Result<(), SimError> {
             let rates = self.actuator_rates(c, [y[6], y[7]]);
             let (f, alpha, _) = self.air(&y[..AIR_NX], rates, gear_flare && y[1] < z_flare);
             dy[..AIR_NX].copy_from_slice(&f);
@@ -374,7 +375,7 @@ impl Setup<'_> {
         gains: Gains,
         theta0: f64,
         z_flare: f64,
-    ) -> Result<Marched, String> {
+    ) -> Result<Marched, SimError> {
         let s = self.start;
         let dt = self.dt[1];
         let alpha_of = |y: &[f64]| y[4] - y[3].atan2(y[2]);
@@ -405,7 +406,7 @@ impl Setup<'_> {
         let run = march(&y0, 0.0, dt, T_MAX, &[], &mut control, &rhs, &event)?;
         let last = run.y.last().map_or(0.0, |y| y[4]);
         if !run.hit || last.abs() > 1.4 {
-            return Err("the controlled vehicle did not reach the runway".into());
+            return Err(SimError::Incomplete("the controlled vehicle did not reach the runway"));
         }
         Ok(run)
     }
@@ -457,9 +458,9 @@ impl Setup<'_> {
     pub fn derotation_rhs<'s>(
         &'s self,
         ctl: &'s LandingControls,
-    ) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), String> + 's {
-        let q0 = self.problem.file.landing.q0_degps * DEG;
-        move |t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), String> {
+    ) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), SimError> + 's {
+        let q0 = self.problem.file.landing.q0_degps * RAD_PER_DEG;
+        move |t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), SimError> {
             let rates = self.actuator_rates(&ctl.at(t), [y[4], y[5]]);
             let xj: [Jet<0>; DEROT_NX] = std::array::from_fn(|i| Jet::constant(y[i]));
             let r = self.model().derotation(&xj, &[Jet::constant(rates[0]), Jet::constant(rates[1])]);
@@ -473,9 +474,9 @@ impl Setup<'_> {
 
     /// Right-hand side of the braking roll, `[x, vx, db, de, J]`, the
     /// deflections held.
-    pub fn braking_rhs(&self) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), String> + '_ {
-        let q0 = self.problem.file.landing.q0_degps * DEG;
-        move |_t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), String> {
+    pub fn braking_rhs(&self) -> impl Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), SimError> + '_ {
+        let q0 = self.problem.file.landing.q0_degps * RAD_PER_DEG;
+        move |_t: f64, y: &[f64], _c: &[f64], dy: &mut [f64]| -> Result<(), SimError> {
             let xj: [Jet<0>; BRAKE_NX] = std::array::from_fn(|i| Jet::constant(y[i]));
             let r = self.model().braking(&xj, &[Jet::constant(0.0); 2]);
             for i in 0..BRAKE_NX {
@@ -487,8 +488,8 @@ impl Setup<'_> {
     }
 
     /// Flies the landing from the post-impact derotation state `x_d`.
-    pub fn fly_landing(&self, x_d: &[f64; DEROT_NX], ctl: &LandingControls) -> Result<LandingRun, String> {
-        let q0 = self.problem.file.landing.q0_degps * DEG;
+    pub fn fly_landing(&self, x_d: &[f64; DEROT_NX], ctl: &LandingControls) -> Result<LandingRun, SimError> {
+        let q0 = self.problem.file.landing.q0_degps * RAD_PER_DEG;
         let stop_speed = self.problem.file.limits.stop_speed_mps;
         let dt = self.dt[2];
         let rhs_d = self.derotation_rhs(ctl);
@@ -497,7 +498,7 @@ impl Setup<'_> {
         let mut none = |_: f64, _: &[f64]| Vec::new();
         let derotation = march(&y0, 0.0, dt, 300.0, &[], &mut none, &rhs_d, &|_, y| y[2])?;
         if !derotation.hit {
-            return Err("the nose gear did not come down within 300 s".into());
+            return Err(SimError::Incomplete("the nose gear did not come down within 300 s"));
         }
         let (t_c, yc) =
             (*derotation.t.last().unwrap_or(&0.0), derotation.y.last().cloned().unwrap_or_default());
@@ -505,7 +506,7 @@ impl Setup<'_> {
         let yb = vec![yc[0], yc[1], yc[4], yc[5], yc[6]];
         let braking = march(&yb, t_c, dt, t_c + 600.0, &[], &mut none, &rhs_b, &|_, y| y[1] - stop_speed)?;
         if !braking.hit {
-            return Err("the braking roll did not stop within 600 s".into());
+            return Err(SimError::Incomplete("the braking roll did not stop within 600 s"));
         }
         let (t_s, j) = (*braking.t.last().unwrap_or(&0.0), braking.y.last().map_or(0.0, |y| y[BRAKE_NX]));
         Ok(LandingRun { derotation, braking, cost: j + q0.abs() * (ctl.duration - t_s).max(0.0) })
@@ -542,19 +543,24 @@ impl Shot for GuidanceShot<'_> {
         ["alpha1", "alpha2", "T1", "T2", "gamma0"].map(String::from).to_vec()
     }
     fn lower(&self) -> Vec<f64> {
-        let a = self.0.problem.file.limits.alpha_deg[0] * DEG;
+        let a = self.0.problem.file.limits.alpha_deg[0] * RAD_PER_DEG;
         vec![a, a, 1.0, 1.0, self.0.gamma0_range[0]]
     }
     fn upper(&self) -> Vec<f64> {
-        let a = self.0.problem.file.limits.alpha_deg[1] * DEG;
+        let a = self.0.problem.file.limits.alpha_deg[1] * RAD_PER_DEG;
         vec![a, a, 600.0, 800.0, self.0.gamma0_range[1]]
     }
     fn constraints(&self) -> Vec<Constraint> {
         let l = &self.0.problem.file.limits;
         let t = &l.touchdown;
         vec![
-            Constraint::new("touchdown_alpha", t.alpha_min_deg * DEG, INF, DEG),
-            Constraint::new("touchdown_theta", t.theta_range_deg[0] * DEG, t.theta_range_deg[1] * DEG, DEG),
+            Constraint::new("touchdown_alpha", t.alpha_min_deg * RAD_PER_DEG, INF, RAD_PER_DEG),
+            Constraint::new(
+                "touchdown_theta",
+                t.theta_range_deg[0] * RAD_PER_DEG,
+                t.theta_range_deg[1] * RAD_PER_DEG,
+                RAD_PER_DEG,
+            ),
             Constraint::new("touchdown_vx", -INF, t.vx_max_mps, 1.0),
             Constraint::new("touchdown_vz", t.vz_range_mps[0], t.vz_range_mps[1], 1.0),
             Constraint::new("T2_after_T1", 0.0, INF, 1.0),
@@ -563,11 +569,11 @@ impl Shot for GuidanceShot<'_> {
             Constraint::new("max_flare_vz", -INF, if l.flare_no_climb { 0.0 } else { INF }, 1.0),
         ]
     }
-    fn evaluate(&self, x: &[f64]) -> Result<Outcome, String> {
+    fn evaluate(&self, x: &[f64]) -> Result<Outcome, SimError> {
         let (prof, gamma0) = Self::unpack(x);
         let g = self.0.fly_guidance(&prof, gamma0)?;
         if !g.run.hit {
-            return Err("the guidance flight did not reach the runway".into());
+            return Err(SimError::Incomplete("the guidance flight did not reach the runway"));
         }
         let y = g.run.y.last().cloned().unwrap_or_default();
         let (alpha, theta) = (*g.alpha.last().unwrap_or(&0.0), *g.theta.last().unwrap_or(&0.0));
@@ -603,7 +609,7 @@ impl Shot for ControlShot<'_> {
     fn constraints(&self) -> Vec<Constraint> {
         Vec::new()
     }
-    fn evaluate(&self, x: &[f64]) -> Result<Outcome, String> {
+    fn evaluate(&self, x: &[f64]) -> Result<Outcome, SimError> {
         let gains = Gains { kp: x[0], ki: x[1], kd: x[2] };
         let run = self.setup.fly_control(&self.schedule, gains, self.theta0, self.z_flare)?;
         Ok(Outcome { cost: run.y.last().map_or(f64::INFINITY, |y| y[AIR_NX]), g: Vec::new() })
@@ -648,15 +654,15 @@ impl Shot for LandingShot<'_> {
     }
     fn constraints(&self) -> Vec<Constraint> {
         let l = &self.setup.problem.file.limits;
-        let nq = l.nose_contact_q_max_degps * DEG;
+        let nq = l.nose_contact_q_max_degps * RAD_PER_DEG;
         vec![
             Constraint::new("stop_distance", -INF, l.stop_distance_max_m, 10.0),
             Constraint::new("stopped_by_T", -INF, 0.0, 1.0),
-            Constraint::new("nose_contact_q", -nq, nq, DEG),
+            Constraint::new("nose_contact_q", -nq, nq, RAD_PER_DEG),
             Constraint::new("normal_load_over_weight", 0.0, INF, 0.01),
         ]
     }
-    fn evaluate(&self, x: &[f64]) -> Result<Outcome, String> {
+    fn evaluate(&self, x: &[f64]) -> Result<Outcome, SimError> {
         let ctl = self.unpack(x);
         let run = self.setup.fly_landing(&self.start, &ctl)?;
         let yb = run.braking.y.last().cloned().unwrap_or_default();
@@ -677,7 +683,7 @@ mod tests {
     fn march_holds_the_command_and_lands_the_event_inside_the_step() {
         // y' = c with the command c = -1 held: y = 1 - t reaches 0 at t = 1,
         // which a 0.3 s step straddles.
-        let rhs = |_t: f64, _y: &[f64], c: &[f64], dy: &mut [f64]| -> Result<(), String> {
+        let rhs = |_t: f64, _y: &[f64], c: &[f64], dy: &mut [f64]| -> Result<(), SimError> {
             dy[0] = c[0];
             Ok(())
         };

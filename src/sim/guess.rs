@@ -15,9 +15,11 @@
 //! `q0`; the braking roll holds the deflections.
 
 use super::integrate::{rk4, Direction, Event};
+use super::SimError;
+use crate::io::problem::{initial_velocity, Problem};
 use crate::model::aero::Condition;
 use crate::model::atmosphere::air;
-use crate::model::dynamics::{air_ix, Model, AIR_NX, BRAKE_NX, DEROT_NX, NU};
+use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, AIR_NX, BRAKE_NX, DEROT_NX, NU};
 use crate::model::jet::Jet;
 
 /// Settings of the guess law (SI, rad).
@@ -79,6 +81,48 @@ pub struct Flight {
 const DT: f64 = 0.05;
 
 impl GuessLaw {
+    /// The law configured from a problem's limits and descent settings. The
+    /// commanded angle of attack keeps 5 deg inside the alpha range (and at
+    /// most 20 deg), so that the law's own overshoot stays inside the limits.
+    pub fn from_problem(p: &Problem) -> GuessLaw {
+        let f = &p.file;
+        let l = &f.limits;
+        let r = |v: [f64; 2]| [v[0].to_radians(), v[1].to_radians()];
+        GuessLaw {
+            gamma0: f.descent.gamma0_deg.to_radians(),
+            h_flare: f.descent.h_flare_m,
+            tau: f.descent.flare_tau_s,
+            sink: f.descent.flare_sink_mps,
+            alpha_range: [(l.alpha_deg[0] + 5.0).to_radians(), (l.alpha_deg[1] - 5.0).min(20.0).to_radians()],
+            nz_max: l.nz_max,
+            q_max: l.q_max_degps.to_radians(),
+            elevon_range: r(l.elevon_range_deg),
+            elevon_rate: l.elevon_rate_degps.to_radians(),
+            q0: f.landing.q0_degps.to_radians(),
+            stop_speed: l.stop_speed_mps,
+            gear_down_in_flare: p.gear_down(crate::model::dynamics::PhaseKind::Flare),
+        }
+    }
+
+    /// The airborne state the law starts from: the problem's initial state,
+    /// with the pitch and elevon the law would choose where the problem
+    /// leaves them free.
+    pub fn initial_state(&self, p: &Problem) -> [f64; AIR_NX] {
+        let init = &p.file.initial;
+        let s = initial_velocity(init);
+        let (theta, de) = self.initial_attitude(&p.model, s);
+        [
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            init.theta_deg.map_or(theta, f64::to_radians),
+            init.q_degps.to_radians(),
+            init.bodyflap_deg.unwrap_or(0.0).to_radians(),
+            init.elevon_deg.map_or(de, f64::to_radians),
+        ]
+    }
+
     /// Angle of attack whose lift coefficient is `cl_req` (clamped to the
     /// law's alpha range).
     fn alpha_for_cl(&self, model: &Model, mach: f64, db: f64, de: f64, cl_req: f64) -> f64 {
@@ -162,10 +206,11 @@ impl GuessLaw {
 
     /// Derotation controls at state `x`.
     pub fn derotation_controls(&self, model: &Model, x: &[f64]) -> [f64; NU] {
+        use derot_ix as d;
         let mut xj: [Jet<1>; DEROT_NX] = std::array::from_fn(|i| Jet::constant(x[i]));
-        xj[5] = Jet::variable(x[5], 0);
-        let qd = model.derotation(&xj, &[Jet::constant(0.0); NU]).f[3];
-        [0.0, self.elevon_rate(x[5], qd, 2.0 * (self.q0 - x[3]))]
+        xj[d::DE] = Jet::variable(x[d::DE], 0);
+        let qd = model.derotation(&xj, &[Jet::constant(0.0); NU]).f[d::Q];
+        [0.0, self.elevon_rate(x[d::DE], qd, 2.0 * (self.q0 - x[d::Q]))]
     }
 
     /// Initial pitch attitude and elevon the law would choose at the
@@ -186,13 +231,13 @@ impl GuessLaw {
     }
 
     /// Flies the whole sequence from the airborne state `x0`.
-    pub fn fly(&self, model: &Model, x0: &[f64; AIR_NX]) -> Result<Flight, String> {
+    pub fn fly(&self, model: &Model, x0: &[f64; AIR_NX]) -> Result<Flight, SimError> {
         let runway = model.env.runway_elevation_m;
         let mut flight = Flight::default();
 
         // Glide, until the CG is h_flare above the runway.
         let rhs_air = |flare: bool| {
-            move |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), String> {
+            move |t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), SimError> {
                 let u = self.airborne_controls(model, x, flare);
                 let xj: [Jet<0>; AIR_NX] = std::array::from_fn(|i| Jet::constant(x[i]));
                 let uj = [Jet::constant(u[0]), Jet::constant(u[1])];
@@ -203,40 +248,41 @@ impl GuessLaw {
                 if dx.iter().all(|v| v.is_finite()) {
                     Ok(())
                 } else {
-                    Err("non-finite derivative".into())
+                    Err(SimError::NonFinite { t })
                 }
             }
         };
         let h_flare = self.h_flare;
         let glide_end = [Event {
-            g: Box::new(move |_t, x: &[f64]| x[1] - runway - h_flare),
+            g: Box::new(move |_t, x: &[f64]| x[air_ix::Z] - runway - h_flare),
             direction: Direction::Falling,
         }];
         let mut f = rhs_air(false);
         let glide = rk4(&mut f, 0.0, x0, DT, 900.0, &glide_end)?;
         let Some(hit) = glide.event.clone() else {
-            return Err("the guess law did not reach the flare altitude within 900 s".into());
+            return Err(SimError::NoEvent { what: "reach the flare altitude", limit_s: 900.0 });
         };
         flight.phases.push(self.sample_air(model, "glide", &glide.t, &glide.y, false));
 
         // Flare, until the main gear touches.
         let m = model.clone();
         let td = [Event {
-            g: Box::new(move |_t, x: &[f64]| m.gear_height(Jet::<0>::constant(x[1]), Jet::constant(x[4])).v),
+            g: Box::new(move |_t, x: &[f64]| {
+                m.gear_height(Jet::<0>::constant(x[air_ix::Z]), Jet::constant(x[air_ix::THETA])).v
+            }),
             direction: Direction::Falling,
         }];
         let mut f = rhs_air(true);
         let flare = rk4(&mut f, hit.t, &hit.y, DT, hit.t + 300.0, &td)?;
         let Some(hit) = flare.event.clone() else {
-            return Err("the guess law did not touch down within 300 s of flare".into());
+            return Err(SimError::NoEvent { what: "touch down", limit_s: 300.0 });
         };
         flight.phases.push(self.sample_air(model, "flare", &flare.t, &flare.y, true));
         flight.touchdown = Some(hit.y.clone());
 
         // Impact map, then the landing roll.
-        let y = &hit.y;
-        let (qp, _) = model.impact(Jet::<0>::constant(y[4]), Jet::constant(y[5]), Jet::constant(y[3]));
-        let x_d = [0.0, y[2], y[4].max(1e-6), qp.v, y[6], y[7]];
+        let td: [f64; AIR_NX] = std::array::from_fn(|i| hit.y[i]);
+        let x_d = model.after_impact(&td);
         flight.after_impact = Some(x_d.to_vec());
         let landing = self.fly_landing(model, hit.t, &x_d)?;
         flight.phases.extend(landing);
@@ -250,8 +296,8 @@ impl GuessLaw {
         model: &Model,
         t0: f64,
         x_d: &[f64; DEROT_NX],
-    ) -> Result<Vec<SimPhase>, String> {
-        let mut f_d = |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), String> {
+    ) -> Result<Vec<SimPhase>, SimError> {
+        let mut f_d = |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), SimError> {
             let u = self.derotation_controls(model, x);
             let xj: [Jet<0>; DEROT_NX] = std::array::from_fn(|i| Jet::constant(x[i]));
             let r = model.derotation(&xj, &[Jet::constant(u[0]), Jet::constant(u[1])]);
@@ -260,10 +306,10 @@ impl GuessLaw {
             }
             Ok(())
         };
-        let nose = [Event { g: Box::new(|_t, x: &[f64]| x[2]), direction: Direction::Falling }];
+        let nose = [Event { g: Box::new(|_t, x: &[f64]| x[derot_ix::THETA]), direction: Direction::Falling }];
         let derot = rk4(&mut f_d, t0, x_d, DT, t0 + 200.0, &nose)?;
         let Some(hit) = derot.event.clone() else {
-            return Err("the guess law did not bring the nose gear down within 200 s".into());
+            return Err(SimError::NoEvent { what: "bring the nose gear down", limit_s: 200.0 });
         };
         let mut ph =
             SimPhase { name: "derotation".into(), t: derot.t.clone(), x: derot.y.clone(), u: Vec::new() };
@@ -271,8 +317,9 @@ impl GuessLaw {
         let mut out = vec![ph];
 
         // Braking roll with the deflections held.
-        let x_b = vec![hit.y[0], hit.y[1], hit.y[4], hit.y[5]];
-        let mut f_b = |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), String> {
+        use derot_ix as d;
+        let x_b = vec![hit.y[d::X], hit.y[d::VX], hit.y[d::DB], hit.y[d::DE]];
+        let mut f_b = |_t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), SimError> {
             let xj: [Jet<0>; BRAKE_NX] = std::array::from_fn(|i| Jet::constant(x[i]));
             let r = model.braking(&xj, &[Jet::constant(0.0); NU]);
             for i in 0..BRAKE_NX {
@@ -281,15 +328,22 @@ impl GuessLaw {
             Ok(())
         };
         let stop_speed = self.stop_speed;
-        let stop =
-            [Event { g: Box::new(move |_t, x: &[f64]| x[1] - stop_speed), direction: Direction::Falling }];
+        let stop = [Event {
+            g: Box::new(move |_t, x: &[f64]| x[brake_ix::VX] - stop_speed),
+            direction: Direction::Falling,
+        }];
         let brake = rk4(&mut f_b, hit.t, &x_b, DT, hit.t + 600.0, &stop)?;
         if brake.event.is_none() {
-            return Err("the braking roll did not stop within 600 s".into());
+            return Err(SimError::NoEvent { what: "stop the braking roll", limit_s: 600.0 });
         }
         let u = vec![vec![0.0; NU]; brake.t.len()];
         out.push(SimPhase { name: "braking".into(), t: brake.t, x: brake.y, u });
         Ok(out)
+    }
+
+    /// Flies the problem's whole sequence from its initial state.
+    pub fn fly_problem(&self, p: &Problem) -> Result<Flight, SimError> {
+        self.fly(&p.model, &self.initial_state(p))
     }
 
     fn sample_air(&self, model: &Model, name: &str, t: &[f64], y: &[Vec<f64>], flare: bool) -> SimPhase {

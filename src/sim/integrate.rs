@@ -7,14 +7,16 @@
 //! and the state at the event is then computed by one more integrator step
 //! from the start of the step, so it carries the integrator's own accuracy.
 
+use super::SimError;
+
 /// A right-hand side `dy = f(t, y)`; an `Err` aborts the integration.
 pub trait Rhs {
     /// Evaluates the derivative into `dy`.
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String>;
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError>;
 }
 
-impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {
+impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), SimError>> Rhs for F {
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
         self(t, y, dy)
     }
 }
@@ -125,7 +127,7 @@ pub fn rk4_step<R: Rhs + ?Sized>(
     y: &[f64],
     h: f64,
     out: &mut [f64],
-) -> Result<(), String> {
+) -> Result<(), SimError> {
     let n = y.len();
     let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut tmp = vec![0.0; n];
@@ -156,7 +158,7 @@ pub fn rk4<R: Rhs + ?Sized>(
     dt: f64,
     t_end: f64,
     events: &[Event],
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, SimError> {
     let n = y0.len();
     let mut traj = Trajectory { t: vec![t0], y: vec![y0.to_vec()], event: None, evaluations: 0 };
     let (mut t, mut y) = (t0, y0.to_vec());
@@ -196,7 +198,7 @@ fn first_event<R: Rhs + ?Sized>(
     f0: &mut [f64],
     f1: &mut [f64],
     evals: &mut usize,
-) -> Result<Option<(usize, f64)>, String> {
+) -> Result<Option<(usize, f64)>, SimError> {
     let hits: Vec<usize> = (0..events.len())
         .filter(|&k| crossed(events[k].direction, (events[k].g)(t, y0), (events[k].g)(t + h, y1)))
         .collect();
@@ -254,7 +256,7 @@ fn dp_step<R: Rhs + ?Sized>(
     h: f64,
     out: &mut [f64],
     err: &mut [f64],
-) -> Result<(), String> {
+) -> Result<(), SimError> {
     let n = y.len();
     let mut k = [(); 7].map(|_| vec![0.0; n]);
     let mut tmp = vec![0.0; n];
@@ -282,7 +284,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
     tol: &Tolerances,
     scale: &[f64],
     events: &[Event],
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, SimError> {
     let n = y0.len();
     let mut traj = Trajectory { t: vec![t0], y: vec![y0.to_vec()], event: None, evaluations: 0 };
     let (mut t, mut y) = (t0, y0.to_vec());
@@ -293,7 +295,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
     while t < t_end - 1e-14 * t_end.abs().max(1.0) {
         steps += 1;
         if steps > tol.max_steps {
-            return Err(format!("step budget of {} exhausted at t = {t}", tol.max_steps));
+            return Err(SimError::StepBudget { budget: tol.max_steps, t });
         }
         h = h.min(t_end - t);
         dp_step(f, t, &y, h, &mut next, &mut err)?;
@@ -308,7 +310,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
         if !e.is_finite() {
             h *= 0.25;
             if h < 1e-14 {
-                return Err(format!("non-finite state at t = {t}"));
+                return Err(SimError::Diverged { t });
             }
             continue;
         }
@@ -330,7 +332,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
         let factor = if e == 0.0 { 5.0 } else { (0.9 * e.powf(-0.2)).clamp(0.2, 5.0) };
         h = (h * factor).min(tol.h_max);
         if h < 1e-14 {
-            return Err(format!("step size underflow at t = {t}"));
+            return Err(SimError::StepUnderflow { t });
         }
     }
     Ok(traj)
@@ -340,7 +342,7 @@ pub fn dopri45<R: Rhs + ?Sized>(
 mod tests {
     use super::*;
 
-    fn oscillator(_t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {
+    fn oscillator(_t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
         dy[0] = y[1];
         dy[1] = -y[0];
         Ok(())

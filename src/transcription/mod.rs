@@ -31,39 +31,129 @@ pub mod phase;
 pub mod trajectory;
 pub mod verify;
 
+pub use crate::io::problem::Scheme;
 use crate::model::jet::Jet;
-use serde::{Deserialize, Serialize};
+
+/// Why a transcription could not be assembled.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TranscriptionError {
+    /// A phase could not be built.
+    #[error(transparent)]
+    Phase(#[from] phase::PhaseError),
+    /// The phases do not occupy consecutive variables and rows.
+    #[error("phase {0} is not laid out contiguously")]
+    NotContiguous(String),
+    /// An endpoint block names variables that do not exist.
+    #[error("block {0} has invalid variables")]
+    Block(String),
+}
 
 /// The largest number of `z` entries a point model may have.
 pub const MAX_Z: usize = 16;
 
-/// Collocation scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// Hermite-Simpson, separated form.
-    #[default]
-    HermiteSimpson,
-    /// Trapezoidal.
-    Trapezoidal,
-}
-
-impl Method {
+impl Scheme {
     /// Collocation points for `n` intervals.
     pub fn points(self, n: usize) -> usize {
         match self {
-            Method::HermiteSimpson => 2 * n + 1,
-            Method::Trapezoidal => n + 1,
+            Scheme::HermiteSimpson => 2 * n + 1,
+            Scheme::Trapezoidal => n + 1,
         }
     }
 
     /// Point index of node `k`.
     pub fn node(self, k: usize) -> usize {
         match self {
-            Method::HermiteSimpson => 2 * k,
-            Method::Trapezoidal => k,
+            Scheme::HermiteSimpson => 2 * k,
+            Scheme::Trapezoidal => k,
         }
     }
+}
+
+/// Where one phase's variables and rows sit in the NLP, and how many there
+/// are: the one place the sizes of a transcribed phase are computed.
+///
+/// Variables `[T, z_0, ..., z_{P-1}]`, `z_p = (x_p, u_p)` at collocation
+/// point `p`; rows: the defects interval by interval (Hermite-Simpson: the
+/// `nx` Simpson rows, then the `nx` Hermite rows), then the path rows point
+/// by point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PhaseLayout {
+    /// Scheme.
+    pub scheme: Scheme,
+    /// Intervals.
+    pub intervals: usize,
+    /// States per point.
+    pub nx: usize,
+    /// Controls per point.
+    pub nu: usize,
+    /// Path outputs per point.
+    pub n_path: usize,
+    /// First variable (the duration), assigned by [`place`].
+    pub var0: usize,
+    /// First row, assigned by [`place`].
+    pub row0: usize,
+}
+
+impl PhaseLayout {
+    /// The layout of a phase of `model` on `intervals` intervals, placed at
+    /// the origin until [`place`] moves it.
+    pub fn of<M: PointModel>(scheme: Scheme, intervals: usize, model: &M) -> Self {
+        PhaseLayout {
+            scheme,
+            intervals,
+            nx: model.nx(),
+            nu: model.nu(),
+            n_path: model.n_path(),
+            var0: 0,
+            row0: 0,
+        }
+    }
+
+    /// Collocation points.
+    pub fn points(&self) -> usize {
+        self.scheme.points(self.intervals)
+    }
+
+    /// Variables: the duration and the states and controls at every point.
+    pub fn n_vars(&self) -> usize {
+        1 + self.points() * (self.nx + self.nu)
+    }
+
+    /// Defect rows.
+    pub fn n_defects(&self) -> usize {
+        match self.scheme {
+            Scheme::HermiteSimpson => 2 * self.nx * self.intervals,
+            Scheme::Trapezoidal => self.nx * self.intervals,
+        }
+    }
+
+    /// All rows: defects, then path rows.
+    pub fn n_rows(&self) -> usize {
+        self.n_defects() + self.points() * self.n_path
+    }
+
+    /// Global variable of state or control `c` (`c < nx + nu`) at point `p`.
+    pub fn z_var(&self, p: usize, c: usize) -> usize {
+        self.var0 + 1 + p * (self.nx + self.nu) + c
+    }
+
+    /// Global row of path output `j` at point `p`.
+    pub fn path_row(&self, p: usize, j: usize) -> usize {
+        self.row0 + self.n_defects() + p * self.n_path + j
+    }
+}
+
+/// Places consecutive phases one after another (variables and rows from 0)
+/// and returns the totals `(variables, rows)`.
+pub fn place(layouts: &mut [PhaseLayout]) -> (usize, usize) {
+    let (mut v, mut r) = (0, 0);
+    for l in layouts {
+        l.var0 = v;
+        l.row0 = r;
+        v += l.n_vars();
+        r += l.n_rows();
+    }
+    (v, r)
 }
 
 /// The physics of a phase at one collocation point.
@@ -109,7 +199,7 @@ pub struct PhaseSpec {
     /// Name (for results and diagnostics).
     pub name: String,
     /// Scheme.
-    pub method: Method,
+    pub method: Scheme,
     /// Interval fractions of the phase duration (sum 1).
     pub fractions: Vec<f64>,
     /// State scales (also the defect scales).
@@ -157,11 +247,11 @@ impl PhaseSpec {
 }
 
 /// Normalised times of the points of a phase (0 at the start, 1 at the end).
-pub fn point_times(method: Method, fractions: &[f64]) -> Vec<f64> {
+pub fn point_times(method: Scheme, fractions: &[f64]) -> Vec<f64> {
     let mut t = vec![0.0];
     let mut acc = 0.0;
     for &f in fractions {
-        if method == Method::HermiteSimpson {
+        if method == Scheme::HermiteSimpson {
             t.push(acc + 0.5 * f);
         }
         acc += f;

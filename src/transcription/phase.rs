@@ -14,7 +14,7 @@
 //! (row, column) pairs never depends on the values, so the sparsity pattern
 //! and the values come from the same code.
 
-use super::{point_times, Method, PhaseSpec, PointModel, MAX_Z};
+use super::{point_times, PhaseLayout, PhaseSpec, PointModel, Scheme, MAX_Z};
 use crate::model::jet::Jet;
 use crate::nlp::{Bounds, EvalError, EvalResult};
 use rayon::prelude::*;
@@ -114,8 +114,7 @@ pub trait PhaseNlp: Send + Sync {
 pub struct Phase<M: PointModel, const N: usize> {
     spec: PhaseSpec,
     model: M,
-    var0: usize,
-    row0: usize,
+    layout: PhaseLayout,
     /// Global variable and scale of each phase parameter.
     param_vars: Vec<(usize, f64)>,
     nx: usize,
@@ -150,20 +149,27 @@ pub struct PhaseError {
 }
 
 impl<M: PointModel, const N: usize> Phase<M, N> {
-    /// Builds the phase with its first variable `var0` and first row `row0`.
+    /// Builds the phase at its place `layout` (see [`super::place`]).
     /// `param_vars` gives the global variable and scale of each parameter
     /// the phase sees; `probe` is a physical `z` at which the dependencies
     /// of every output are found by NaN probing.
     pub fn new(
         spec: PhaseSpec,
         model: M,
-        var0: usize,
-        row0: usize,
+        layout: PhaseLayout,
         param_vars: Vec<(usize, f64)>,
         probe: &[f64],
     ) -> Result<Self, PhaseError> {
         let err = |reason: String| PhaseError { phase: spec.name.clone(), reason };
         let (nx, nu, np, n_path) = (model.nx(), model.nu(), model.n_params(), model.n_path());
+        let own = PhaseLayout {
+            var0: layout.var0,
+            row0: layout.row0,
+            ..PhaseLayout::of(spec.method, spec.intervals(), &model)
+        };
+        if own != layout {
+            return Err(err(format!("the layout {layout:?} does not fit the model and the mesh ({own:?})")));
+        }
         let nz = nx + nu + np;
         if nz > MAX_Z || model.jet_inputs().len() > N || probe.len() != nz || param_vars.len() != np {
             return Err(err(format!(
@@ -175,7 +181,7 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
         if spec.state_scale.len() != nx || spec.control_scale.len() != nu || spec.path_scale.len() != n_path {
             return Err(err("scale vectors do not match the model".into()));
         }
-        let n_points = spec.method.points(spec.intervals());
+        let n_points = layout.points();
         let mut z_scale = spec.state_scale.clone();
         z_scale.extend(&spec.control_scale);
         z_scale.extend(param_vars.iter().map(|p| p.1));
@@ -243,12 +249,12 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
         for (k, &tau) in spec.fractions.iter().enumerate() {
             let a = spec.method.node(k);
             match spec.method {
-                Method::HermiteSimpson => {
+                Scheme::HermiteSimpson => {
                     quad[a] += tau / 6.0;
                     quad[a + 1] += 4.0 * tau / 6.0;
                     quad[a + 2] += tau / 6.0;
                 }
-                Method::Trapezoidal => {
+                Scheme::Trapezoidal => {
                     quad[a] += tau / 2.0;
                     quad[a + 1] += tau / 2.0;
                 }
@@ -260,8 +266,7 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
             hess: vec![0.0; n_points * n_out * N * N],
             spec,
             model,
-            var0,
-            row0,
+            layout,
             param_vars,
             nx,
             nu,
@@ -286,23 +291,20 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
     }
 
     fn n_defects(&self) -> usize {
-        match self.spec.method {
-            Method::HermiteSimpson => 2 * self.nx * self.spec.intervals(),
-            Method::Trapezoidal => self.nx * self.spec.intervals(),
-        }
+        self.layout.n_defects()
     }
 
     /// Global variable of z entry `c` at point `p`.
     fn var_z(&self, p: usize, c: usize) -> usize {
         if c < self.nxu() {
-            self.var0 + 1 + p * self.nxu() + c
+            self.layout.z_var(p, c)
         } else {
             self.param_vars[c - self.nxu()].0
         }
     }
 
     fn duration(&self, x: &[f64]) -> f64 {
-        x[self.var0] * self.spec.duration_scale
+        x[self.layout.var0] * self.spec.duration_scale
     }
 
     /// Physical z at point p.
@@ -339,16 +341,16 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
         let nx = self.nx;
         for (k, &tau) in self.spec.fractions.iter().enumerate() {
             match self.spec.method {
-                Method::HermiteSimpson => {
+                Scheme::HermiteSimpson => {
                     let (a, m, b) = (2 * k, 2 * k + 1, 2 * k + 2);
                     for i in 0..nx {
-                        let row = self.row0 + 2 * nx * k + i;
+                        let row = self.layout.row0 + 2 * nx * k + i;
                         visit(Term::State { row, point: b, state: i, coef: 1.0 });
                         visit(Term::State { row, point: a, state: i, coef: -1.0 });
                         for (point, w) in [(a, 1.0), (m, 4.0), (b, 1.0)] {
                             visit(Term::Rate { row, point, state: i, coef: -tau * w / 6.0 });
                         }
-                        let row = self.row0 + 2 * nx * k + nx + i;
+                        let row = self.layout.row0 + 2 * nx * k + nx + i;
                         visit(Term::State { row, point: m, state: i, coef: 1.0 });
                         visit(Term::State { row, point: a, state: i, coef: -0.5 });
                         visit(Term::State { row, point: b, state: i, coef: -0.5 });
@@ -357,10 +359,10 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
                         }
                     }
                 }
-                Method::Trapezoidal => {
+                Scheme::Trapezoidal => {
                     let (a, b) = (k, k + 1);
                     for i in 0..nx {
-                        let row = self.row0 + nx * k + i;
+                        let row = self.layout.row0 + nx * k + i;
                         visit(Term::State { row, point: b, state: i, coef: 1.0 });
                         visit(Term::State { row, point: a, state: i, coef: -1.0 });
                         for point in [a, b] {
@@ -373,7 +375,7 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
     }
 
     fn path_row(&self, p: usize, j: usize) -> usize {
-        self.row0 + self.n_defects() + p * self.n_path + j
+        self.layout.path_row(p, j)
     }
 }
 
@@ -391,11 +393,11 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
     }
 
     fn vars(&self) -> (usize, usize) {
-        (self.var0, 1 + self.n_points * self.nxu())
+        (self.layout.var0, self.layout.n_vars())
     }
 
     fn rows(&self) -> (usize, usize) {
-        (self.row0, self.n_defects() + self.n_points * self.n_path)
+        (self.layout.row0, self.layout.n_rows())
     }
 
     fn n_points(&self) -> usize {
@@ -417,8 +419,8 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
     fn bounds(&self, b: &mut Bounds) {
         let s = &self.spec;
         let ts = s.duration_scale;
-        b.x_lower[self.var0] = s.duration.0 / ts;
-        b.x_upper[self.var0] = s.duration.1 / ts;
+        b.x_lower[self.layout.var0] = s.duration.0 / ts;
+        b.x_upper[self.layout.var0] = s.duration.1 / ts;
         let last = self.n_points - 1;
         for p in 0..self.n_points {
             for i in 0..self.nx {
@@ -446,7 +448,7 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                 b.g_upper[r] = s.path_bounds[j].1 / s.path_scale[j];
             }
         }
-        for r in self.row0..self.row0 + self.n_defects() {
+        for r in self.layout.row0..self.layout.row0 + self.n_defects() {
             b.g_lower[r] = 0.0;
             b.g_upper[r] = 0.0;
         }
@@ -559,13 +561,13 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                 grad[self.var_z(p, zc)] += cw * t * q * 2.0 * w * z[zc] * self.z_scale[zc];
             }
         }
-        grad[self.var0] += cw * sum * self.spec.duration_scale;
+        grad[self.layout.var0] += cw * sum * self.spec.duration_scale;
     }
 
     fn constraints(&self, x: &[f64], g: &mut [f64]) {
         let t = self.duration(x);
         let scale = &self.spec.state_scale;
-        for r in self.row0..self.row0 + self.n_defects() {
+        for r in self.layout.row0..self.layout.row0 + self.n_defects() {
             g[r] = 0.0;
         }
         self.defect_terms(|term| match term {
@@ -600,7 +602,7 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                         emit(row, self.var_z(point, zc), t * coef * lc * self.z_scale[zc] / scale[state]);
                     }
                 }
-                emit(row, self.var0, coef * self.val(point, state) * ts / scale[state]);
+                emit(row, self.layout.var0, coef * self.val(point, state) * ts / scale[state]);
             }
             Term::State { row, point, state, coef } => {
                 emit(row, self.var_z(point, state), coef * self.z_scale[state] / scale[state])
@@ -675,19 +677,19 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                     d += wf[p * nx + i] * self.grad(p, i)[slot];
                 }
                 let zc = seeded[slot];
-                emit(self.var0, self.var_z(p, zc), d * self.z_scale[zc] * ts);
+                emit(self.layout.var0, self.var_z(p, zc), d * self.z_scale[zc] * ts);
             }
             for &(i, zc, coef) in self.model.linear_rhs() {
-                emit(self.var0, self.var_z(p, zc), wf[p * nx + i] * coef * self.z_scale[zc] * ts);
+                emit(self.layout.var0, self.var_z(p, zc), wf[p * nx + i] * coef * self.z_scale[zc] * ts);
             }
             for &(zc, w) in self.model.quadratic_cost() {
-                emit(self.var0, self.var_z(p, zc), w_cost * 2.0 * w * z[zc] * self.z_scale[zc] * ts);
+                emit(self.layout.var0, self.var_z(p, zc), w_cost * 2.0 * w * z[zc] * self.z_scale[zc] * ts);
             }
         }
     }
 
     fn set_guess(&self, x: &mut [f64], guess: &PhaseTrajectory) {
-        x[self.var0] = guess.duration / self.spec.duration_scale;
+        x[self.layout.var0] = guess.duration / self.spec.duration_scale;
         let times = point_times(self.spec.method, &self.spec.fractions);
         for (p, &s) in times.iter().enumerate() {
             let (xs, us) = guess.at(s);
@@ -747,12 +749,132 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
         }
         let k = r - r0;
         if k < self.n_defects() {
-            let per = if self.spec.method == Method::HermiteSimpson { 2 * self.nx } else { self.nx };
+            let per = if self.spec.method == Scheme::HermiteSimpson { 2 * self.nx } else { self.nx };
             let (iv, i) = (k / per, k % per);
             let (kind, i) = if i < self.nx { ("defect", i) } else { ("hermite", i - self.nx) };
             return Some(format!("{}.{kind}[{iv}].{}", self.spec.name, self.spec.state_names[i]));
         }
         let k = k - self.n_defects();
         Some(format!("{}[{}].{}", self.spec.name, k / self.n_path, self.spec.path_names[k % self.n_path]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::{Nlp, INF};
+    use crate::transcription::trajectory::TrajectoryNlp;
+
+    /// The double integrator `x0' = x1, x1' = u` with the cost `u^2`, every
+    /// input seeded.
+    struct DoubleIntegrator;
+
+    impl PointModel for DoubleIntegrator {
+        fn nx(&self) -> usize {
+            2
+        }
+        fn nu(&self) -> usize {
+            1
+        }
+        fn n_path(&self) -> usize {
+            0
+        }
+        fn jet_inputs(&self) -> &[usize] {
+            &[0, 1, 2]
+        }
+        fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], _path: &mut [Jet<N>]) -> Jet<N> {
+            f[0] = z[1];
+            f[1] = z[2];
+            z[2].sq()
+        }
+    }
+
+    /// A phase of two intervals (a quarter and three quarters of T), unit
+    /// scales, so that NLP values are the physical ones.
+    fn nlp(scheme: Scheme) -> TrajectoryNlp {
+        let free = (-INF, INF);
+        let spec = PhaseSpec {
+            name: "p".into(),
+            method: scheme,
+            fractions: vec![0.25, 0.75],
+            state_scale: vec![1.0, 1.0],
+            control_scale: vec![1.0],
+            state_names: vec!["a".into(), "b".into()],
+            control_names: vec!["u".into()],
+            path_names: vec![],
+            duration: (0.1, 10.0),
+            duration_scale: 1.0,
+            state_bounds: vec![free; 2],
+            initial_bounds: vec![free; 2],
+            final_bounds: vec![free; 2],
+            control_bounds: vec![free],
+            path_bounds: vec![],
+            path_scale: vec![],
+            cost_weight: 1.0,
+            params: vec![],
+        };
+        let layout = PhaseLayout::of(scheme, 2, &DoubleIntegrator);
+        let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
+        TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap()
+    }
+
+    #[test]
+    fn hermite_simpson_defects_and_simpson_quadrature_by_hand() {
+        let mut p = nlp(Scheme::HermiteSimpson);
+        // [T, (x0, x1, u) at the five points: node, mid, node, mid, node].
+        let z = [[0.0, 1.0, 2.0], [0.3, 1.4, 1.0], [0.5, 2.0, -1.0], [1.7, 1.5, 0.5], [3.0, 0.0, 4.0]];
+        let t = 2.0;
+        let x: Vec<f64> = std::iter::once(t).chain(z.iter().flatten().copied()).collect();
+        assert_eq!(p.num_variables(), 16);
+        assert_eq!(p.num_constraints(), 8);
+        let mut g = vec![0.0; 8];
+        p.constraints(&x, true, &mut g).unwrap();
+        let f = |k: usize| [z[k][1], z[k][2]];
+        for (k, tau) in [(0, 0.25), (1, 0.75)] {
+            let (a, m, b) = (2 * k, 2 * k + 1, 2 * k + 2);
+            let h = t * tau;
+            for i in 0..2 {
+                let simpson = z[b][i] - z[a][i] - h / 6.0 * (f(a)[i] + 4.0 * f(m)[i] + f(b)[i]);
+                let hermite = z[m][i] - 0.5 * (z[a][i] + z[b][i]) - h / 8.0 * (f(a)[i] - f(b)[i]);
+                assert!((g[4 * k + i] - simpson).abs() < 1e-15, "Simpson row {k}.{i}");
+                assert!((g[4 * k + 2 + i] - hermite).abs() < 1e-15, "Hermite row {k}.{i}");
+            }
+        }
+        // T * sum over intervals of tau/6 (L_a + 4 L_m + L_b), L = u^2.
+        let l = |k: usize| z[k][2] * z[k][2];
+        let want = t * (0.25 / 6.0 * (l(0) + 4.0 * l(1) + l(2)) + 0.75 / 6.0 * (l(2) + 4.0 * l(3) + l(4)));
+        assert!((p.objective(&x, false).unwrap() - want).abs() < 1e-14);
+    }
+
+    #[test]
+    fn trapezoidal_defects_and_quadrature_by_hand() {
+        let mut p = nlp(Scheme::Trapezoidal);
+        let z = [[0.0, 1.0, 2.0], [0.5, 2.0, -1.0], [3.0, 0.0, 4.0]];
+        let t = 4.0;
+        let x: Vec<f64> = std::iter::once(t).chain(z.iter().flatten().copied()).collect();
+        assert_eq!((p.num_variables(), p.num_constraints()), (10, 4));
+        let mut g = vec![0.0; 4];
+        p.constraints(&x, true, &mut g).unwrap();
+        let f = |k: usize| [z[k][1], z[k][2]];
+        for (k, tau) in [(0, 0.25), (1, 0.75)] {
+            for i in 0..2 {
+                let d = z[k + 1][i] - z[k][i] - t * tau / 2.0 * (f(k)[i] + f(k + 1)[i]);
+                assert!((g[2 * k + i] - d).abs() < 1e-15, "row {k}.{i}");
+            }
+        }
+        let l = |k: usize| z[k][2] * z[k][2];
+        let want = t * (0.25 / 2.0 * (l(0) + l(1)) + 0.75 / 2.0 * (l(1) + l(2)));
+        assert!((p.objective(&x, false).unwrap() - want).abs() < 1e-14);
+        // Variables and rows are named for diagnostics.
+        assert_eq!(p.variable_name(0).as_deref(), Some("p.T"));
+        assert_eq!(p.variable_name(6).as_deref(), Some("p[1].u"));
+        assert_eq!(p.constraint_name(3).as_deref(), Some("p.defect[1].b"));
+    }
+
+    #[test]
+    fn a_layout_that_does_not_fit_the_model_is_refused() {
+        let spec = nlp(Scheme::Trapezoidal).phases[0].spec().clone();
+        let wrong = PhaseLayout { nx: 3, ..PhaseLayout::of(Scheme::Trapezoidal, 2, &DoubleIntegrator) };
+        assert!(Phase::<_, 3>::new(spec, DoubleIntegrator, wrong, vec![], &[0.1, 0.2, 0.3]).is_err());
     }
 }

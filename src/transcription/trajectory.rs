@@ -7,6 +7,7 @@
 //! rows, then one row per output of every constraint block.
 
 use super::phase::PhaseNlp;
+use super::TranscriptionError;
 use crate::model::jet::Jet;
 use crate::nlp::{Bounds, EvalError, EvalResult, Nlp, INF};
 
@@ -107,14 +108,14 @@ impl TrajectoryNlp {
         params: Vec<Param>,
         blocks: Vec<Block>,
         objective_scale: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, TranscriptionError> {
         let mut nv = 0;
         let mut nr = 0;
         for ph in &phases {
             let (v0, n) = ph.vars();
             let (r0, m) = ph.rows();
             if v0 != nv || r0 != nr {
-                return Err(format!("phase {} is not laid out contiguously", ph.spec().name));
+                return Err(TranscriptionError::NotContiguous(ph.spec().name.clone()));
             }
             nv += n;
             nr += m;
@@ -123,7 +124,7 @@ impl TrajectoryNlp {
         let mut block_row0 = Vec::with_capacity(blocks.len());
         for b in &blocks {
             if b.vars.len() > BLOCK_N || b.vars.iter().any(|&v| v >= n) || b.vars.len() != b.scales.len() {
-                return Err(format!("block {} has invalid variables", b.name));
+                return Err(TranscriptionError::Block(b.name.clone()));
             }
             block_row0.push(nr);
             nr += b.n_rows();

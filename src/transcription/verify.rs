@@ -1,4 +1,4 @@
-//! Verification of a collocation solution by re-integration (SPEC §4).
+//! Verification of a collocation solution by re-integration.
 //!
 //! - **Local error**: every interval is integrated by adaptive
 //!   Dormand-Prince (rtol 1e-10) from its own start node with the scheme's
@@ -14,8 +14,9 @@
 //!   evaluated along that open-loop trajectory at the nodes, in their scales.
 
 use super::phase::{PhaseNlp, PhaseTrajectory};
-use super::Method;
+use super::Scheme;
 use crate::sim::integrate::{dopri45, Tolerances};
+use crate::sim::SimError;
 use rayon::prelude::*;
 
 /// The verification of one phase.
@@ -43,14 +44,14 @@ const TOL: Tolerances =
     Tolerances { rtol: 1e-10, atol: 1e-10, h0: 1e-3, h_max: f64::INFINITY, max_steps: 200_000 };
 
 /// Control at local time `s` in [0, 1] of interval `k`.
-fn control(method: Method, us: &[Vec<f64>], k: usize, s: f64) -> Vec<f64> {
+fn control(method: Scheme, us: &[Vec<f64>], k: usize, s: f64) -> Vec<f64> {
     match method {
-        Method::HermiteSimpson => {
+        Scheme::HermiteSimpson => {
             let (a, m, b) = (&us[2 * k], &us[2 * k + 1], &us[2 * k + 2]);
             let (la, lm, lb) = ((1.0 - s) * (1.0 - 2.0 * s), 4.0 * s * (1.0 - s), s * (2.0 * s - 1.0));
             (0..a.len()).map(|j| la * a[j] + lm * m[j] + lb * b[j]).collect()
         }
-        Method::Trapezoidal => {
+        Scheme::Trapezoidal => {
             let (a, b) = (&us[k], &us[k + 1]);
             (0..a.len()).map(|j| a[j] + s * (b[j] - a[j])).collect()
         }
@@ -64,18 +65,18 @@ fn integrate_interval(
     nlp_x: &[f64],
     k: usize,
     x0: &[f64],
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, SimError> {
     let spec = ph.spec();
     let h = sol.duration * spec.fractions[k];
     let method = spec.method;
-    let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), String> {
+    let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), SimError> {
         let u = control(method, &sol.u, k, (t / h).clamp(0.0, 1.0));
         let (f, _) = ph.point_eval(nlp_x, x, &u);
         dx.copy_from_slice(&f);
         if f.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err("non-finite derivative".into())
+            Err(SimError::NonFinite { t })
         }
     };
     let tol = Tolerances { h0: h / 20.0, h_max: h, ..TOL };
@@ -97,7 +98,7 @@ fn scaled_error(a: &[f64], b: &[f64], scale: &[f64]) -> (f64, usize) {
 }
 
 /// Verifies one phase of a solution `nlp_x`.
-pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, String> {
+pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimError> {
     let spec = ph.spec();
     let sol = ph.extract(nlp_x);
     let n = spec.intervals();
@@ -108,7 +109,7 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, Stri
             let end = integrate_interval(ph, &sol, nlp_x, k, &sol.x[node(k)])?;
             Ok(scaled_error(&end, &sol.x[node(k + 1)], &spec.state_scale))
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, SimError>>()?;
     let (worst_interval, &(max_local_error, worst_i)) =
         local.iter().enumerate().max_by(|a, b| a.1 .0.total_cmp(&b.1 .0)).unwrap_or((0, &(0.0, 0)));
     let mut check = PhaseCheck {

@@ -1,0 +1,290 @@
+//! The subcommands behind `src/main.rs`: each takes parsed arguments, calls
+//! the library, prints, and returns an error for the exit code. Only the
+//! binary has this module; the library never prints.
+
+mod print;
+
+use anyhow::{bail, Context, Result};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use touchdown::io::problem::{Intervals, Mode, Problem};
+use touchdown::io::results::{Method, Results};
+use touchdown::ipopt::{Flow, Iteration};
+use touchdown::sim::guess::GuessLaw;
+use touchdown::solve::{solve_problem, SolveOptions};
+use touchdown::sweep::Progress;
+
+/// `touchdown check`.
+pub fn check(path: &Path) -> Result<()> {
+    let p = Problem::load(path)?;
+    println!("{}: valid ({} problem)", path.display(), p.file.mode.as_str());
+    println!("resolved vehicle:\n{}", serde_json::to_string_pretty(&p.model.vehicle)?);
+    Ok(())
+}
+
+/// `touchdown simulate`.
+pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
+    let p = Problem::load(path)?;
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p)?;
+    let res = touchdown::report::flight_results(&p, &flight);
+    if let Some(td) = &res.touchdown {
+        println!(
+            "touchdown at t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.2} m/s, theta {:.2} deg, alpha {:.2} deg",
+            td.time_s, td.x_m, td.vx_mps, td.vz_mps, td.theta_deg, td.alpha_deg
+        );
+    }
+    if let Some(s) = &res.stop {
+        println!(
+            "stop {:.0} m after touchdown ({:.1} s; derotation {:.1} s)",
+            s.distance_m, s.time_s, s.derotation_time_s
+        );
+    }
+    if let Some(out) = out {
+        res.write(out)?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// `touchdown trim`: elevon that trims the pitch moment about the CG at
+/// `q = 0`, versus angle of attack, at the given Mach numbers.
+pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> Result<()> {
+    let p = Problem::load(path)?;
+    let [lo, hi] = p.file.limits.elevon_range_deg;
+    print!("{:>9}", "alpha_deg");
+    for m in machs {
+        print!("  {:>12}", format!("de@M{m:.2}"));
+    }
+    println!();
+    for a in (-5..=25).step_by(5) {
+        print!("{a:>9}");
+        for &m in machs {
+            let de = p.model.trim_elevon(
+                m,
+                (a as f64).to_radians(),
+                bodyflap_deg.to_radians(),
+                altitude_m,
+                lo.to_radians(),
+                hi.to_radians(),
+            );
+            match de {
+                Some(d) => print!("  {:>12.2}", d.to_degrees()),
+                None => print!("  {:>12}", "no trim"),
+            }
+        }
+        println!();
+    }
+    println!("(elevon deg, body flap {bodyflap_deg} deg, altitude {altitude_m} m, moments about the CG)");
+    Ok(())
+}
+
+/// `results/STEM{suffix}.json` for a problem file.
+fn default_out(path: &Path, suffix: &str) -> PathBuf {
+    let stem = touchdown::io::file_stem(path, "result");
+    Path::new("results").join(format!("{stem}{suffix}.json"))
+}
+
+/// `touchdown solve`.
+pub fn solve(
+    path: &Path,
+    out: Option<&Path>,
+    warm: Option<&Path>,
+    verbose: bool,
+    no_refine: bool,
+    method: Method,
+) -> Result<()> {
+    let p = Problem::load(path)?;
+    let (res, suffix) = if method == Method::Shooting {
+        (touchdown::shooting::solve_shooting(&p), "_shooting")
+    } else {
+        let warm = warm.map(Results::read).transpose()?;
+        let mut log = |it: &Iteration| {
+            println!("{}", print::iteration(it));
+            Flow::Continue
+        };
+        let opts = SolveOptions {
+            warm_start: warm.as_ref(),
+            sink: if verbose { Some(&mut log) } else { None },
+            no_refine,
+            ..Default::default()
+        };
+        (solve_problem(&p, opts)?, "")
+    };
+    print!("{}", print::summary(&res));
+    print!("{}", print::stages(&res));
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, suffix));
+    res.write(&out)?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `touchdown worker`: one sweep case, in its own process.
+pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
+    touchdown::sweep::run_job(&job)?;
+    Ok(())
+}
+
+/// `touchdown bench`: wall time (set-up and solve), iterations and the
+/// share of the solve spent in our callbacks, for each problem at the given
+/// multiples of its mesh. One process, one solve at a time.
+pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
+    let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
+        .iter()
+        .map(|n| PathBuf::from(format!("problems/{n}.json")))
+        .collect();
+    let problems = if problems.is_empty() { &defaults } else { problems };
+    println!("{}", print::bench_header());
+    for path in problems {
+        let base = Problem::load(path)?;
+        for &s in scales {
+            let mut p = base.clone();
+            let iv = p.file.transcription.intervals;
+            let sc = |n: usize| ((n as f64 * s).round() as usize).max(2);
+            p.file.transcription.intervals = Intervals {
+                glide: sc(iv.glide),
+                flare: sc(iv.flare),
+                derotation: sc(iv.derotation),
+                braking: sc(iv.braking),
+            };
+            let iv = p.file.transcription.intervals;
+            let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() })?;
+            let intervals = match p.file.mode {
+                Mode::Descent => format!("{}+{}", iv.glide, iv.flare),
+                Mode::Landing => format!("{}+{}", iv.derotation, iv.braking),
+                _ => format!("{}+{}+{}+{}", iv.glide, iv.flare, iv.derotation, iv.braking),
+            };
+            println!("{}", print::bench_row(&p.file.name, &format!("x{s}"), &intervals, &res));
+        }
+        let res = solve_problem(&base, Default::default())?;
+        let last_stage = res.mesh_history.last().map_or(0, |l| l.stage);
+        let last: Vec<String> = res
+            .mesh_history
+            .iter()
+            .rev()
+            .find(|m| m.stage == last_stage)
+            .map(|m| m.intervals.iter().map(|(k, n)| format!("{}{n}", &k[..1])).collect())
+            .unwrap_or_default();
+        println!("{}", print::bench_row(&base.file.name, "refined", &last.join(" "), &res));
+    }
+    Ok(())
+}
+
+/// Shows a sweep's progress: a bar on a terminal, a line per case otherwise.
+struct ProgressView {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl ProgressView {
+    fn new() -> Self {
+        ProgressView { bar: None }
+    }
+
+    fn report(&mut self, p: Progress) {
+        match p {
+            Progress::Start { label, total, done } => {
+                if let Some(b) = self.bar.take() {
+                    b.finish();
+                }
+                if std::io::stderr().is_terminal() {
+                    let b = indicatif::ProgressBar::new(total as u64);
+                    b.set_style(
+                        indicatif::ProgressStyle::with_template(
+                            "{bar:40} {pos}/{len} cases, {elapsed} elapsed, ETA {eta} {msg}",
+                        )
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                    );
+                    b.set_position(done as u64);
+                    b.set_message(label);
+                    self.bar = Some(b);
+                } else {
+                    eprintln!("sweep {label}: {total} cases, {done} already finished");
+                }
+            }
+            Progress::Case(c) => {
+                let line = print::case_line(c);
+                match &self.bar {
+                    Some(b) => {
+                        b.inc(1);
+                        b.println(line);
+                    }
+                    None => eprintln!("{line}"),
+                }
+            }
+        }
+    }
+}
+
+impl Drop for ProgressView {
+    fn drop(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish();
+        }
+    }
+}
+
+fn default_jobs(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// `touchdown sweep`.
+pub fn sweep(
+    path: &Path,
+    jobs: Option<usize>,
+    out: Option<&Path>,
+    shard: Option<&str>,
+    method: Method,
+) -> Result<()> {
+    let shard = shard
+        .map(|s| -> Result<(usize, usize)> {
+            let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N"))?;
+            let (k, n): (usize, usize) = (
+                k.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
+                n.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
+            );
+            if n == 0 || k == 0 || k > n {
+                bail!("--shard {s}: expected 1 <= K <= N");
+            }
+            Ok((k, n))
+        })
+        .transpose()?;
+    let sw = touchdown::io::sweep::Sweep::load(path)?;
+    let name =
+        if sw.file.name.is_empty() { touchdown::io::file_stem(path, "sweep") } else { sw.file.name.clone() };
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
+    let mut view = ProgressView::new();
+    let summary =
+        touchdown::sweep::run(path, &out, default_jobs(jobs), shard, method, &mut |p| view.report(p))?;
+    drop(view);
+    print!("{}", print::sweep_summary(&summary));
+    println!("wrote {}", out.join("summary.json").display());
+    Ok(())
+}
+
+/// `touchdown compare`.
+pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<()> {
+    let mut view = ProgressView::new();
+    let c = touchdown::compare::compare(path, out, default_jobs(jobs), &mut |p| view.report(p))?;
+    drop(view);
+    print!("{}", print::comparison(&c));
+    let dir = out.map_or_else(|| touchdown::compare::default_dir(path), Path::to_path_buf);
+    println!("wrote {}", dir.join("comparison.json").display());
+    Ok(())
+}
+
+/// `touchdown plot`.
+pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    for w in touchdown::plot::plot_files(files, out)? {
+        println!("wrote {}", w.display());
+    }
+    Ok(())
+}
+
+/// `touchdown merge`.
+pub fn merge(dirs: &[PathBuf]) -> Result<()> {
+    let summary = touchdown::sweep::merge(dirs)?;
+    print!("{}", print::sweep_summary(&summary));
+    if let Some(d) = dirs.first() {
+        println!("wrote {}", d.join("summary.json").display());
+    }
+    Ok(())
+}

@@ -1,0 +1,314 @@
+//! The text the commands print: each function formats one kind of output
+//! and returns it, so the commands decide where it goes.
+
+use std::fmt::Write;
+use touchdown::io::compare::Comparison;
+use touchdown::io::results::Results;
+use touchdown::io::sweep::{CaseSummary, Summary};
+use touchdown::ipopt::Iteration;
+
+/// One line of IPOPT's iteration log.
+pub fn iteration(it: &Iteration) -> String {
+    format!(
+        "{:4} {:>14.7e} inf_pr {:.2e} inf_du {:.2e} mu {:.1e} alpha {:.2e}{}",
+        it.iter,
+        it.objective,
+        it.inf_pr,
+        it.inf_du,
+        it.mu,
+        it.alpha_pr,
+        if it.restoration { " r" } else { "" }
+    )
+}
+
+/// The headline of a results file.
+pub fn summary(res: &Results) -> String {
+    let mut s = String::new();
+    let st = res.solver.clone().unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "{}: status {}, verified feasible: {}, objective {:.6e}, {} iterations, solve {:.2} s (callbacks {:.2} s), set-up {:.2} s",
+        res.name,
+        res.status,
+        res.feasible,
+        res.objective.unwrap_or(f64::NAN),
+        st.iterations,
+        st.wall_time_s,
+        st.eval_time_s,
+        st.setup_time_s
+    );
+    for (k, v) in &res.parameters {
+        let _ = writeln!(s, "  {k} = {v:.4}");
+    }
+    if let Some(td) = &res.touchdown {
+        let _ = writeln!(
+            s,
+            "  touchdown t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.3} m/s, theta {:.2} deg, alpha {:.2} deg (q after impact {:.2} deg/s)",
+            td.time_s, td.x_m, td.vx_mps, td.vz_mps, td.theta_deg, td.alpha_deg, td.q_after_impact_degps
+        );
+    }
+    if let Some(st) = &res.stop {
+        let _ = writeln!(
+            s,
+            "  stop {:.0} m after touchdown in {:.1} s (derotation {:.1} s over {:.0} m, nose contact at {:.2} deg/s)",
+            st.distance_m, st.time_s, st.derotation_time_s, st.derotation_distance_m, st.nose_contact_q_degps
+        );
+    }
+    if let Some(v) = &res.verification {
+        let _ = writeln!(
+            s,
+            "  verification: local error {:.2e} (tol {:.0e}; worst {} interval {} {}), constraint violation {:.2e}",
+            v.max_local_error,
+            v.local_tolerance,
+            v.worst_local.phase,
+            v.worst_local.index,
+            v.worst_local.quantity,
+            v.max_constraint_violation
+        );
+    }
+    let _ = writeln!(s, "  total wall time {:.2} s", res.total_time_s);
+    for n in &res.notes {
+        let _ = writeln!(s, "  note: {n}");
+    }
+    for m in &res.mesh_history {
+        let iv: Vec<String> = m.intervals.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        let _ = writeln!(
+            s,
+            "  mesh pass {}.{}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
+            m.stage,
+            m.pass,
+            iv.join(", "),
+            m.max_local_error,
+            m.status,
+            m.iterations,
+            m.wall_time_s,
+            if m.feasible { ", verified" } else { "" }
+        );
+    }
+    if let Some((k, m)) = touchdown::report::binding(&res.margins) {
+        let _ = writeln!(s, "  binding margin: {k} = {}", signed(m, 3));
+    }
+    s
+}
+
+/// A value with a sign, `0` rather than `-0.000` when it rounds to zero.
+fn signed(v: f64, prec: usize) -> String {
+    let text = format!("{v:+.prec$}");
+    if text.trim_start_matches(['+', '-']).chars().all(|c| c == '0' || c == '.') {
+        format!("{:.prec$}", 0.0)
+    } else {
+        text
+    }
+}
+
+/// The stages of a shooting result (empty for other methods).
+pub fn stages(res: &Results) -> String {
+    let mut s = String::new();
+    let Some(sh) = &res.shooting else { return s };
+    for st in &sh.stages {
+        let _ = writeln!(
+            s,
+            "  {:<9} cost {:.5e}, violation {:.2e}; swarm {} sims {:.1} s (fitness {:.4e}); IPOPT-FD {} in {} it, {} sims {:.1} s; kept {}",
+            st.name,
+            st.cost,
+            st.max_violation,
+            st.swarm_simulations,
+            st.swarm_time_s,
+            st.swarm_fitness,
+            st.local_status,
+            st.local_iterations,
+            st.local_simulations,
+            st.local_time_s,
+            if st.kept == touchdown::io::results::Kept::Swarm { "swarm" } else { "ipopt" }
+        );
+    }
+    s
+}
+
+/// The header of the benchmark table.
+pub fn bench_header() -> String {
+    format!(
+        "{:<22} {:>8} {:>24} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9}",
+        "problem",
+        "mesh",
+        "intervals",
+        "vars",
+        "setup_s",
+        "solve_s",
+        "total_s",
+        "iter",
+        "callback",
+        "feasible"
+    )
+}
+
+/// One row of the benchmark table.
+pub fn bench_row(name: &str, mesh: &str, intervals: &str, res: &Results) -> String {
+    let st = res.solver.clone().unwrap_or_default();
+    format!(
+        "{:<22} {:>8} {:>24} {:>8} {:>9.3} {:>9.3} {:>9.3} {:>6} {:>8.1}% {:>9}",
+        name,
+        mesh,
+        intervals,
+        st.variables,
+        st.setup_time_s,
+        st.wall_time_s,
+        res.total_time_s,
+        res.mesh_history.iter().map(|m| m.iterations).sum::<i64>(),
+        100.0 * st.eval_time_s / st.wall_time_s.max(1e-12),
+        res.feasible
+    )
+}
+
+fn config(c: &CaseSummary) -> String {
+    c.config.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
+}
+
+/// The line a finished sweep case prints.
+pub fn case_line(c: &CaseSummary) -> String {
+    format!(
+        "case {:03} {}: {} feasible={} {}",
+        c.index,
+        config(c),
+        c.status,
+        c.feasible,
+        c.binding.as_ref().map(|(k, v)| format!("binding {k} = {}", signed(*v, 3))).unwrap_or_default()
+    )
+}
+
+/// The feasibility map of a sweep summary as text: one line per case, then
+/// the requirement read-out.
+pub fn sweep_summary(summary: &Summary) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} cases finished, {} verified feasible, {} failed; case time {:.1} s, wall {:.1} s",
+        summary.finished, summary.feasible, summary.failed, summary.case_time_s, summary.wall_time_s
+    );
+    for c in &summary.cases {
+        let _ = writeln!(
+            s,
+            "  {:03} {:<48} {:<26} {:<5} {}",
+            c.index,
+            config(c),
+            c.status.as_str(),
+            if c.feasible { "yes" } else { "no" },
+            c.binding
+                .as_ref()
+                .map(|(k, v)| format!("{k} {}", signed(*v, 3)))
+                .or(c.error.clone())
+                .unwrap_or_default()
+        );
+    }
+    for (title, list) in [
+        ("smallest feasible wing area", &summary.min_wing_area_m2),
+        ("smallest feasible XLD", &summary.min_xld),
+    ] {
+        if list.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "{title}:");
+        for r in list {
+            let at: Vec<String> = r.at.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            let _ = writeln!(
+                s,
+                "  {:<40} {}",
+                at.join(" "),
+                r.smallest_feasible.map_or("none in the grid".into(), |v| format!("{v}"))
+            );
+        }
+    }
+    s
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or("-".into(), |v| format!("{v:.prec$}"))
+}
+
+/// The comparison table.
+pub fn comparison(c: &Comparison) -> String {
+    let mut s = format!(
+        "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9} {:>9} {:>6}\n",
+        "case",
+        "method",
+        "status",
+        "verified",
+        "limits",
+        "objective",
+        "vx m/s",
+        "vz m/s",
+        "th deg",
+        "stop m",
+        "violation",
+        "time s",
+        "evals",
+        "iters"
+    );
+    for r in &c.rows {
+        let mut status = match &r.error {
+            Some(e) => format!("{}: {e}", r.status),
+            None => r.status.to_string(),
+        };
+        status.truncate(28);
+        let _ = writeln!(
+            s,
+            "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9.2} {:>9} {:>6}",
+            r.case,
+            r.method.as_str(),
+            status,
+            if r.feasible { "yes" } else { "no" },
+            if r.limits_met { "yes" } else { "no" },
+            r.objective.map_or("-".into(), |v| format!("{v:.4e}")),
+            opt(r.touchdown_vx_mps, 2),
+            opt(r.touchdown_vz_mps, 3),
+            opt(r.touchdown_theta_deg, 2),
+            opt(r.stop_distance_m, 0),
+            r.violation.map_or("-".into(), |v| format!("{v:.1e}")),
+            r.wall_time_s,
+            r.evaluations,
+            r.iterations
+        );
+    }
+    s += "totals:\n";
+    for t in &c.totals {
+        let _ = writeln!(
+            s,
+            "  {:<11} {} cases, {} verified feasible, {} within every limit, {:.1} s, {} evaluations, {} IPOPT iterations",
+            t.method.as_str(),
+            t.cases,
+            t.feasible,
+            t.limits_met,
+            t.wall_time_s,
+            t.evaluations,
+            t.iterations
+        );
+    }
+    if let (Some(a), Some(b)) = (c.totals.first(), c.totals.get(1)) {
+        if a.wall_time_s > 0.0 {
+            let _ = writeln!(
+                s,
+                "  wall-time ratio {} / {}: {:.1}",
+                b.method.as_str(),
+                a.method.as_str(),
+                b.wall_time_s / a.wall_time_s
+            );
+        }
+    }
+    for n in &c.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::signed;
+
+    #[test]
+    fn a_margin_that_rounds_to_zero_prints_as_zero() {
+        assert_eq!(signed(-0.0001, 3), "0.000");
+        assert_eq!(signed(0.0004, 3), "0.000");
+        assert_eq!(signed(-0.25, 3), "-0.250");
+        assert_eq!(signed(2.0, 1), "+2.0");
+    }
+}

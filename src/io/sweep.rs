@@ -1,0 +1,332 @@
+//! Sweep files (`touchdown.sweep/1`: a base problem, a grid of values and
+//! fixed changes) with the case problems they expand into, and sweep
+//! summaries (`touchdown.sweep-summary/1`).
+
+use super::problem::{InputError, Mode};
+use super::results::{Status, TouchdownResult};
+use super::FileError;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Schema tag of sweep files.
+pub const SWEEP_SCHEMA: &str = "touchdown.sweep/1";
+/// Schema tag of sweep summaries.
+pub const SUMMARY_SCHEMA: &str = "touchdown.sweep-summary/1";
+
+/// Values of one grid axis: a list, or an inclusive range with a step count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AxisValues {
+    /// Explicit values.
+    List(Vec<f64>),
+    /// `steps` values evenly from `from` to `to`.
+    Range {
+        /// First value.
+        from: f64,
+        /// Last value.
+        to: f64,
+        /// Number of values (at least 2).
+        steps: usize,
+    },
+}
+
+impl AxisValues {
+    fn values(&self) -> Vec<f64> {
+        match self {
+            AxisValues::List(v) => v.clone(),
+            AxisValues::Range { from, to, steps } => {
+                (0..*steps).map(|i| from + (to - from) * i as f64 / (*steps - 1).max(1) as f64).collect()
+            }
+        }
+    }
+}
+
+/// A sweep file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Must be `touchdown.sweep/1`.
+    pub schema: String,
+    /// Name.
+    #[serde(default)]
+    pub name: String,
+    /// Base problem file, relative to the sweep file.
+    pub base: String,
+    /// Override of the base problem's mode (`merged`, `sequential`, ...).
+    #[serde(default)]
+    pub mode: Option<Mode>,
+    /// Grid axes: a vehicle field (`mass_kg`) or a dotted problem path
+    /// (`limits.stop_distance_max_m`) mapped to its values. The first axis
+    /// (in the order written) is the continuation axis.
+    pub grid: serde_json::Map<String, Value>,
+    /// Per-solve wall-clock limit in seconds (unless the base sets one).
+    #[serde(default)]
+    pub max_wall_time_s: Option<f64>,
+    /// Fixed changes to the base problem for every case: dotted path ->
+    /// value (e.g. `"transcription.refine.max_passes": 4`).
+    #[serde(default)]
+    pub set: serde_json::Map<String, Value>,
+}
+
+/// One case of the grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Case {
+    /// Index in the grid (row-major over the axes).
+    pub index: usize,
+    /// Grid indices per axis.
+    pub grid_index: Vec<usize>,
+    /// Field -> value.
+    pub config: BTreeMap<String, f64>,
+}
+
+/// A loaded sweep: the case problems ready to write.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The file.
+    pub file: SweepFile,
+    /// The base problem's path (the sweep file's `base` from its directory).
+    pub base_path: std::path::PathBuf,
+    /// Axis names in order.
+    pub axes: Vec<String>,
+    /// Axis values.
+    pub values: Vec<Vec<f64>>,
+    /// The cases.
+    pub cases: Vec<Case>,
+    /// The base problem as JSON (aero path made absolute).
+    pub base: Value,
+}
+
+fn input_err(file: &Path, at: &str, reason: impl Into<String>) -> InputError {
+    InputError { file: file.display().to_string(), at: at.into(), reason: reason.into() }
+}
+
+/// Sets `path` (dotted, relative to the problem root) in a JSON object.
+fn set_path(root: &mut Value, path: &str, v: impl Into<Value>) -> Result<(), String> {
+    let v: Value = v.into();
+    let mut node = root;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (i, p) in parts.iter().enumerate() {
+        let obj = node
+            .as_object_mut()
+            .ok_or_else(|| format!("{path}: {} is not an object", parts[..i].join(".")))?;
+        if i + 1 == parts.len() {
+            obj.insert((*p).to_string(), v);
+            return Ok(());
+        }
+        node = obj.entry((*p).to_string()).or_insert_with(|| Value::Object(Default::default()));
+    }
+    Ok(())
+}
+
+impl Sweep {
+    /// Reads and validates a sweep file and its base problem.
+    pub fn load(path: &Path) -> Result<Sweep, InputError> {
+        let text = super::read_text(path).map_err(|e| input_err(path, "$", e.to_string()))?;
+        let file: SweepFile = super::parse_json(&text, path).map_err(|e| match e {
+            FileError::Format { at, reason, .. } => input_err(path, &at, reason),
+            other => input_err(path, "$", other.to_string()),
+        })?;
+        if file.schema != SWEEP_SCHEMA {
+            return Err(input_err(
+                path,
+                "$.schema",
+                format!("expected \"{SWEEP_SCHEMA}\", found {:?}", file.schema),
+            ));
+        }
+        let base_path = super::parent_dir(path).join(&file.base);
+        let base_text = super::read_text(&base_path).map_err(|e| input_err(path, "$.base", e.to_string()))?;
+        let mut base: Value =
+            serde_json::from_str(&base_text).map_err(|e| input_err(&base_path, "$", e.to_string()))?;
+        // Case problems live elsewhere: the aero path is made absolute here
+        // and relative to each case file when it is written.
+        let aero =
+            base.get("aero").and_then(Value::as_str).unwrap_or("aero/shuttle_subsonic.json").to_string();
+        let abs = std::fs::canonicalize(super::parent_dir(&base_path).join(&aero))
+            .map_err(|e| input_err(&base_path, "$.aero", format!("{aero}: {e}")))?;
+        if base.get("aero").is_none_or(Value::is_string) {
+            base["aero"] = Value::from(abs.display().to_string());
+        }
+        for (k, v) in &file.set {
+            set_path(&mut base, k, v.clone()).map_err(|e| input_err(path, &format!("$.set.{k}"), e))?;
+        }
+        if let Some(mode) = file.mode {
+            base["mode"] = serde_json::to_value(mode).unwrap_or_default();
+        }
+        if let Some(limit) = file.max_wall_time_s {
+            let solver = base
+                .as_object_mut()
+                .map(|o| o.entry("solver").or_insert_with(|| Value::Object(Default::default())));
+            if let Some(Value::Object(s)) = solver {
+                s.entry("max_wall_time_s").or_insert(Value::from(limit));
+            }
+        }
+        let mut axes = Vec::new();
+        let mut values = Vec::new();
+        for (k, v) in &file.grid {
+            let at = format!("$.grid.{k}");
+            let ax: AxisValues = serde_json::from_value(v.clone()).map_err(|_| {
+                input_err(path, &at, "expected a list of numbers or {\"from\", \"to\", \"steps\"}")
+            })?;
+            if let AxisValues::Range { steps, .. } = ax {
+                if steps < 2 {
+                    return Err(input_err(path, &format!("{at}.steps"), "at least 2"));
+                }
+            }
+            let vals = ax.values();
+            if vals.is_empty() || vals.iter().any(|x| !x.is_finite()) {
+                return Err(input_err(path, &at, "values must be finite and at least one"));
+            }
+            axes.push(if k.contains('.') { k.clone() } else { format!("vehicle.{k}") });
+            values.push(vals);
+        }
+        if axes.is_empty() {
+            return Err(input_err(path, "$.grid", "needs at least one axis"));
+        }
+        let total: usize = values.iter().map(Vec::len).product();
+        let mut cases = Vec::with_capacity(total);
+        for index in 0..total {
+            let mut rem = index;
+            let mut gi = vec![0; axes.len()];
+            for a in (0..axes.len()).rev() {
+                gi[a] = rem % values[a].len();
+                rem /= values[a].len();
+            }
+            let config =
+                axes.iter().zip(&gi).enumerate().map(|(a, (k, &i))| (short(k), values[a][i])).collect();
+            cases.push(Case { index, grid_index: gi, config });
+        }
+        Ok(Sweep { file, base_path, axes, values, cases, base })
+    }
+
+    /// The problem JSON of a case (not yet validated), with its aero path
+    /// made relative to `dir`, where the case file will be written.
+    pub fn case_problem(&self, case: &Case, dir: &Path) -> Result<Value, String> {
+        let mut p = self.base.clone();
+        for (a, (axis, &i)) in self.axes.iter().zip(&case.grid_index).enumerate() {
+            set_path(&mut p, axis, self.values[a][i])?;
+        }
+        p["name"] = Value::from(format!("case_{:03}", case.index));
+        if let Some(aero) = p.get("aero").and_then(Value::as_str).filter(|a| Path::new(a).is_absolute()) {
+            p["aero"] = super::relative_to(Path::new(aero), dir).display().to_string().into();
+        }
+        Ok(p)
+    }
+
+    /// The names of the axes as a summary lists them (`mass_kg`,
+    /// `limits.stop_distance_max_m`).
+    pub fn axis_names(&self) -> Vec<String> {
+        self.axes.iter().map(|a| short(a)).collect()
+    }
+
+    /// The case this one warm-starts from (one step back on the first axis).
+    pub fn source(&self, case: &Case) -> Option<usize> {
+        if case.grid_index[0] == 0 {
+            return None;
+        }
+        let stride: usize = self.values[1..].iter().map(Vec::len).product();
+        Some(case.index - stride)
+    }
+}
+
+fn short(axis: &str) -> String {
+    axis.strip_prefix("vehicle.").unwrap_or(axis).to_string()
+}
+
+/// How a case ended, for the summary.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CaseSummary {
+    /// Index.
+    pub index: usize,
+    /// Field -> value.
+    pub config: BTreeMap<String, f64>,
+    /// Solver status, or `failed` / `crashed`.
+    pub status: Status,
+    /// Verified feasible.
+    pub feasible: bool,
+    /// Objective.
+    pub objective: Option<f64>,
+    /// Touchdown state.
+    pub touchdown: Option<TouchdownResult>,
+    /// Stopping distance, m.
+    pub stop_distance_m: Option<f64>,
+    /// Signed margins to every limit, in the limit's units.
+    pub margins: BTreeMap<String, f64>,
+    /// The smallest margin relative to its limit's scale.
+    pub binding: Option<(String, f64)>,
+    /// IPOPT iterations over every pass.
+    pub iterations: i64,
+    /// Wall time of the case, s.
+    pub wall_time_s: f64,
+    /// Case it warm-started from.
+    pub warm_start_from: Option<usize>,
+    /// Error message of a failed case.
+    pub error: Option<String>,
+}
+
+/// The sweep summary.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// `touchdown.sweep-summary/1`.
+    pub schema: String,
+    /// Sweep name.
+    pub name: String,
+    /// Axes and their values.
+    pub axes: BTreeMap<String, Vec<f64>>,
+    /// Every case, by index.
+    pub cases: Vec<CaseSummary>,
+    /// Cases finished.
+    pub finished: usize,
+    /// Cases verified feasible.
+    pub feasible: usize,
+    /// Cases that failed or crashed.
+    pub failed: usize,
+    /// Sum of the case wall times, s.
+    pub case_time_s: f64,
+    /// Wall time of this run, s.
+    pub wall_time_s: f64,
+    /// For each (mass, XLD): the smallest feasible wing area (m^2), if any.
+    pub min_wing_area_m2: Vec<Requirement>,
+    /// For each (mass, wing area): the smallest feasible XLD, if any.
+    pub min_xld: Vec<Requirement>,
+}
+
+/// One line of the requirement read-out.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Requirement {
+    /// The fixed values.
+    pub at: BTreeMap<String, f64>,
+    /// The smallest feasible value of the free field, if any was feasible.
+    pub smallest_feasible: Option<f64>,
+}
+
+impl Summary {
+    /// Reads a sweep summary (schema checked, errors with their JSON path).
+    pub fn read(path: &Path) -> Result<Summary, FileError> {
+        super::read_schema(path, SUMMARY_SCHEMA)
+    }
+}
+
+/// The record a failed or crashed case leaves instead of its results
+/// (`cases/case_NNN.error.json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CaseFailure {
+    /// `failed` (the worker reported an error) or `crashed` (it died).
+    pub status: Status,
+    /// The worker's last words.
+    pub error: String,
+    /// The worker's exit code, when it exited.
+    #[serde(default)]
+    pub exit: Option<i32>,
+    /// Wall time until it ended, s.
+    #[serde(default)]
+    pub wall_time_s: f64,
+}
+
+impl CaseFailure {
+    /// Reads a case's failure record.
+    pub fn read(path: &Path) -> Result<CaseFailure, FileError> {
+        super::parse_json(&super::read_text(path)?, path)
+    }
+}

@@ -1,0 +1,226 @@
+//! Results files from trajectories, and the rules that judge them.
+//!
+//! [`results`] is the one builder of a results file, used by the collocation
+//! solver, the shooting baseline and the guess-law simulation: named,
+//! unit-carrying time histories with the derived quantities recomputed from
+//! the model, the touchdown and stop conditions, the table edges touched
+//! and the signed margins to every limit ([`margins`]). Each method then
+//! adds its own solver statistics and verification.
+//!
+//! The verification rule ([`verified`]) and its tolerances live here too,
+//! so every method is judged by the same numbers.
+
+pub mod margins;
+
+pub use margins::{binding, margin_scale};
+
+use crate::io::problem::Problem;
+use crate::io::results::{Method, PhaseResult, Results, Status, StopResult, TouchdownResult, RESULTS_SCHEMA};
+use crate::ipopt;
+use crate::model::aero::Edges;
+use crate::model::dynamics::{air_ix, derot_ix, Model, PhaseKind, AIR_NX};
+use crate::model::jet::Jet;
+use crate::model::DEG_PER_RAD;
+use std::collections::BTreeMap;
+
+/// Worst local re-integration error accepted, in the states' scales: each
+/// interval integrated from its own start node must end within 1e-3 of a
+/// state's scale of its end node.
+pub const LOCAL_TOLERANCE: f64 = 1e-3;
+/// Worst constraint violation accepted, in the constraints' scales.
+pub const VIOLATION_TOLERANCE: f64 = 1e-6;
+
+/// The verification rule: the solver succeeded, every constraint holds to
+/// [`VIOLATION_TOLERANCE`] of its scale and every local re-integration
+/// error is within [`LOCAL_TOLERANCE`] of its state's scale.
+pub fn verified(status: &Status, violation: f64, local_error: f64) -> bool {
+    status.is_success() && violation <= VIOLATION_TOLERANCE && local_error <= LOCAL_TOLERANCE
+}
+
+/// The results status of an IPOPT outcome.
+pub fn status(s: ipopt::Status) -> Status {
+    use ipopt::Status as I;
+    match s {
+        I::SolveSucceeded => Status::SolveSucceeded,
+        I::SolvedToAcceptableLevel => Status::SolvedToAcceptableLevel,
+        I::InfeasibleProblemDetected => Status::InfeasibleProblemDetected,
+        I::SearchDirectionBecomesTooSmall => Status::SearchDirectionBecomesTooSmall,
+        I::DivergingIterates => Status::DivergingIterates,
+        I::UserRequestedStop => Status::UserRequestedStop,
+        I::FeasiblePointFound => Status::FeasiblePointFound,
+        I::MaximumIterationsExceeded => Status::MaximumIterationsExceeded,
+        I::RestorationFailed => Status::RestorationFailed,
+        I::ErrorInStepComputation => Status::ErrorInStepComputation,
+        I::MaximumCpuTimeExceeded => Status::MaximumCpuTimeExceeded,
+        I::NotEnoughDegreesOfFreedom => Status::NotEnoughDegreesOfFreedom,
+        I::InvalidProblemDefinition => Status::InvalidProblemDefinition,
+        I::InvalidOption => Status::InvalidOption,
+        I::InvalidNumberDetected => Status::InvalidNumberDetected,
+        I::UnrecoverableException => Status::UnrecoverableException,
+        I::NonIpoptExceptionThrown => Status::NonIpoptExceptionThrown,
+        I::InsufficientMemory => Status::InsufficientMemory,
+        I::InternalError => Status::InternalError,
+        I::MaximumWallTimeExceeded => Status::MaximumWallTimeExceeded,
+        I::Unknown(code) => Status::Other(format!("ipopt_code_{code}")),
+    }
+}
+
+/// One phase's samples in SI: times (s from the start of the trajectory),
+/// states and controls.
+#[derive(Debug, Clone)]
+pub struct Samples<'a> {
+    /// Which phase.
+    pub kind: PhaseKind,
+    /// Times, s.
+    pub t: &'a [f64],
+    /// States.
+    pub x: &'a [Vec<f64>],
+    /// Controls.
+    pub u: &'a [Vec<f64>],
+}
+
+/// The results file of a trajectory: the problem echoed, every phase with
+/// its derived quantities, touchdown (the flare's last sample), stop (the
+/// derotation and braking samples), edges and their notes, margins. The
+/// caller sets the status and adds its statistics and verification.
+pub fn results(problem: &Problem, method: Method, phases: &[Samples]) -> Results {
+    let model = &problem.model;
+    let mut res = Results {
+        schema: RESULTS_SCHEMA.into(),
+        method,
+        name: problem.file.name.clone(),
+        problem: problem.echo(),
+        vehicle: Some(model.vehicle),
+        ..Default::default()
+    };
+    for s in phases {
+        let (ph, e, note) = phase_result(problem, s);
+        if s.kind.airborne() {
+            res.edges = res.edges.union(e);
+        }
+        res.notes.extend(note);
+        res.phases.push(ph);
+    }
+    if let Some(s) = phases.iter().find(|s| s.kind == PhaseKind::Flare) {
+        if let (Some(&t), Some(x)) = (s.t.last(), s.x.last()) {
+            res.touchdown = Some(touchdown(model, t, x));
+        }
+    }
+    let find = |k: PhaseKind| phases.iter().find(|s| s.kind == k);
+    if let (Some(d), Some(b)) = (find(PhaseKind::Derotation), find(PhaseKind::Braking)) {
+        res.stop = stop(d, b);
+    }
+    res.margins =
+        margins::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
+    res
+}
+
+/// The results file of a guess-law flight (`status: "simulated"`).
+pub fn flight_results(problem: &Problem, flight: &crate::sim::guess::Flight) -> Results {
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let samples: Vec<Samples> = flight
+        .phases
+        .iter()
+        .zip(kinds)
+        .map(|(ph, kind)| Samples { kind, t: &ph.t, x: &ph.x, u: &ph.u })
+        .collect();
+    let mut res = results(problem, Method::Simulation, &samples);
+    res.status = Status::Simulated;
+    res
+}
+
+/// Where a phase first touched an aerodynamic table edge (other than the
+/// low-Mach hold), as a readable note.
+pub fn edge_note(name: &str, t: &[f64], edges: &[Edges]) -> Option<String> {
+    let k = edges.iter().position(Edges::any_in_flight)?;
+    let last = edges.iter().rposition(Edges::any_in_flight)?;
+    let count = edges.iter().filter(|e| e.any_in_flight()).count();
+    Some(format!(
+        "{name}: an aerodynamic table edge was touched at {count} of {} points, first at t = {:.2} s, last at t = {:.2} s ({})",
+        t.len(),
+        t[k],
+        t[last],
+        edges[k]
+    ))
+}
+
+/// Converts samples into a results phase; also returns the edges touched
+/// (their union) and, airborne, a note saying where.
+fn phase_result(problem: &Problem, s: &Samples) -> (PhaseResult, Edges, Option<String>) {
+    let model = &problem.model;
+    let gear_down = problem.gear_down(s.kind);
+    let mut out = PhaseResult { name: s.kind.name().into(), t: s.t.to_vec(), ..Default::default() };
+    for (i, (name, k)) in s.kind.states().iter().enumerate() {
+        out.states.insert((*name).into(), s.x.iter().map(|x| x[i] * k).collect());
+    }
+    for (i, (name, k)) in s.kind.controls().iter().enumerate() {
+        out.controls.insert((*name).into(), s.u.iter().map(|u| u[i] * k).collect());
+    }
+    let mut edges = Edges::default();
+    let mut per_point = Vec::with_capacity(s.x.len());
+    let mut d: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let w = model.vehicle.mass_kg;
+    for (x, u) in s.x.iter().zip(s.u) {
+        let (_, dv) = model.rhs(s.kind, x, u, gear_down);
+        edges = edges.union(dv.edges);
+        per_point.push(dv.edges);
+        let g = crate::model::atmosphere::gravity(Jet::<0>::constant(if s.kind.airborne() {
+            x[air_ix::Z]
+        } else {
+            model.env.runway_elevation_m + 5.0
+        }))
+        .v;
+        for (name, v) in [
+            ("alpha_deg", dv.alpha.v * DEG_PER_RAD),
+            ("gamma_deg", dv.gamma.v * DEG_PER_RAD),
+            ("airspeed_mps", dv.airspeed.v),
+            ("mach", dv.mach.v),
+            ("qbar_pa", dv.qbar.v),
+            ("nz", dv.nz.v),
+            ("nz_body", dv.nz_body.v),
+            ("lift_over_drag", dv.lift_over_drag()),
+            ("lift_over_weight", dv.lift.v / (w * g)),
+            ("gear_height_m", dv.gear_height.v),
+            ("normal_load_n", dv.normal_load.v),
+        ] {
+            d.entry(name.into()).or_default().push(v);
+        }
+    }
+    out.derived = d;
+    let note = if s.kind.airborne() { edge_note(s.kind.name(), s.t, &per_point) } else { None };
+    (out, edges, note)
+}
+
+/// Touchdown conditions from the airborne state at main-gear contact.
+pub fn touchdown(model: &Model, t: f64, x: &[f64]) -> TouchdownResult {
+    use air_ix as a;
+    let (_, d) = model.rhs(PhaseKind::Flare, x, &[0.0, 0.0], false);
+    let td: [f64; AIR_NX] = std::array::from_fn(|i| x.get(i).copied().unwrap_or(0.0));
+    let (q_after, vz_after) =
+        model.impact(Jet::<0>::constant(td[a::THETA]), Jet::constant(td[a::Q]), Jet::constant(td[a::VZ]));
+    TouchdownResult {
+        time_s: t,
+        x_m: td[a::X],
+        vx_mps: td[a::VX],
+        vz_mps: td[a::VZ],
+        theta_deg: td[a::THETA] * DEG_PER_RAD,
+        alpha_deg: d.alpha.v * DEG_PER_RAD,
+        q_degps: td[a::Q] * DEG_PER_RAD,
+        q_after_impact_degps: q_after.v * DEG_PER_RAD,
+        vz_after_impact_mps: vz_after.v,
+    }
+}
+
+/// Stop conditions from the derotation and braking samples (runway x).
+fn stop(derot: &Samples, brake: &Samples) -> Option<StopResult> {
+    use derot_ix as d;
+    let (d0, d1) = (derot.x.first()?, derot.x.last()?);
+    let b1 = brake.x.last()?;
+    Some(StopResult {
+        distance_m: b1[crate::model::dynamics::brake_ix::X] - d0[d::X],
+        time_s: brake.t.last()? - derot.t.first()?,
+        derotation_time_s: derot.t.last()? - derot.t.first()?,
+        derotation_distance_m: d1[d::X] - d0[d::X],
+        nose_contact_q_degps: d1[d::Q] * DEG_PER_RAD,
+    })
+}

@@ -1,0 +1,97 @@
+//! The file formats: a problem survives the trip through a results file's
+//! `$.problem`, a results file survives writing and reading, and every
+//! shipped output reads with the typed readers.
+
+use std::path::{Path, PathBuf};
+use touchdown::io::compare::Comparison;
+use touchdown::io::problem::{AeroSource, Problem, ProblemFile};
+use touchdown::io::results::{Method, Results};
+use touchdown::io::sweep::Summary;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The aero path of a problem file resolved against its directory.
+fn aero_of(file: &ProblemFile, dir: &Path) -> PathBuf {
+    match &file.aero {
+        AeroSource::File(rel) => std::fs::canonicalize(dir.join(rel)).unwrap(),
+        AeroSource::Polynomial { .. } => PathBuf::new(),
+    }
+}
+
+#[test]
+fn a_problem_file_survives_the_trip_through_the_results_echo() {
+    let tmp = tempfile::tempdir().unwrap();
+    for name in ["shuttle_descent", "shuttle_landing", "shuttle_sequential", "shuttle_merged"] {
+        let path = root().join("problems").join(format!("{name}.json"));
+        let p = Problem::load(&path).unwrap();
+        let res = touchdown::report::results(&p, Method::Collocation, &[]);
+        let out = tmp.path().join("deep/dir").join(format!("{name}.json"));
+        res.write(&out).unwrap();
+        let back = Results::read(&out).unwrap();
+        let aero = back.problem["aero"].as_str().unwrap();
+        assert!(!Path::new(aero).is_absolute(), "{name}: an absolute path was written: {aero}");
+        // $.problem written as a problem file beside the results file.
+        let again = out.with_extension("problem.json");
+        std::fs::write(&again, serde_json::to_string_pretty(&back.problem).unwrap()).unwrap();
+        let q = Problem::load(&again).unwrap();
+        assert_eq!(aero_of(&q.file, again.parent().unwrap()), aero_of(&p.file, path.parent().unwrap()));
+        let (mut a, mut b) = (p.file.clone(), q.file.clone());
+        a.aero = AeroSource::default();
+        b.aero = AeroSource::default();
+        assert_eq!(a, b, "{name}: the echo is not the problem");
+        assert_eq!(p.model.vehicle, q.model.vehicle);
+    }
+}
+
+#[test]
+fn a_results_file_reads_back_equal_to_what_was_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = Problem::load(&root().join("problems/shuttle_landing.json")).unwrap();
+    let opts = touchdown::solve::SolveOptions { no_refine: true, ..Default::default() };
+    let mut p20 = p.clone();
+    p20.file.transcription.intervals.derotation = 20;
+    p20.file.transcription.intervals.braking = 10;
+    let res = touchdown::solve::solve_problem(&p20, opts).unwrap();
+    let out = tmp.path().join("r.json");
+    res.write(&out).unwrap();
+    let mut back = Results::read(&out).unwrap();
+    // Only the aero path differs: relative to the file once written.
+    assert_ne!(back.problem["aero"], res.problem["aero"]);
+    back.problem["aero"] = res.problem["aero"].clone();
+    assert_eq!(back, res);
+}
+
+#[test]
+fn every_shipped_output_reads_with_its_reader() {
+    let mut seen = 0;
+    let mut stack = vec![root().join("results")];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let path = e.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            if path.extension().and_then(|x| x.to_str()) != Some("json") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            match v.get("schema").and_then(|s| s.as_str()) {
+                Some("touchdown.results/1") => drop(Results::read(&path).unwrap()),
+                Some("touchdown.sweep-summary/1") => drop(Summary::read(&path).unwrap()),
+                Some("touchdown.comparison/1") => drop(Comparison::read(&path).unwrap()),
+                Some("touchdown.sweep/1") => {
+                    let base = v["base"].as_str().unwrap();
+                    assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());
+                    touchdown::io::sweep::Sweep::load(&path).unwrap();
+                }
+                other => panic!("{}: unknown schema {other:?}", path.display()),
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen >= 10, "only {seen} files");
+}
