@@ -9,10 +9,11 @@ use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Ve
 use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
-    build, default_mesh, uniform_mesh, LandingStart, Mesh, OcpError, Transcribed, GAMMA0, H_FLARE,
+    build, default_mesh, sim_to_guess, uniform_mesh, LandingStart, Mesh, OcpError, Transcribed, GAMMA0,
+    H_FLARE,
 };
 use crate::report::{self, Samples, LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
-use crate::sim::guess::{GuessLaw, SimPhase};
+use crate::sim::guess::GuessLaw;
 use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::verify::{verify_phase, PhaseCheck};
@@ -84,7 +85,7 @@ impl Solved {
     /// Verified feasible ([`report::verified`]).
     pub fn feasible(&self) -> bool {
         let local = self.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
-        report::verified(&report::status(self.report.status), self.report.constraint_violation, local)
+        report::verified(&self.report.status, self.report.constraint_violation, local)
     }
 
     /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
@@ -94,18 +95,6 @@ impl Solved {
             let v = |k: usize| self.report.x[nlp.param_index(k)] * nlp.params[k].scale;
             [v(GAMMA0), v(H_FLARE)]
         })
-    }
-}
-
-/// A simulated phase as a guess (normalised time).
-pub fn sim_to_guess(ph: &SimPhase) -> PhaseTrajectory {
-    let t0 = ph.t.first().copied().unwrap_or(0.0);
-    let dur = (ph.t.last().copied().unwrap_or(1.0) - t0).max(1e-6);
-    PhaseTrajectory {
-        duration: dur,
-        t: ph.t.iter().map(|t| (t - t0) / dur).collect(),
-        x: ph.x.clone(),
-        u: ph.u.clone(),
     }
 }
 
@@ -211,7 +200,7 @@ pub fn solve_nlp(
     let t0 = Instant::now();
     let mut transcribed = build(problem, kinds, mesh, start, guesses, params)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    let options = crate::ocp::solver_options(&problem.file.solver);
+    let options = problem.file.solver.clone();
     let solver = Solver::new(options.clone());
     let mut guard = StallGuard { inner: sink, best: f64::INFINITY, since: 0, stalled: false };
     let mut report = solver.solve(&mut transcribed.nlp, &mut guard)?;
@@ -305,7 +294,7 @@ pub fn solve_refined(
             pass,
             intervals: kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect(),
             max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
-            status: report::status(solved.report.status),
+            status: solved.report.status.clone(),
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(),
@@ -455,7 +444,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         if merged.feasible() || !solved.iter().all(Solved::feasible) {
             solved = vec![merged];
         } else {
-            fallback = Some(report::status(merged.report.status));
+            fallback = Some(merged.report.status.clone());
         }
     }
     let mut res = results(problem, &solved);
@@ -489,7 +478,7 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
     let mut trajectories: Vec<(PhaseKind, Vec<f64>, PhaseTrajectory)> = Vec::new();
     for s in solved {
         let r = &s.report;
-        statuses.push(r.status);
+        statuses.push(r.status.clone());
         stats.iterations += r.iterations as i64;
         stats.wall_time_s += r.wall_time_s;
         stats.eval_time_s += r.eval_time_s;
@@ -535,8 +524,7 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
     let mut res = report::results(problem, Method::Collocation, &samples);
     ver.max_constraint_violation = stats.constraint_violation;
     stats.objective = objective;
-    let status = statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
-    stats.status = report::status(status);
+    stats.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
     res.status = stats.status.clone();
     res.objective = Some(objective);
     res.feasible = solved.iter().all(Solved::feasible);

@@ -7,9 +7,9 @@ use touchdown::io::problem::{Problem, Scheme};
 use touchdown::io::results::Status;
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
-use touchdown::ocp::{build, LandingStart};
+use touchdown::ocp::{build, sim_to_guess, LandingStart};
 use touchdown::sim::guess::GuessLaw;
-use touchdown::solve::{sim_to_guess, solve_problem, SolveOptions};
+use touchdown::solve::{solve_problem, SolveOptions};
 
 fn problem(name: &str) -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()

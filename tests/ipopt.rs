@@ -135,20 +135,18 @@ fn two_threads_solving_at_once_both_succeed() {
 }
 
 #[test]
-fn solver_settings_round_trip_through_json_and_reject_unknown_fields() {
-    use touchdown::io::problem::{OptionValue as V, SolverSpec};
-    let mut spec = SolverSpec::default();
-    spec.raw.insert("acceptable_iter".into(), V::Int(5));
-    let text = serde_json::to_string(&spec).unwrap();
-    let back: SolverSpec = serde_json::from_str(&text).unwrap();
-    assert_eq!(back, spec);
-    assert!(serde_json::from_str::<SolverSpec>(r#"{"tolerance": 1e-6}"#).is_err());
-    // The file's settings become the wrapper's options, the raw ones included.
-    let o = touchdown::ocp::solver_options(&back);
-    assert_eq!((o.tol, o.max_iter), (1e-8, 3000));
-    assert_eq!(o.raw.get("acceptable_iter"), Some(&OptionValue::Int(5)));
-    let report = Solver::new(o).solve(&mut Hs071::default(), &mut Quiet).unwrap();
-    assert_hs071(&report);
+fn options_round_trip_through_json_and_reject_unknown_fields() {
+    let mut options = Options::default();
+    options.raw.insert("acceptable_iter".into(), OptionValue::Int(5));
+    let text = serde_json::to_string(&options).unwrap();
+    let back: Options = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, options);
+    assert!(serde_json::from_str::<Options>(r#"{"tolerance": 1e-6}"#).is_err());
+    // The raw option reaches IPOPT (an unknown one is refused there).
+    assert_hs071(&Solver::new(back).solve(&mut Hs071::default(), &mut Quiet).unwrap());
+    let mut bad = Options::default();
+    bad.raw.insert("no_such_option".into(), OptionValue::Int(1));
+    assert!(Solver::new(bad).solve(&mut Hs071::default(), &mut Quiet).is_err());
 }
 
 #[test]

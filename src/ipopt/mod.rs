@@ -10,7 +10,9 @@
 //! - Debian's Ipopt 3.11.9 with MUMPS is not thread-safe (two concurrent
 //!   solves in one process crash), so every solve holds a process-wide lock:
 //!   solves from several threads are serialised, never concurrent.
-//! - The outcome of a solve is data ([`Status`]); only set-up failures and
+//! - The outcome of a solve is data ([`Status`], the results files' own
+//!   status type); its options are the problem file's `solver` settings
+//!   ([`Options`]). Only set-up failures and
 //!   caught panics are errors.
 
 #![allow(unsafe_code)]
@@ -27,8 +29,9 @@ mod sys {
     include!(concat!(env!("OUT_DIR"), "/ipopt_sys.rs"));
 }
 
+pub use crate::io::problem::{HessianMode, MuStrategy, OptionValue, SolverSpec as Options};
+pub use crate::io::results::Status;
 use crate::nlp::{max_violation, EvalError, Nlp};
-use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::os::raw::{c_int, c_void};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -38,155 +41,33 @@ use std::time::{Duration, Instant};
 /// Serialises every IPOPT solve of this process (see the module docs).
 static SOLVE_LOCK: Mutex<()> = Mutex::new(());
 
-/// How a solve ended: one variant per IPOPT `ApplicationReturnStatus`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status {
-    /// Converged to the requested tolerance.
-    SolveSucceeded,
-    /// Converged to the "acceptable" tolerances only.
-    SolvedToAcceptableLevel,
-    /// IPOPT's restoration phase found the constraints locally infeasible.
-    InfeasibleProblemDetected,
-    /// The search direction became too small to make progress.
-    SearchDirectionBecomesTooSmall,
-    /// The iterates diverged.
-    DivergingIterates,
-    /// The caller (iteration sink, panic, time limit) stopped the solve.
-    UserRequestedStop,
-    /// A feasible point was found (square problems only).
-    FeasiblePointFound,
-    /// `max_iter` was reached.
-    MaximumIterationsExceeded,
-    /// The restoration phase failed.
-    RestorationFailed,
-    /// The linear system of a step could not be solved.
-    ErrorInStepComputation,
-    /// `max_cpu_time` was reached.
-    MaximumCpuTimeExceeded,
-    /// Fewer free variables than equality constraints.
-    NotEnoughDegreesOfFreedom,
-    /// The problem definition was rejected.
-    InvalidProblemDefinition,
-    /// An option was rejected.
-    InvalidOption,
-    /// A callback returned NaN or infinity where IPOPT could not back off.
-    InvalidNumberDetected,
-    /// IPOPT threw an unrecoverable exception.
-    UnrecoverableException,
-    /// A non-IPOPT exception was thrown.
-    NonIpoptExceptionThrown,
-    /// Out of memory.
-    InsufficientMemory,
-    /// IPOPT's internal error.
-    InternalError,
-    /// The wall-clock limit `max_wall_time_s` was reached (ours, not an
-    /// IPOPT code: IPOPT sees a user stop).
-    MaximumWallTimeExceeded,
-    /// A return code this wrapper does not know.
-    Unknown(i32),
-}
-
-impl Status {
-    fn from_code(code: i64) -> Status {
-        use Status::*;
-        match code {
-            0 => SolveSucceeded,
-            1 => SolvedToAcceptableLevel,
-            2 => InfeasibleProblemDetected,
-            3 => SearchDirectionBecomesTooSmall,
-            4 => DivergingIterates,
-            5 => UserRequestedStop,
-            6 => FeasiblePointFound,
-            -1 => MaximumIterationsExceeded,
-            -2 => RestorationFailed,
-            -3 => ErrorInStepComputation,
-            -4 => MaximumCpuTimeExceeded,
-            -10 => NotEnoughDegreesOfFreedom,
-            -11 => InvalidProblemDefinition,
-            -12 => InvalidOption,
-            -13 => InvalidNumberDetected,
-            -100 => UnrecoverableException,
-            -101 => NonIpoptExceptionThrown,
-            -102 => InsufficientMemory,
-            -199 => InternalError,
-            other => Unknown(other as i32),
-        }
-    }
-
-    /// True for the statuses that mean "converged to the requested
-    /// tolerance" (`SolveSucceeded`, and `FeasiblePointFound` for square
-    /// problems).
-    pub fn is_success(self) -> bool {
-        matches!(self, Status::SolveSucceeded | Status::FeasiblePointFound)
-    }
-}
-
-/// How the Lagrangian Hessian is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum HessianMode {
-    /// The problem's exact Hessian (falls back to limited memory when the
-    /// problem declares none).
-    #[default]
-    Exact,
-    /// IPOPT's limited-memory BFGS approximation.
-    LimitedMemory,
-}
-
-/// IPOPT's barrier-parameter update rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum MuStrategy {
-    /// Fiacco-McCormick monotone decrease.
-    #[default]
-    Monotone,
-    /// Adaptive update.
-    Adaptive,
-}
-
-/// A raw IPOPT option value.
-#[derive(Debug, Clone, PartialEq)]
-pub enum OptionValue {
-    /// Integer option.
-    Int(i32),
-    /// Numeric option.
-    Num(f64),
-    /// String option.
-    Str(String),
-}
-
-/// Solver options: the typed ones the project relies on, and a pass-through
-/// map of any other IPOPT option (each checked against IPOPT's answer).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Options {
-    /// Convergence tolerance (`tol`).
-    pub tol: f64,
-    /// Iteration limit (`max_iter`).
-    pub max_iter: i32,
-    /// Barrier update (`mu_strategy`).
-    pub mu_strategy: MuStrategy,
-    /// Linear solver (`linear_solver`); Debian's build has `mumps`.
-    pub linear_solver: String,
-    /// Exact Hessian or limited memory.
-    pub hessian: HessianMode,
-    /// IPOPT's console output level (0 = silent).
-    pub print_level: i32,
-    /// Wall-clock limit in seconds, enforced by the iteration callback.
-    pub max_wall_time_s: Option<f64>,
-    /// Any other IPOPT option, by IPOPT's own name.
-    pub raw: BTreeMap<String, OptionValue>,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            tol: 1e-8,
-            max_iter: 3000,
-            mu_strategy: MuStrategy::Monotone,
-            linear_solver: "mumps".into(),
-            hessian: HessianMode::Exact,
-            print_level: 0,
-            max_wall_time_s: None,
-            raw: BTreeMap::new(),
-        }
+/// How a solve ended, from IPOPT's `ApplicationReturnStatus` (every code
+/// has its variant; a code this wrapper does not know becomes
+/// `Status::Other("ipopt_code_N")`). [`Status::MaximumWallTimeExceeded`]
+/// is ours: IPOPT sees a user stop.
+fn status_of(code: i64) -> Status {
+    use Status::*;
+    match code {
+        0 => SolveSucceeded,
+        1 => SolvedToAcceptableLevel,
+        2 => InfeasibleProblemDetected,
+        3 => SearchDirectionBecomesTooSmall,
+        4 => DivergingIterates,
+        5 => UserRequestedStop,
+        6 => FeasiblePointFound,
+        -1 => MaximumIterationsExceeded,
+        -2 => RestorationFailed,
+        -3 => ErrorInStepComputation,
+        -4 => MaximumCpuTimeExceeded,
+        -10 => NotEnoughDegreesOfFreedom,
+        -11 => InvalidProblemDefinition,
+        -12 => InvalidOption,
+        -13 => InvalidNumberDetected,
+        -100 => UnrecoverableException,
+        -101 => NonIpoptExceptionThrown,
+        -102 => InsufficientMemory,
+        -199 => InternalError,
+        other => Other(format!("ipopt_code_{other}")),
     }
 }
 
@@ -816,7 +697,7 @@ impl Solver {
             return Err(SolveError::Panic { message });
         }
         let constraint_violation = max_violation(&bounds, &x, &g);
-        let status = match Status::from_code(code as i64) {
+        let status = match status_of(code as i64) {
             Status::UserRequestedStop if ctx.timed_out => Status::MaximumWallTimeExceeded,
             other => other,
         };

@@ -2,16 +2,15 @@
 //! their bounds, path constraints and costs, the static parameters
 //! (`gamma0`, `h_flare`), the linkages between phases (continuity, the
 //! glide-end and touchdown events, the impact map) and the extra objective
-//! terms, built into one [`TrajectoryNlp`]; and the problem file's solver
-//! settings as the IPOPT wrapper's options.
+//! terms, built into one [`TrajectoryNlp`].
 
 pub mod points;
 
-use crate::io::problem::{ObjectiveTerm, Problem, SolverSpec};
-use crate::ipopt;
+use crate::io::problem::{ObjectiveTerm, Problem};
 use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, PhaseKind};
 use crate::model::jet::Jet;
 use crate::nlp::INF;
+use crate::sim::guess::SimPhase;
 use crate::transcription::phase::{Phase, PhaseNlp, PhaseTrajectory};
 use crate::transcription::trajectory::{Block, BlockKind, Param, TrajectoryNlp, BLOCK_N};
 use crate::transcription::{place, PhaseLayout, PhaseSpec, Range, TranscriptionError};
@@ -30,38 +29,6 @@ pub enum OcpError {
     /// The mesh or the guesses do not match the phases.
     #[error("{0}")]
     Mismatch(String),
-}
-
-/// The IPOPT wrapper's options from the problem file's `solver` section.
-pub fn solver_options(spec: &SolverSpec) -> ipopt::Options {
-    use crate::io::problem::{HessianMode as H, MuStrategy as M, OptionValue as V};
-    ipopt::Options {
-        tol: spec.tol,
-        max_iter: spec.max_iter,
-        mu_strategy: match spec.mu_strategy {
-            M::Monotone => ipopt::MuStrategy::Monotone,
-            M::Adaptive => ipopt::MuStrategy::Adaptive,
-        },
-        linear_solver: spec.linear_solver.clone(),
-        hessian: match spec.hessian {
-            H::Exact => ipopt::HessianMode::Exact,
-            H::LimitedMemory => ipopt::HessianMode::LimitedMemory,
-        },
-        print_level: spec.print_level,
-        max_wall_time_s: spec.max_wall_time_s,
-        raw: spec
-            .raw
-            .iter()
-            .map(|(k, v)| {
-                let v = match v {
-                    V::Int(i) => ipopt::OptionValue::Int(*i),
-                    V::Num(x) => ipopt::OptionValue::Num(*x),
-                    V::Str(s) => ipopt::OptionValue::Str(s.clone()),
-                };
-                (k.clone(), v)
-            })
-            .collect(),
-    }
 }
 
 /// Index of `gamma0` among the parameters.
@@ -247,6 +214,18 @@ pub fn phase_spec(
         }
     }
     spec
+}
+
+/// A simulated phase as a guess (normalised time).
+pub fn sim_to_guess(ph: &SimPhase) -> PhaseTrajectory {
+    let t0 = ph.t.first().copied().unwrap_or(0.0);
+    let dur = (ph.t.last().copied().unwrap_or(1.0) - t0).max(1e-6);
+    PhaseTrajectory {
+        duration: dur,
+        t: ph.t.iter().map(|t| (t - t0) / dur).collect(),
+        x: ph.x.clone(),
+        u: ph.u.clone(),
+    }
 }
 
 fn probe(guess: &PhaseTrajectory, params: &[f64]) -> Vec<f64> {
@@ -556,13 +535,14 @@ mod tests {
     fn the_merged_nlp_has_the_layouts_sizes_and_names_every_row() {
         let p = baseline("merged");
         let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
-        let guesses: Vec<_> = flight.phases.iter().map(crate::solve::sim_to_guess).collect();
+        let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
         let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
         let mesh: Mesh = vec![vec![0.5, 0.5], vec![1.0], vec![1.0], vec![1.0]];
         let t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
         // Hermite-Simpson: 2n + 1 points of nx + 2 values, plus T; then the
         // two parameters.
-        let vars = [(2, 8), (1, 8), (1, 6), (1, 4)].iter().map(|&(n, nx)| 1 + (2 * n + 1) * (nx + 2)).sum::<usize>();
+        let vars =
+            [(2, 8), (1, 8), (1, 6), (1, 4)].iter().map(|&(n, nx)| 1 + (2 * n + 1) * (nx + 2)).sum::<usize>();
         assert_eq!(t.nlp.num_variables(), vars + 2);
         for i in 0..t.nlp.num_constraints() {
             assert!(t.nlp.constraint_name(i).is_some(), "row {i} has no name");
@@ -570,8 +550,11 @@ mod tests {
         assert_eq!(t.gear_down, [false, false, true, true]);
         // The guess satisfies the impact linkage only approximately, but the
         // linkage rows exist with their names.
-        let names: Vec<String> = (0..t.nlp.num_constraints()).filter_map(|i| t.nlp.constraint_name(i)).collect();
-        for want in ["impact.q[0]", "touchdown.gear_height[0]", "glide_end_altitude[0]", "nose_contact.x_m[0]"] {
+        let names: Vec<String> =
+            (0..t.nlp.num_constraints()).filter_map(|i| t.nlp.constraint_name(i)).collect();
+        for want in
+            ["impact.q[0]", "touchdown.gear_height[0]", "glide_end_altitude[0]", "nose_contact.x_m[0]"]
+        {
             assert!(names.iter().any(|n| n == want), "{want}");
         }
     }
@@ -580,22 +563,10 @@ mod tests {
     fn phases_out_of_order_and_meshes_that_do_not_fit_are_refused() {
         let p = baseline("merged");
         let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
-        let g: Vec<_> = flight.phases.iter().map(crate::solve::sim_to_guess).collect();
+        let g: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
         let e = build(&p, &[PhaseKind::Flare, PhaseKind::Glide], &vec![vec![1.0]; 2], None, &g[..2], None);
         assert!(matches!(e, Err(OcpError::Sequence("flare", "glide"))), "{:?}", e.err());
         let e = build(&p, &[PhaseKind::Glide, PhaseKind::Flare], &vec![vec![1.0]], None, &g[..2], None);
         assert!(matches!(e, Err(OcpError::Mismatch(_))));
-    }
-
-    #[test]
-    fn the_file_settings_become_the_solver_options() {
-        let mut spec = SolverSpec::default();
-        spec.mu_strategy = crate::io::problem::MuStrategy::Adaptive;
-        spec.hessian = crate::io::problem::HessianMode::LimitedMemory;
-        spec.max_wall_time_s = Some(5.0);
-        let o = solver_options(&spec);
-        assert_eq!(o.mu_strategy, ipopt::MuStrategy::Adaptive);
-        assert_eq!(o.hessian, ipopt::HessianMode::LimitedMemory);
-        assert_eq!(o.max_wall_time_s, Some(5.0));
     }
 }

@@ -16,7 +16,6 @@ pub use margins::{binding, margin_scale};
 
 use crate::io::problem::Problem;
 use crate::io::results::{Method, PhaseResult, Results, Status, StopResult, TouchdownResult, RESULTS_SCHEMA};
-use crate::ipopt;
 use crate::model::aero::Edges;
 use crate::model::dynamics::{air_ix, derot_ix, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
@@ -35,34 +34,6 @@ pub const VIOLATION_TOLERANCE: f64 = 1e-6;
 /// error is within [`LOCAL_TOLERANCE`] of its state's scale.
 pub fn verified(status: &Status, violation: f64, local_error: f64) -> bool {
     status.is_success() && violation <= VIOLATION_TOLERANCE && local_error <= LOCAL_TOLERANCE
-}
-
-/// The results status of an IPOPT outcome.
-pub fn status(s: ipopt::Status) -> Status {
-    use ipopt::Status as I;
-    match s {
-        I::SolveSucceeded => Status::SolveSucceeded,
-        I::SolvedToAcceptableLevel => Status::SolvedToAcceptableLevel,
-        I::InfeasibleProblemDetected => Status::InfeasibleProblemDetected,
-        I::SearchDirectionBecomesTooSmall => Status::SearchDirectionBecomesTooSmall,
-        I::DivergingIterates => Status::DivergingIterates,
-        I::UserRequestedStop => Status::UserRequestedStop,
-        I::FeasiblePointFound => Status::FeasiblePointFound,
-        I::MaximumIterationsExceeded => Status::MaximumIterationsExceeded,
-        I::RestorationFailed => Status::RestorationFailed,
-        I::ErrorInStepComputation => Status::ErrorInStepComputation,
-        I::MaximumCpuTimeExceeded => Status::MaximumCpuTimeExceeded,
-        I::NotEnoughDegreesOfFreedom => Status::NotEnoughDegreesOfFreedom,
-        I::InvalidProblemDefinition => Status::InvalidProblemDefinition,
-        I::InvalidOption => Status::InvalidOption,
-        I::InvalidNumberDetected => Status::InvalidNumberDetected,
-        I::UnrecoverableException => Status::UnrecoverableException,
-        I::NonIpoptExceptionThrown => Status::NonIpoptExceptionThrown,
-        I::InsufficientMemory => Status::InsufficientMemory,
-        I::InternalError => Status::InternalError,
-        I::MaximumWallTimeExceeded => Status::MaximumWallTimeExceeded,
-        I::Unknown(code) => Status::Other(format!("ipopt_code_{code}")),
-    }
 }
 
 /// One phase's samples in SI: times (s from the start of the trajectory),

@@ -53,7 +53,7 @@ pub enum ShootingError {
 struct Optimised {
     x: Vec<f64>,
     report: StageReport,
-    status: crate::ipopt::Status,
+    status: Status,
 }
 
 /// Swarm, then IPOPT on finite differences, for one stage.
@@ -98,8 +98,8 @@ fn optimise(
     };
     let swarm_point = judge(&swarm.best);
     let (status, local_y, iterations) = match &local {
-        Ok(r) => (r.status, Some(r.x.clone()), r.iterations as i64),
-        Err(_) => (crate::ipopt::Status::InternalError, None, 0),
+        Ok(r) => (r.status.clone(), Some(r.x.clone()), r.iterations as i64),
+        Err(_) => (Status::InternalError, None, 0),
     };
     let local_point = local_y.as_deref().and_then(judge);
     // Keep IPOPT's point unless it is worse: less feasible, or as feasible
@@ -128,7 +128,7 @@ fn optimise(
         swarm_fitness: swarm.fitness,
         swarm_simulations: swarm.evaluations,
         swarm_time_s,
-        local_status: report::status(status),
+        local_status: status.clone(),
         local_iterations: iterations,
         local_simulations: sims,
         local_time_s,
@@ -187,7 +187,7 @@ fn stages_and_trajectory(
     res: &mut Results,
 ) -> Result<Results, ShootingError> {
     let spec = &problem.file.shooting;
-    let solver = &crate::ocp::solver_options(&problem.file.solver);
+    let solver = &problem.file.solver.clone();
     let setup = Setup::new(problem);
     let deg = |v: f64| v.to_radians();
     let mut statuses = Vec::new();
@@ -337,9 +337,7 @@ fn stages_and_trajectory(
         }
     }
     ver.max_constraint_violation = ver.resimulated_violation;
-    let status =
-        statuses.iter().copied().find(|s| !s.is_success()).unwrap_or(crate::ipopt::Status::SolveSucceeded);
-    res.status = report::status(status);
+    res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
     res.feasible = report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error);
     res.verification = Some(ver);
     res.objective = Some(sh.stages.iter().map(|s| s.cost).sum());
