@@ -102,15 +102,26 @@ fn input_err(file: &Path, at: &str, reason: impl Into<String>) -> InputError {
     InputError { file: file.display().to_string(), at: at.into(), reason: reason.into() }
 }
 
+/// A dotted path that cannot be set because it runs through a value that
+/// is not an object.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {parent} is not an object")]
+pub struct SetPathError {
+    /// The dotted path.
+    pub path: String,
+    /// Its part that is not an object.
+    pub parent: String,
+}
+
 /// Sets `path` (dotted, relative to the problem root) in a JSON object.
-fn set_path(root: &mut Value, path: &str, v: impl Into<Value>) -> Result<(), String> {
+fn set_path(root: &mut Value, path: &str, v: impl Into<Value>) -> Result<(), SetPathError> {
     let v: Value = v.into();
     let mut node = root;
     let parts: Vec<&str> = path.split('.').collect();
     for (i, p) in parts.iter().enumerate() {
         let obj = node
             .as_object_mut()
-            .ok_or_else(|| format!("{path}: {} is not an object", parts[..i].join(".")))?;
+            .ok_or_else(|| SetPathError { path: path.into(), parent: parts[..i].join(".") })?;
         if i + 1 == parts.len() {
             obj.insert((*p).to_string(), v);
             return Ok(());
@@ -149,7 +160,8 @@ impl Sweep {
             base["aero"] = Value::from(abs.display().to_string());
         }
         for (k, v) in &file.set {
-            set_path(&mut base, k, v.clone()).map_err(|e| input_err(path, &format!("$.set.{k}"), e))?;
+            set_path(&mut base, k, v.clone())
+                .map_err(|e| input_err(path, &format!("$.set.{k}"), e.to_string()))?;
         }
         if let Some(mode) = file.mode {
             base["mode"] = serde_json::to_value(mode).unwrap_or_default();
@@ -202,7 +214,7 @@ impl Sweep {
 
     /// The problem JSON of a case (not yet validated), with its aero path
     /// made relative to `dir`, where the case file will be written.
-    pub fn case_problem(&self, case: &Case, dir: &Path) -> Result<Value, String> {
+    pub fn case_problem(&self, case: &Case, dir: &Path) -> Result<Value, SetPathError> {
         let mut p = self.base.clone();
         for (a, (axis, &i)) in self.axes.iter().zip(&case.grid_index).enumerate() {
             set_path(&mut p, axis, self.values[a][i])?;

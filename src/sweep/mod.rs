@@ -145,7 +145,17 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         warm_start_from: source,
         ..Default::default()
     };
-    if let Ok(r) = Results::read(&res_path) {
+    if res_path.exists() {
+        let r = match Results::read(&res_path) {
+            Ok(r) => r,
+            Err(e) => {
+                // A results file this program cannot read is a failed case,
+                // reported with the reason, never dropped.
+                s.status = Status::Failed;
+                s.error = Some(e.to_string());
+                return Some(s);
+            }
+        };
         s.status = r.status.clone();
         s.feasible = r.feasible;
         s.objective = r.objective;
@@ -159,10 +169,20 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         s.wall_time_s = r.total_time_s;
         return Some(s);
     }
-    let f = CaseFailure::read(&err_path).ok()?;
-    s.status = if f.status == Status::Unset { Status::Failed } else { f.status };
-    s.error = Some(f.error);
-    s.wall_time_s = f.wall_time_s;
+    if !err_path.exists() {
+        return None;
+    }
+    match CaseFailure::read(&err_path) {
+        Ok(f) => {
+            s.status = if f.status == Status::Unset { Status::Failed } else { f.status };
+            s.error = Some(f.error);
+            s.wall_time_s = f.wall_time_s;
+        }
+        Err(e) => {
+            s.status = Status::Failed;
+            s.error = Some(e.to_string());
+        }
+    }
     Some(s)
 }
 
@@ -254,7 +274,7 @@ pub fn run(
         let value = sweep.case_problem(case, &problems).map_err(|e| InputError {
             file: path.display().to_string(),
             at: "$.grid".into(),
-            reason: e,
+            reason: e.to_string(),
         })?;
         let text = serde_json::to_string_pretty(&value).unwrap_or_default();
         if let Err(e) = ProblemFile::parse(&text, &prob.display().to_string()) {
