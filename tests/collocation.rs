@@ -42,6 +42,70 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
 }
 
 #[test]
+fn merged_nlp_derivatives_hold_across_every_table_edge() {
+    use touchdown::model::dynamics::{air_ix, derot_ix};
+    let p = problem("shuttle_merged.json");
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
+    let mut t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+    // Off the guess (whose first point sits on the Mach 0.8 breakpoint,
+    // where the third derivative jumps), then onto the edges.
+    let mut x: Vec<f64> = t
+        .nlp
+        .x0
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
+        .collect();
+    let rad = |d: f64| d.to_radians();
+    // Put collocation points on either side of each edge of the tables:
+    // alpha -10/25 deg, Mach 0.98, body flap -11.7/22.5 deg, elevon -40/20 deg.
+    let nlp = &t.nlp;
+    let set = |x: &mut Vec<f64>, ph: usize, point: usize, state: usize, value: f64| {
+        let v = nlp.phases[ph].state_var(point, state);
+        x[v] = value / nlp.phases[ph].spec().state_scale[state];
+    };
+    let get = |x: &[f64], ph: usize, point: usize, state: usize| {
+        x[nlp.phases[ph].state_var(point, state)] * nlp.phases[ph].spec().state_scale[state]
+    };
+    let offsets = [-1e-3, -1e-6, 1e-6, 1e-3];
+    for (k, off) in offsets.iter().enumerate() {
+        // Glide points 0..7: alpha at 25 deg (point k) and at -10 deg (point k + 1 of the flare).
+        let gamma = get(&x, 0, k + 1, air_ix::VZ).atan2(get(&x, 0, k + 1, air_ix::VX));
+        set(&mut x, 0, k + 1, air_ix::THETA, gamma + rad(25.0) + off);
+        let gamma = get(&x, 1, k, air_ix::VZ).atan2(get(&x, 1, k, air_ix::VX));
+        set(&mut x, 1, k, air_ix::THETA, gamma + rad(-10.0) + off);
+        // Mach 0.98 at another glide point, speed scaled along its path.
+        let pnt = 6 - k.min(5);
+        let (vx, vz, z) =
+            (get(&x, 0, pnt, air_ix::VX), get(&x, 0, pnt, air_ix::VZ), get(&x, 0, pnt, air_ix::Z));
+        let a = touchdown::model::atmosphere::air(touchdown::model::jet::Jet::<0>::constant(z)).sound_speed.v;
+        let f = (0.98 + off) * a / (vx * vx + vz * vz).sqrt();
+        set(&mut x, 0, pnt, air_ix::VX, vx * f);
+        set(&mut x, 0, pnt, air_ix::VZ, vz * f);
+        // Deflections: flare points, and the derotation's pitch as alpha.
+        let (db, de) = if k % 2 == 0 { (22.5, 20.0) } else { (-11.7, -40.0) };
+        set(&mut x, 1, 4 - k, air_ix::DB, rad(db) + off);
+        set(&mut x, 1, 4 - k, air_ix::DE, rad(de) + off);
+        set(&mut x, 2, k + 1, derot_ix::THETA, rad(25.0) + off);
+    }
+    // The points do lie beyond every edge.
+    let mut passed = touchdown::model::aero::Edges::default();
+    for (ph, kind) in t.nlp.phases.iter().zip(kinds) {
+        let tr = ph.extract(&x);
+        for (xs, us) in tr.x.iter().zip(&tr.u) {
+            passed = passed.union(p.model.rhs(kind, xs, us, p.gear_down(kind)).1.edges);
+        }
+    }
+    assert!(passed.alpha && passed.mach_high && passed.bodyflap && passed.elevon, "{passed}");
+    let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
+    let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
+    assert!(report.passed(), "{report}");
+}
+
+#[test]
 fn baseline_descent_solves_and_verifies_on_the_spec_mesh() {
     let p = problem("shuttle_descent.json");
     let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();

@@ -76,11 +76,24 @@ pub struct SolverSpec {
     pub mu_strategy: MuStrategy,
     /// Linear solver (`linear_solver`); Debian's build has `mumps`.
     pub linear_solver: String,
+    /// MUMPS' fill-reducing ordering (`mumps_pivot_order`): 0 AMD, 2 AMF,
+    /// 3 SCOTCH, 4 PORD, 6 QAMD, 7 automatic. Default 6: MUMPS' automatic
+    /// choice picks SCOTCH for some matrices, whose random seed made two
+    /// runs of the same problem differ (seen: 55 to 68 iterations in the
+    /// same pass); QAMD is deterministic and was the fastest on the
+    /// baseline descent (docs/problem-file.md).
+    pub mumps_pivot_order: i32,
     /// Exact Hessian or limited memory.
     pub hessian: HessianMode,
     /// IPOPT's console output level (0 = silent).
     pub print_level: i32,
-    /// Wall-clock limit per solve in seconds, enforced between iterations.
+    /// Iterations one solve may spend over all its attempts and mesh
+    /// passes (and, merged, its sequential start): the deterministic bound
+    /// of a solve's cost.
+    pub iteration_budget: usize,
+    /// Opt-in wall-clock limit per attempt in seconds, enforced between
+    /// iterations (a safety net: a verdict then depends on the machine's
+    /// load).
     pub max_wall_time_s: Option<f64>,
     /// Any other IPOPT option, by IPOPT's own name.
     pub raw: BTreeMap<String, OptionValue>,
@@ -93,8 +106,10 @@ impl Default for SolverSpec {
             max_iter: 3000,
             mu_strategy: MuStrategy::Monotone,
             linear_solver: "mumps".into(),
+            mumps_pivot_order: 6,
             hessian: HessianMode::Exact,
             print_level: 0,
+            iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),
         }
@@ -821,6 +836,15 @@ impl ProblemFile {
         }
         if self.solver.max_iter < 0 {
             return err("$.solver.max_iter", "must be non-negative".into());
+        }
+        if !(0..=7).contains(&self.solver.mumps_pivot_order) || self.solver.mumps_pivot_order == 1 {
+            return err(
+                "$.solver.mumps_pivot_order",
+                format!("{}: expected 0, 2, 3, 4, 5, 6 or 7", self.solver.mumps_pivot_order),
+            );
+        }
+        if self.solver.iteration_budget == 0 {
+            return err("$.solver.iteration_budget", "must be at least 1".into());
         }
         Ok(())
     }

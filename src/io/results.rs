@@ -95,6 +95,13 @@ pub enum Status {
     InternalError,
     /// The opt-in wall-clock limit `solver.max_wall_time_s` was reached.
     MaximumWallTimeExceeded,
+    /// The iterate cycled between a few points (a kink of the model); the
+    /// solve was stopped at once.
+    Cycled,
+    /// The optimality error made no progress for hundreds of iterations.
+    Stalled,
+    /// The iteration budget of the solve (every attempt and pass) was spent.
+    IterationBudgetExhausted,
     /// A guess-law flight (`touchdown simulate`), not a solve.
     Simulated,
     /// A shooting stage could not fly its simulation.
@@ -110,7 +117,7 @@ pub enum Status {
     Other(String),
 }
 
-const STATUS_NAMES: [(Status, &str); 25] = [
+const STATUS_NAMES: [(Status, &str); 28] = [
     (Status::SolveSucceeded, "solve_succeeded"),
     (Status::SolvedToAcceptableLevel, "solved_to_acceptable_level"),
     (Status::InfeasibleProblemDetected, "infeasible_problem_detected"),
@@ -131,6 +138,9 @@ const STATUS_NAMES: [(Status, &str); 25] = [
     (Status::InsufficientMemory, "insufficient_memory"),
     (Status::InternalError, "internal_error"),
     (Status::MaximumWallTimeExceeded, "maximum_wall_time_exceeded"),
+    (Status::Cycled, "cycled"),
+    (Status::Stalled, "stalled"),
+    (Status::IterationBudgetExhausted, "iteration_budget_exhausted"),
     (Status::Simulated, "simulated"),
     (Status::SimulationFailed, "simulation_failed"),
     (Status::Failed, "failed"),
@@ -292,6 +302,17 @@ pub struct Verification {
     pub resimulated_violation: f64,
     /// Where it occurred.
     pub worst_resimulated: WorstEntry,
+    /// How far the solution reached outside the aerodynamic data: the
+    /// largest distance of a table input beyond its grid, as a fraction of
+    /// that axis' span (0 inside the data).
+    #[serde(default)]
+    pub outside_data: f64,
+    /// Where it did (the quantity names the edges passed).
+    #[serde(default)]
+    pub worst_outside: WorstEntry,
+    /// Tolerance `outside_data` is judged by.
+    #[serde(default)]
+    pub outside_tolerance: f64,
 }
 
 /// One pass of the mesh refinement.

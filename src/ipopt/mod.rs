@@ -639,6 +639,9 @@ impl Solver {
         };
         problem.set("mu_strategy", &OptionValue::Str(mu.into()))?;
         problem.set("linear_solver", &OptionValue::Str(o.linear_solver.clone()))?;
+        if o.linear_solver == "mumps" {
+            problem.set("mumps_pivot_order", &OptionValue::Int(o.mumps_pivot_order))?;
+        }
         let approx = if use_hessian { "exact" } else { "limited-memory" };
         problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;
         let mut lambda = vec![0.0; m];

@@ -51,7 +51,8 @@ pub enum AeroError {
     },
 }
 
-/// Which grid edges an evaluation touched (inputs clamped to the grid).
+/// Which grid edges an evaluation passed (inputs beyond a table's grid,
+/// where the tables continue by their C2 extension).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Edges {
     /// Mach below the first breakpoint (expected on the ground roll).
@@ -114,8 +115,12 @@ pub struct Coefficients<const N: usize> {
     pub cm: Jet<N>,
     /// Pitch-damping derivative, per rad (multiplies `q cbar / (2 V)`).
     pub cmq: Jet<N>,
-    /// Grid edges touched.
+    /// Grid edges passed (inputs beyond a table's grid).
     pub edges: Edges,
+    /// How far outside its data the evaluation reached: the largest
+    /// distance of an input beyond its table's grid, as a fraction of that
+    /// axis' span (0 inside the data).
+    pub excursion: f64,
 }
 
 /// The flight condition the coefficients depend on.
@@ -260,6 +265,7 @@ impl Aero {
                 cm: sum_monomials(&p.cm, c),
                 cmq: Jet::constant(p.cmq),
                 edges: Edges::default(),
+                excursion: 0.0,
             },
             Aero::Tables(t) => t.coefficients(c),
         }
@@ -290,50 +296,85 @@ pub fn smooth_hold_low<const N: usize>(x: Jet<N>, lo: f64, band: f64) -> Jet<N> 
     x.chain(lo + band * p, d1, d2 / band)
 }
 
+/// How far the inputs `outside` (per axis, in the axis' unit) lie beyond a
+/// table's grid on the listed axes, as a fraction of each axis' span.
+fn excursion(s: &Spline, outside: &[f64; 3], axes: &[usize]) -> f64 {
+    axes.iter()
+        .map(|&a| {
+            let b = s.breaks(a);
+            outside[a].abs() / (b[b.len() - 1] - b[0])
+        })
+        .fold(0.0, f64::max)
+}
+
+/// 1 up to `top`, 0 from `top + w`, and between them `1 - S(t)` with the
+/// quintic smoothstep `S(t) = 10t^3 - 15t^4 + 6t^5`, `t = (x - top) / w`: C2.
+fn fade_above<const N: usize>(x: Jet<N>, top: f64, w: f64) -> Jet<N> {
+    if x.v <= top {
+        return Jet::constant(1.0);
+    }
+    if x.v >= top + w {
+        return Jet::constant(0.0);
+    }
+    let t = (x.v - top) / w;
+    let (t2, t3) = (t * t, t * t * t);
+    let s = t3 * (10.0 - 15.0 * t + 6.0 * t2);
+    let d1 = 30.0 * t2 * (1.0 - t) * (1.0 - t) / w;
+    let d2 = 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t) / (w * w);
+    x.chain(1.0 - s, -d1, -d2)
+}
+
 impl Tables {
     fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
         let mach_lo = self.clean[0].breaks(0)[0];
         let c = &Condition { mach: smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND), ..*c };
-        let raw_mach_low = c.mach.v <= mach_lo;
         let alpha = c.alpha * DEG_PER_RAD;
         let de = c.elevon * DEG_PER_RAD;
         let db = c.bodyflap * DEG_PER_RAD;
-        let mut edges = Edges::default();
-        let mut note = |flags: [bool; 3], third: Option<&mut bool>| {
-            if flags[0] && !raw_mach_low {
-                edges.mach_high = true;
-            }
-            edges.mach_low |= raw_mach_low;
-            edges.alpha |= flags[1];
-            if let Some(t) = third {
-                *t |= flags[2];
-            }
-        };
+        // Below the lowest Mach the hold applies, so a Mach input outside
+        // the grid lies above it.
+        let mut edges = Edges { mach_low: c.mach.v <= mach_lo, ..Default::default() };
+        let mut excess = 0.0_f64;
         let mut out = [Jet::constant(0.0); 3];
         for k in 0..3 {
-            let (v, f) = self.clean[k].eval_jet(&[c.mach, alpha]);
-            note(f, None);
-            let (e, fe) = self.elevon[k].eval_jet(&[c.mach, alpha, de]);
-            let mut el = false;
-            note(fe, Some(&mut el));
-            let (b, fb) = self.bodyflap[k].eval_jet(&[c.mach, alpha, db]);
-            let mut bf = false;
-            note(fb, Some(&mut bf));
-            edges.elevon |= el;
-            edges.bodyflap |= bf;
+            let (v, o) = self.clean[k].eval_jet(&[c.mach, alpha]);
+            excess = excess.max(excursion(&self.clean[k], &o, &[0, 1]));
+            edges.mach_high |= o[0] > 0.0;
+            edges.alpha |= o[1] != 0.0;
+            let (e, oe) = self.elevon[k].eval_jet(&[c.mach, alpha, de]);
+            excess = excess.max(excursion(&self.elevon[k], &oe, &[0, 1, 2]));
+            edges.mach_high |= oe[0] > 0.0;
+            edges.alpha |= oe[1] != 0.0;
+            edges.elevon |= oe[2] != 0.0;
+            let (b, ob) = self.bodyflap[k].eval_jet(&[c.mach, alpha, db]);
+            excess = excess.max(excursion(&self.bodyflap[k], &ob, &[0, 1, 2]));
+            edges.mach_high |= ob[0] > 0.0;
+            edges.alpha |= ob[1] != 0.0;
+            edges.bodyflap |= ob[2] != 0.0;
             out[k] = v + e + b;
             if let (Some(ge), Some(hb)) = (&self.ground_effect, c.h_over_b) {
-                // Increments vanish at h/b = 1.5, the top of their grid;
-                // clamping holds that zero above it.
-                out[k] += ge.elevon[k].eval_jet(&[de, alpha, hb]).0;
-                out[k] += ge.bodyflap[k].eval_jet(&[db, alpha, hb]).0;
+                // The increments vanish at the top of their h/b grid (1.5);
+                // above it they fade to zero over one grid interval, C2,
+                // rather than continue. Below the lowest height (0.025) the
+                // table continues to the runway, which the gear reaches at
+                // every touchdown: no excursion is counted on that axis.
+                let hs = ge.elevon[k].breaks(2);
+                let (top, w) = (hs[hs.len() - 1], hs[hs.len() - 1] - hs[hs.len() - 2]);
+                let fade = fade_above(hb, top, w);
+                if fade.v > 0.0 {
+                    let (ie, oie) = ge.elevon[k].eval_jet(&[de, alpha, hb]);
+                    let (ib, oib) = ge.bodyflap[k].eval_jet(&[db, alpha, hb]);
+                    excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
+                    excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
+                    out[k] += (ie + ib) * fade;
+                }
             }
         }
         if c.gear_down {
             out[1] = out[1] + self.dcd_gear_down;
         }
         let (cmq, _) = self.cmq.eval_jet(&[c.mach]);
-        Coefficients { cl: out[0], cd: out[1], cm: out[2], cmq, edges }
+        Coefficients { cl: out[0], cd: out[1], cm: out[2], cmq, edges, excursion: excess }
     }
 
     /// Loads and validates a `touchdown.aero/1` file.
@@ -558,6 +599,105 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every table of the database, by name.
+    fn all_tables(t: &Tables) -> Vec<(&'static str, &Spline)> {
+        let mut v: Vec<(&'static str, &Spline)> = vec![
+            ("CL", &t.clean[0]),
+            ("CD", &t.clean[1]),
+            ("Cm", &t.clean[2]),
+            ("dCL_elevon", &t.elevon[0]),
+            ("dCD_elevon", &t.elevon[1]),
+            ("dCm_elevon", &t.elevon[2]),
+            ("dCL_bodyflap", &t.bodyflap[0]),
+            ("dCD_bodyflap", &t.bodyflap[1]),
+            ("dCm_bodyflap", &t.bodyflap[2]),
+            ("Cmq", &t.cmq),
+        ];
+        let ge = t.ground_effect.as_ref().unwrap();
+        for (k, n) in ["dCL", "dCD", "dCm"].iter().enumerate() {
+            v.push((n, &ge.elevon[k]));
+            v.push((n, &ge.bodyflap[k]));
+        }
+        v
+    }
+
+    #[test]
+    fn every_table_has_exact_derivatives_across_every_edge() {
+        let t = load();
+        let mut checked = 0;
+        for (name, s) in all_tables(&t) {
+            let d = s.dims();
+            let mid: Vec<f64> = (0..d)
+                .map(|a| {
+                    let b = s.breaks(a);
+                    0.37 * b[0] + 0.63 * b[b.len() - 1]
+                })
+                .collect();
+            for axis in 0..d {
+                let b = s.breaks(axis);
+                let span = b[b.len() - 1] - b[0];
+                for edge in [b[0], b[b.len() - 1]] {
+                    for off in [-1e-3, -1e-6, 1e-6, 1e-3] {
+                        let mut p = [0.0; 3];
+                        p[..d].copy_from_slice(&mid);
+                        p[axis] = edge + off * span;
+                        let e = s.eval(&p);
+                        for i in 0..d {
+                            let h = 1e-6 * (s.breaks(i)[s.breaks(i).len() - 1] - s.breaks(i)[0]);
+                            let (mut pp, mut pm) = (p, p);
+                            pp[i] += h;
+                            pm[i] -= h;
+                            let (ep, em) = (s.eval(&pp), s.eval(&pm));
+                            let fd = (ep.value - em.value) / (2.0 * h);
+                            let scale = e.grad[i].abs().max(e.value.abs() / span).max(1e-6);
+                            assert!(
+                                (e.grad[i] - fd).abs() <= 1e-6 * scale,
+                                "{name}: d/dx{i} at {p:?}: {} vs {fd}",
+                                e.grad[i]
+                            );
+                            for j in 0..d {
+                                let fd2 = (ep.grad[j] - em.grad[j]) / (2.0 * h);
+                                let sc = e.hess[i][j].abs().max(scale / span).max(1e-6);
+                                assert!(
+                                    (e.hess[i][j] - fd2).abs() <= 1e-4 * sc,
+                                    "{name}: d2/dx{i}dx{j} at {p:?}: {} vs {fd2}",
+                                    e.hess[i][j]
+                                );
+                            }
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        // Cmq (1 axis), CL/CD/Cm (2), six deflection and six ground-effect
+        // increments (3 each); 2 edges and 4 offsets per axis.
+        assert_eq!(checked, 8 * (1 + 3 * 2 + 6 * 3 + 6 * 3));
+    }
+
+    #[test]
+    fn the_coefficients_continue_beyond_the_limits_and_report_how_far() {
+        let aero = Aero::Tables(Box::new(load()));
+        let at = |mach: f64, alpha_deg: f64, de_deg: f64| {
+            aero.coefficients::<1>(&Condition {
+                mach: Jet::constant(mach),
+                alpha: Jet::variable(alpha_deg.to_radians(), 0),
+                elevon: Jet::constant(de_deg.to_radians()),
+                bodyflap: Jet::constant(0.0),
+                h_over_b: None,
+                gear_down: false,
+            })
+        };
+        let inside = at(0.5, 24.0, 0.0);
+        assert!(!inside.edges.any_in_flight() && inside.excursion == 0.0);
+        // 1 deg beyond alpha 25: the lift slope does not drop to zero.
+        let out = at(0.5, 26.0, 0.0);
+        assert!(out.edges.alpha && !out.edges.elevon);
+        assert!(out.cl.g[0] > 0.5 * inside.cl.g[0], "{} vs {}", out.cl.g[0], inside.cl.g[0]);
+        assert!((out.excursion - 1.0 / 35.0).abs() < 1e-12, "{}", out.excursion);
+        assert!(at(0.99, 10.0, 21.0).edges.mach_high && at(0.99, 10.0, 21.0).edges.elevon);
     }
 
     #[test]

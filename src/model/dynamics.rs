@@ -247,8 +247,11 @@ pub struct Derived<const N: usize> {
     pub gear_height: Jet<N>,
     /// Normal load on the gear, N (0 airborne).
     pub normal_load: Jet<N>,
-    /// Table edges touched.
+    /// Table edges passed.
     pub edges: Edges,
+    /// How far outside the aerodynamic data the point reached (fraction of
+    /// an axis' span; 0 inside).
+    pub excursion: f64,
 }
 
 impl<const N: usize> Derived<N> {
@@ -278,6 +281,7 @@ struct AeroForces<const N: usize> {
     mach: Jet<N>,
     qbar: Jet<N>,
     edges: Edges,
+    excursion: f64,
 }
 
 impl<const N: usize> AeroForces<N> {
@@ -297,6 +301,7 @@ impl<const N: usize> AeroForces<N> {
             gear_height: zero,
             normal_load: normal,
             edges: self.edges,
+            excursion: self.excursion,
         }
     }
 }
@@ -352,7 +357,7 @@ impl Model {
         let transfer = fzb * rx - fxb * rz;
         let damping = c.cmq * q * (veh.cbar_m / 2.0) / v;
         let m_cg = qs * veh.cbar_m * (c.cm + damping) + transfer;
-        AeroForces { fx, fz, m_cg, lift, drag, fzb, mach, qbar, edges: c.edges }
+        AeroForces { fx, fz, m_cg, lift, drag, fzb, mach, qbar, edges: c.edges, excursion: c.excursion }
     }
 
     /// Airborne right-hand side (glide and flare).
@@ -387,6 +392,7 @@ impl Model {
             gear_height,
             normal_load: Jet::constant(0.0),
             edges: a.edges,
+            excursion: a.excursion,
         };
         Rhs { f, derived }
     }
@@ -589,6 +595,36 @@ pub(crate) mod tests {
                 rng.range(-0.2, 0.2),
             ];
             check_fd(p, &|v| airborne_outputs(&model, v), "airborne");
+        }
+    }
+
+    #[test]
+    fn airborne_derivatives_match_central_differences_across_the_table_edges() {
+        let mut model = shuttle();
+        let rad = |d: f64| d.to_radians();
+        let a5000 = crate::model::atmosphere::air(Jet::<0>::constant(5000.0)).sound_speed.v;
+        for ge in [false, true] {
+            model.env.ground_effect = ge;
+            // (Mach, alpha, body flap, elevon) on or across an edge each.
+            for off in [-1e-3, -1e-6, 1e-6, 1e-3] {
+                // Off the interior knots, where the third derivative jumps.
+                for (mach, alpha, db, de) in [
+                    (0.98 + off, rad(8.3), rad(3.7), rad(1.3)),
+                    (0.63, rad(25.0) + off, rad(3.7), rad(1.3)),
+                    (0.63, rad(-10.0) + off, rad(3.7), rad(1.3)),
+                    (0.63, rad(8.3), rad(22.5) + off, rad(1.3)),
+                    (0.63, rad(8.3), rad(-11.7) + off, rad(1.3)),
+                    (0.63, rad(8.3), rad(3.7), rad(20.0) + off),
+                    (0.63, rad(8.3), rad(3.7), rad(-40.0) + off),
+                ] {
+                    let v = mach * a5000;
+                    let gamma = rad(-15.0);
+                    let z = if ge { 100.0 } else { 5000.0 };
+                    let p =
+                        [0.0, z, v * gamma.cos(), v * gamma.sin(), alpha + gamma, 0.02, db, de, 0.01, -0.02];
+                    check_fd(p, &|v| airborne_outputs(&model, v), "airborne at an edge");
+                }
+            }
         }
     }
 

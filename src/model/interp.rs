@@ -11,9 +11,21 @@
 //! Coefficients come from solving the interpolation conditions
 //! `sum_j c_j B_j(x_i) = y_i` along each axis in turn (precomputed at load).
 //!
-//! Inputs outside the grid are **clamped** to it: the edge value is held and
-//! the derivative across the edge is zero (the data README's "hold Mach 0.25
-//! below it"); [`Spline::eval`] reports which axes were clamped.
+//! **Beyond the grid** each axis continues smoothly: the interpolant keeps
+//! the value, slope and curvature it has at the edge, and the curvature
+//! fades to zero over one grid interval (the last one of that end),
+//!
+//! ```text
+//! f(b + d) = f(b) + f'(b) d + f''(b) K(|d|),   K(0) = K'(0) = 0, K''(0) = 1,
+//! K''(t w) = 1 - 3t^2 + 2t^3 for t = |d| / w < 1, 0 beyond,
+//! ```
+//!
+//! so the extension is C2 across the edge (C3 at `b +- w`) and linear
+//! beyond `b +- w`. A hard clamp (the edge value held, zero slope outside)
+//! has a kink at the edge that makes Newton's method cycle wherever the
+//! edge coincides with a limit an iterate may cross. [`Spline::eval`]
+//! reports how far each input lay outside the grid, so that results can say
+//! when a solution touched or left the data.
 
 use super::jet::Jet;
 use nalgebra::DMatrix;
@@ -103,16 +115,37 @@ impl Axis {
         self.breaks.len()
     }
 
-    /// Clamps `x` into the grid; the flag is true when it was outside.
-    fn clamp(&self, x: f64) -> (f64, bool) {
-        let (lo, hi) = (self.breaks[0], self.breaks[self.n() - 1]);
+    /// The edge nearest `x` when it lies outside the grid, with the signed
+    /// distance beyond it and the width of the end interval (the margin
+    /// over which the extension's curvature fades); `None` inside.
+    fn outside(&self, x: f64) -> Option<(f64, f64, f64)> {
+        let n = self.n();
+        let (lo, hi) = (self.breaks[0], self.breaks[n - 1]);
         if x < lo {
-            (lo, true)
+            Some((lo, x - lo, self.breaks[1] - lo))
         } else if x > hi {
-            (hi, true)
+            Some((hi, x - hi, hi - self.breaks[n - 2]))
         } else {
-            (x, false)
+            None
         }
+    }
+
+    /// Basis functions at `x` anywhere: inside the grid the spline's own,
+    /// outside the C2 extension of the module docs applied to each basis
+    /// function (the extension is linear in the function, so extending the
+    /// basis extends the interpolant).
+    fn basis_anywhere(&self, x: f64) -> (Basis, f64) {
+        let Some((edge, d, w)) = self.outside(x) else { return (self.basis(x), 0.0) };
+        let mut b = self.basis(edge);
+        let (k0, k1, k2) = fade(d.abs(), w);
+        let sign = d.signum();
+        for i in 0..b.count {
+            let (v, s1, s2) = (b.b[0][i], b.b[1][i], b.b[2][i]);
+            b.b[0][i] = v + s1 * d + s2 * k0;
+            b.b[1][i] = s1 + s2 * sign * k1;
+            b.b[2][i] = s2 * k2;
+        }
+        (b, d)
     }
 
     /// Basis functions and two derivatives at `x` (inside the grid), by the
@@ -200,6 +233,22 @@ impl Axis {
     }
 }
 
+/// `K(a)`, `K'(a)`, `K''(a)` of the extension (module docs) at distance
+/// `a >= 0` beyond the edge, for the margin `w`.
+fn fade(a: f64, w: f64) -> (f64, f64, f64) {
+    let t = a / w;
+    if t >= 1.0 {
+        (0.35 * w * w + 0.5 * w * (a - w), 0.5 * w, 0.0)
+    } else {
+        let (t2, t3) = (t * t, t * t * t);
+        (
+            w * w * (0.5 * t2 - 0.25 * t2 * t2 + 0.1 * t2 * t3),
+            w * (t - t3 + 0.5 * t2 * t2),
+            1.0 - 3.0 * t2 + 2.0 * t3,
+        )
+    }
+}
+
 /// A tensor-product spline in `D <= 3` dimensions.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spline {
@@ -210,7 +259,8 @@ pub struct Spline {
 }
 
 /// A spline value with its gradient and Hessian with respect to the `D`
-/// inputs (entries beyond `D` are zero), and the clamped axes.
+/// inputs (entries beyond `D` are zero), and how far each input lay outside
+/// the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SplineValue {
     /// Value.
@@ -219,8 +269,9 @@ pub struct SplineValue {
     pub grad: [f64; 3],
     /// Hessian.
     pub hess: [[f64; 3]; 3],
-    /// Axes whose input lay outside the grid.
-    pub clamped: [bool; 3],
+    /// Signed distance of each input beyond its axis' grid, in the axis'
+    /// unit (0 inside; negative below the first breakpoint).
+    pub outside: [f64; 3],
 }
 
 impl Spline {
@@ -280,20 +331,14 @@ impl Spline {
     /// Value, gradient and Hessian at `x` (first `dims()` entries used).
     pub fn eval(&self, x: &[f64]) -> SplineValue {
         let d = self.dims();
-        let mut clamped = [false; 3];
+        let mut outside = [0.0; 3];
         let mut bases = [Basis { first: 0, count: 1, b: [[1.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]] }; 3];
         for ax in 0..d {
-            let (xc, c) = self.axes[ax].clamp(x[ax]);
-            clamped[ax] = c;
-            bases[ax] = self.axes[ax].basis(xc);
-            if c {
-                bases[ax].b[1] = [0.0; 4];
-                bases[ax].b[2] = [0.0; 4];
-            }
+            (bases[ax], outside[ax]) = self.axes[ax].basis_anywhere(x[ax]);
         }
         let stride = |ax: usize| if ax < d { self.strides[ax] } else { 0 };
         let (s0, s1, s2) = (stride(0), stride(1), stride(2));
-        let mut out = SplineValue { value: 0.0, grad: [0.0; 3], hess: [[0.0; 3]; 3], clamped };
+        let mut out = SplineValue { value: 0.0, grad: [0.0; 3], hess: [[0.0; 3]; 3], outside };
         let [b0, b1, b2] = bases;
         for i in 0..b0.count {
             for j in 0..b1.count {
@@ -320,8 +365,9 @@ impl Spline {
         out
     }
 
-    /// The spline applied to jets (exact chain rule), with the clamp flags.
-    pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> (Jet<N>, [bool; 3]) {
+    /// The spline applied to jets (exact chain rule), with the distances
+    /// outside the grid.
+    pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> (Jet<N>, [f64; 3]) {
         let mut p = [0.0; 3];
         for (k, xi) in x.iter().enumerate() {
             p[k] = xi.v;
@@ -329,7 +375,7 @@ impl Spline {
         let s = self.eval(&p);
         let grad: [f64; D] = std::array::from_fn(|k| s.grad[k]);
         let hess: [[f64; D]; D] = std::array::from_fn(|k| std::array::from_fn(|l| s.hess[k][l]));
-        (Jet::compose(x, s.value, &grad, &hess), s.clamped)
+        (Jet::compose(x, s.value, &grad, &hess), s.outside)
     }
 }
 
@@ -385,15 +431,38 @@ mod tests {
     }
 
     #[test]
-    fn clamps_outside_the_grid_with_zero_slope() {
+    fn outside_the_grid_the_table_continues_with_its_edge_slope_and_curvature() {
         let (x, y, v) = table_2d();
         let s = Spline::new(&[&x, &y], &v).unwrap();
-        let inside = s.eval(&[0.0, 1.0]);
-        let outside = s.eval(&[-3.0, 1.0]);
-        assert_eq!(outside.value, inside.value);
-        assert_eq!(outside.grad[0], 0.0);
-        assert_eq!(outside.clamped, [true, false, false]);
-        assert!(!inside.clamped[0]);
+        let edge = s.eval(&[0.0, 1.0]);
+        assert_eq!(edge.outside, [0.0; 3]);
+        // Just beyond the edge: the second-order Taylor expansion of the edge.
+        let d = -1e-3;
+        let near = s.eval(&[d, 1.0]);
+        assert_eq!(near.outside, [d, 0.0, 0.0]);
+        let taylor = edge.value + edge.grad[0] * d + 0.5 * edge.hess[0][0] * d * d;
+        assert!((near.value - taylor).abs() < 1e-9, "{} vs {taylor}", near.value);
+        assert!((near.hess[0][0] - edge.hess[0][0]).abs() < 1e-2 * edge.hess[0][0].abs().max(1.0));
+        // Beyond one end interval (0.5 wide here) the continuation is linear.
+        let (a, b) = (s.eval(&[-1.0, 1.0]), s.eval(&[-2.0, 1.0]));
+        assert_eq!(a.hess[0][0], 0.0);
+        assert!((a.grad[0] - b.grad[0]).abs() < 1e-12);
+        assert!((a.grad[0] - (edge.grad[0] - 0.5 * 0.5 * edge.hess[0][0])).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_extension_is_c2_across_the_edge_and_at_the_end_of_its_margin() {
+        // A cubic with curvature at its upper edge: value, slope and
+        // curvature continuous at 4.0 (the edge) and at 4.5 (edge + margin).
+        let x = [0.0, 1.0, 2.0, 3.5, 4.0];
+        let v: Vec<f64> = x.iter().map(|&t: &f64| 0.3 * t.powi(3) - t).collect();
+        let s = Spline::new(&[&x], &v).unwrap();
+        for b in [4.0, 4.5, 0.0, -1.0] {
+            let (l, r) = (s.eval(&[b - 1e-9]), s.eval(&[b + 1e-9]));
+            assert!((l.value - r.value).abs() < 1e-7, "value at {b}");
+            assert!((l.grad[0] - r.grad[0]).abs() < 1e-7, "slope at {b}");
+            assert!((l.hess[0][0] - r.hess[0][0]).abs() < 1e-6, "curvature at {b}");
+        }
     }
 
     #[test]

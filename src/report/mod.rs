@@ -15,7 +15,10 @@ pub mod margins;
 pub use margins::{binding, margin_scale};
 
 use crate::io::problem::Problem;
-use crate::io::results::{Method, PhaseResult, Results, Status, StopResult, TouchdownResult, RESULTS_SCHEMA};
+use crate::io::results::{
+    Method, PhaseResult, Results, Status, StopResult, TouchdownResult, Verification, WorstEntry,
+    RESULTS_SCHEMA,
+};
 use crate::model::aero::Edges;
 use crate::model::dynamics::{air_ix, derot_ix, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
@@ -28,12 +31,39 @@ use std::collections::BTreeMap;
 pub const LOCAL_TOLERANCE: f64 = 1e-3;
 /// Worst constraint violation accepted, in the constraints' scales.
 pub const VIOLATION_TOLERANCE: f64 = 1e-6;
+/// Farthest a verified solution may reach beyond the aerodynamic data, as
+/// a fraction of an axis' span (alpha: 3.5e-4 deg; Mach: 7.3e-6), which is
+/// more than the constraints' tolerance allows at a limit on an edge.
+pub const OUTSIDE_TOLERANCE: f64 = 1e-5;
 
 /// The verification rule: the solver succeeded, every constraint holds to
-/// [`VIOLATION_TOLERANCE`] of its scale and every local re-integration
-/// error is within [`LOCAL_TOLERANCE`] of its state's scale.
-pub fn verified(status: &Status, violation: f64, local_error: f64) -> bool {
-    status.is_success() && violation <= VIOLATION_TOLERANCE && local_error <= LOCAL_TOLERANCE
+/// [`VIOLATION_TOLERANCE`] of its scale, every local re-integration error is
+/// within [`LOCAL_TOLERANCE`] of its state's scale, and the solution stays
+/// inside the aerodynamic data (to [`OUTSIDE_TOLERANCE`]).
+pub fn verified(status: &Status, violation: f64, local_error: f64, outside: f64) -> bool {
+    status.is_success()
+        && violation <= VIOLATION_TOLERANCE
+        && local_error <= LOCAL_TOLERANCE
+        && outside <= OUTSIDE_TOLERANCE
+}
+
+/// How far the samples reach outside the aerodynamic data, and where.
+pub fn outside_data(problem: &Problem, phases: &[Samples]) -> (f64, WorstEntry) {
+    let mut worst = (0.0, WorstEntry::default());
+    for s in phases {
+        let gear = problem.gear_down(s.kind);
+        for (i, (x, u)) in s.x.iter().zip(s.u).enumerate() {
+            let (_, d) = problem.model.rhs(s.kind, x, u, gear);
+            if d.excursion > worst.0 {
+                let quantity = d.edges.to_string();
+                worst = (
+                    d.excursion,
+                    WorstEntry { phase: s.kind.name().into(), index: i, quantity, value: d.excursion },
+                );
+            }
+        }
+    }
+    worst
 }
 
 /// One phase's samples in SI: times (s from the start of the trajectory),
@@ -83,6 +113,15 @@ pub fn results(problem: &Problem, method: Method, phases: &[Samples]) -> Results
     }
     res.margins =
         margins::margins(&problem.file.limits, &res.phases, res.touchdown.as_ref(), res.stop.as_ref());
+    let (outside, where_) = outside_data(problem, phases);
+    res.verification = Some(Verification {
+        local_tolerance: LOCAL_TOLERANCE,
+        violation_tolerance: VIOLATION_TOLERANCE,
+        outside_data: outside,
+        worst_outside: where_,
+        outside_tolerance: OUTSIDE_TOLERANCE,
+        ..Default::default()
+    });
     res
 }
 

@@ -19,13 +19,12 @@ pub mod stages;
 
 use crate::io::problem::{Problem, ShootingSpec};
 use crate::io::results::{
-    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, Verification,
-    WorstEntry,
+    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, WorstEntry,
 };
 use crate::ipopt::{HessianMode, Options, Quiet, Solver};
 use crate::model::dynamics::{air_ix, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX};
 use crate::ocp::points::state_scales;
-use crate::report::{self, Samples, LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
+use crate::report::{self, Samples, VIOLATION_TOLERANCE};
 use crate::sim::integrate::{dopri45, Tolerances};
 use crate::sim::SimError;
 use fd::{max_violation, natural, penalised, unit, FdNlp, Shot};
@@ -310,11 +309,7 @@ fn stages_and_trajectory(
         glide.x.iter().chain(&flare.x).map(|y| schedule.at(y[air_ix::Z]).to_degrees()).collect();
 
     // Verification by the collocation's rules.
-    let mut ver = Verification {
-        local_tolerance: LOCAL_TOLERANCE,
-        violation_tolerance: VIOLATION_TOLERANCE,
-        ..Default::default()
-    };
+    let mut ver = res.verification.take().unwrap_or_default();
     let air_rhs = setup.control_rhs(&schedule, z_flare);
     let derot_rhs = setup.derotation_rhs(&ctl);
     let brake_rhs = setup.braking_rhs();
@@ -338,7 +333,8 @@ fn stages_and_trajectory(
     }
     ver.max_constraint_violation = ver.resimulated_violation;
     res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
-    res.feasible = report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error);
+    res.feasible =
+        report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error, ver.outside_data);
     res.verification = Some(ver);
     res.objective = Some(sh.stages.iter().map(|s| s.cost).sum());
     res.solver = Some(SolverStats {

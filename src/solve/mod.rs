@@ -3,21 +3,24 @@
 //! IPOPT, verification by re-integration, mesh refinement, and the results
 //! file.
 
+pub mod guard;
+
 use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Verification, WorstEntry};
+use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, WorstEntry};
 use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
     build, default_mesh, sim_to_guess, uniform_mesh, LandingStart, Mesh, OcpError, Transcribed, GAMMA0,
     H_FLARE,
 };
-use crate::report::{self, Samples, LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
+use crate::report::{self, Samples};
 use crate::sim::guess::GuessLaw;
 use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::verify::{verify_phase, PhaseCheck};
 use crate::transcription::Scheme;
+use guard::{Budget, Guard};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -83,9 +86,16 @@ impl Solved {
     }
 
     /// Verified feasible ([`report::verified`]).
-    pub fn feasible(&self) -> bool {
+    pub fn feasible(&self, problem: &Problem) -> bool {
         let local = self.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
-        report::verified(&self.report.status, self.report.constraint_violation, local)
+        let traj = self.trajectories();
+        let samples: Vec<Samples> = traj
+            .iter()
+            .zip(&self.transcribed.kinds)
+            .map(|(tr, &kind)| Samples { kind, t: &tr.t, x: &tr.x, u: &tr.u })
+            .collect();
+        let (outside, _) = report::outside_data(problem, &samples);
+        report::verified(&self.report.status, self.report.constraint_violation, local, outside)
     }
 
     /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
@@ -161,33 +171,8 @@ fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajecto
         .collect()
 }
 
-/// Passes the log on and stops a solve whose optimality error has not
-/// improved by 1 % in 300 iterations (a stalled or cycling solve).
-struct StallGuard<'a> {
-    inner: &'a mut dyn IterationSink,
-    best: f64,
-    since: usize,
-    stalled: bool,
-}
-
-impl IterationSink for StallGuard<'_> {
-    fn iteration(&mut self, it: &crate::ipopt::Iteration) -> crate::ipopt::Flow {
-        let err = it.inf_pr.max(it.inf_du).max(it.mu);
-        if err < 0.99 * self.best {
-            self.best = err;
-            self.since = 0;
-        } else {
-            self.since += 1;
-        }
-        if self.since >= 300 {
-            self.stalled = true;
-            return crate::ipopt::Flow::Stop;
-        }
-        self.inner.iteration(it)
-    }
-}
-
-/// Solves one NLP and verifies it.
+/// Solves one NLP and verifies it, spending iterations from `budget`.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_nlp(
     problem: &Problem,
     kinds: &[PhaseKind],
@@ -196,26 +181,39 @@ pub fn solve_nlp(
     guesses: &[PhaseTrajectory],
     params: Option<[f64; 2]>,
     sink: &mut dyn IterationSink,
+    budget: &mut Budget,
 ) -> Result<Solved, CollocationError> {
     let t0 = Instant::now();
     let mut transcribed = build(problem, kinds, mesh, start, guesses, params)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let options = problem.file.solver.clone();
-    let solver = Solver::new(options.clone());
-    let mut guard = StallGuard { inner: sink, best: f64::INFINITY, since: 0, stalled: false };
-    let mut report = solver.solve(&mut transcribed.nlp, &mut guard)?;
-    let stalled = guard.stalled;
+    let attempt = |options: crate::ipopt::Options,
+                   nlp: &mut crate::transcription::trajectory::TrajectoryNlp,
+                   sink: &mut dyn IterationSink,
+                   budget: &mut Budget|
+     -> Result<SolveReport, CollocationError> {
+        let mut guard = Guard::new(sink, budget);
+        let mut report = Solver::new(options).solve(nlp, &mut guard)?;
+        if let Some(stop) = guard.stopped {
+            report.status = stop.status();
+        }
+        Ok(report)
+    };
+    let mut report = attempt(options.clone(), &mut transcribed.nlp, sink, budget)?;
     // The monotone barrier update is the default (adaptive took 2-4x more
-    // iterations); when it fails (seen: two iterates alternating until
-    // max_iter), one retry from the same guess with the adaptive update
-    // usually converges.
-    let out_of_time = matches!(report.status, Status::UserRequestedStop | Status::MaximumWallTimeExceeded);
-    let retry = (!report.status.is_success() && !out_of_time || stalled)
-        && options.mu_strategy == MuStrategy::Monotone;
-    if retry {
+    // iterations); when it fails, one retry from the same guess with the
+    // adaptive update, guarded the same way, usually converges.
+    let hopeless = matches!(
+        report.status,
+        Status::UserRequestedStop | Status::MaximumWallTimeExceeded | Status::IterationBudgetExhausted
+    );
+    if !report.status.is_success() && !hopeless && options.mu_strategy == MuStrategy::Monotone {
         let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..options };
-        let second = Solver::new(options).solve(&mut transcribed.nlp, sink)?;
-        if second.status.is_success() || stalled || second.constraint_violation < report.constraint_violation
+        let second = attempt(options, &mut transcribed.nlp, sink, budget)?;
+        let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
+        if second.status.is_success()
+            || first_stopped
+            || second.constraint_violation < report.constraint_violation
         {
             let iterations = report.iterations + second.iterations;
             let (wall, eval) =
@@ -224,6 +222,8 @@ pub fn solve_nlp(
             report.iterations = iterations;
             report.wall_time_s = wall;
             report.eval_time_s = eval;
+        } else {
+            report.iterations += second.iterations;
         }
     }
     let checks = transcribed
@@ -281,6 +281,7 @@ pub fn solve_refined(
     refine: Option<&RefineSpec>,
     stage: usize,
     history: &mut Vec<MeshPass>,
+    budget: &mut Budget,
 ) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
     let passes = refine.map_or(1, |r| r.max_passes);
@@ -288,7 +289,7 @@ pub fn solve_refined(
     loop {
         pass += 1;
         let t0 = Instant::now();
-        let solved = solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink)?;
+        let solved = solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink, budget)?;
         history.push(MeshPass {
             stage,
             pass,
@@ -297,10 +298,10 @@ pub fn solve_refined(
             status: solved.report.status.clone(),
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
-            feasible: solved.feasible(),
+            feasible: solved.feasible(problem),
         });
         let Some(r) = refine else { return Ok(solved) };
-        if solved.feasible() || pass >= passes {
+        if solved.feasible(problem) || pass >= passes || budget.remaining == 0 {
             return Ok(solved);
         }
         let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
@@ -326,6 +327,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         None => &mut quiet,
     };
     let t_setup = Instant::now();
+    let mut budget = Budget { remaining: problem.file.solver.iteration_budget };
     let params_warm = opts
         .warm_start
         .and_then(|w| Some([w.parameters.get("gamma0_deg")?.to_radians(), *w.parameters.get("h_flare_m")?]));
@@ -391,6 +393,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         refine,
         0,
         &mut history,
+        &mut budget,
     )?;
     first.setup_s += guess_s;
     let mut solved = vec![first];
@@ -418,6 +421,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             refine,
             1,
             &mut history,
+            &mut budget,
         )?;
         solved.push(second);
     }
@@ -437,11 +441,12 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             refine,
             2,
             &mut history,
+            &mut budget,
         )?;
         // The sequential solution satisfies every constraint of the merged
         // problem; when the joint NLP does not verify, it is the answer to
         // "can it land?", reported with a note.
-        if merged.feasible() || !solved.iter().all(Solved::feasible) {
+        if merged.feasible(problem) || !solved.iter().all(|s| s.feasible(problem)) {
             solved = vec![merged];
         } else {
             fallback = Some(merged.report.status.clone());
@@ -467,11 +472,6 @@ fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {
 pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
     let mut stats = SolverStats::default();
     let mut statuses = Vec::new();
-    let mut ver = Verification {
-        local_tolerance: LOCAL_TOLERANCE,
-        violation_tolerance: VIOLATION_TOLERANCE,
-        ..Default::default()
-    };
     let mut objective = 0.0;
     let mut t_offset = 0.0;
     let mut parameters = BTreeMap::new();
@@ -506,28 +506,30 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             t_offset += traj.duration;
             trajectories.push((*kind, t, traj));
         }
-        for c in &s.checks {
-            if c.max_local_error >= ver.max_local_error {
-                ver.max_local_error = c.max_local_error;
-                ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
-            }
-            ver.drift.insert(c.name.clone(), c.drift);
-            if c.resimulated_violation >= ver.resimulated_violation {
-                ver.resimulated_violation = c.resimulated_violation;
-                ver.worst_resimulated =
-                    worst(&c.name, c.worst_resimulated.0, &c.worst_resimulated.1, c.resimulated_violation);
-            }
-        }
     }
     let samples: Vec<Samples> =
         trajectories.iter().map(|(k, t, tr)| Samples { kind: *k, t, x: &tr.x, u: &tr.u }).collect();
     let mut res = report::results(problem, Method::Collocation, &samples);
+    // The builder judged the data excursion; the re-integration adds the rest.
+    let mut ver = res.verification.take().unwrap_or_default();
+    for c in solved.iter().flat_map(|s| &s.checks) {
+        if c.max_local_error >= ver.max_local_error {
+            ver.max_local_error = c.max_local_error;
+            ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
+        }
+        ver.drift.insert(c.name.clone(), c.drift);
+        if c.resimulated_violation >= ver.resimulated_violation {
+            ver.resimulated_violation = c.resimulated_violation;
+            ver.worst_resimulated =
+                worst(&c.name, c.worst_resimulated.0, &c.worst_resimulated.1, c.resimulated_violation);
+        }
+    }
     ver.max_constraint_violation = stats.constraint_violation;
     stats.objective = objective;
     stats.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
     res.status = stats.status.clone();
     res.objective = Some(objective);
-    res.feasible = solved.iter().all(Solved::feasible);
+    res.feasible = solved.iter().all(|s| s.feasible(problem));
     res.parameters = parameters;
     res.solver = Some(stats);
     res.verification = Some(ver);
