@@ -29,6 +29,8 @@ pub fn row(case: &str, res: &Results) -> Row {
         status: res.status.clone(),
         error: None,
         feasible: res.feasible,
+        verdict: res.verdict.unwrap_or_default(),
+        violations: res.violations.clone(),
         limits_met: v.is_some_and(|v| {
             v.max_local_error <= v.local_tolerance && v.max_constraint_violation <= v.violation_tolerance
         }) && res.stop.is_some(),
@@ -71,6 +73,7 @@ pub fn totals(rows: &[Row]) -> Vec<Total> {
         let t = &mut out[i];
         t.cases += 1;
         t.feasible += usize::from(r.feasible);
+        t.infeasible += usize::from(r.verdict == crate::io::results::Verdict::Infeasible);
         t.limits_met += usize::from(r.limits_met);
         t.wall_time_s += r.wall_time_s;
         t.evaluations += r.evaluations;

@@ -7,7 +7,7 @@ use touchdown::io::problem::{Problem, Scheme};
 use touchdown::io::results::Status;
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
-use touchdown::ocp::{build, sim_to_guess, LandingStart};
+use touchdown::ocp::{build, sim_to_guess, Formulation, LandingStart};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{solve_problem, SolveOptions};
 
@@ -25,7 +25,9 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
         let mut p = p.clone();
         p.file.transcription.method = method;
         let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
-        let mut t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+        let mut t =
+            build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original)
+                .unwrap();
         // A perturbed point, away from the guess and from any kink.
         let x: Vec<f64> = t
             .nlp
@@ -49,7 +51,8 @@ fn merged_nlp_derivatives_hold_across_every_table_edge() {
     let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
     let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
     let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
-    let mut t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+    let mut t =
+        build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original).unwrap();
     // Off the guess (whose first point sits on the Mach 0.8 breakpoint,
     // where the third derivative jumps), then onto the edges.
     let mut x: Vec<f64> = t

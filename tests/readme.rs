@@ -90,6 +90,10 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             s(&["solve", &coarse_merged, "-v", "--out", &t("merged.json")]),
         ),
         ("plot results/shuttle_sequential.json", s(&["plot", &t("seq.json"), "--out", &t("fig")])),
+        (
+            "solve problems/shuttle_landing.json",
+            s(&["solve", "problems/shuttle_landing.json", "--out", &t("landing.json")]),
+        ),
         ("compare problems/shuttle_sequential.json", s(&["compare", &small, "--out", &t("cmp")])),
         (
             "solve problems/shuttle_sequential.json --method shooting",
@@ -134,6 +138,9 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
         let text = run(args);
         if line.ends_with(" -v") {
             assert!(text.contains("inf_pr"), "{line} prints no iteration log: {text}");
+        }
+        if line.starts_with("solve ") && !line.contains("shooting") && !line.ends_with(" -v") {
+            assert!(text.contains("verdict feasible"), "{line} prints no verdict: {text}");
         }
     }
 

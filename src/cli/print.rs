@@ -25,6 +25,12 @@ pub fn iteration(it: &Iteration) -> String {
 pub fn summary(res: &Results) -> String {
     let mut s = String::new();
     let st = res.solver.clone().unwrap_or_default();
+    if let Some(v) = res.verdict {
+        let _ = writeln!(s, "{}: verdict {}", res.name, v.as_str());
+        for x in &res.violations {
+            let _ = writeln!(s, "  violates {}", touchdown::report::violation_text(x));
+        }
+    }
     let _ = writeln!(
         s,
         "{}: status {}, verified feasible: {}, objective {:.6e}, {} iterations, solve {:.2} s (callbacks {:.2} s), set-up {:.2} s",
@@ -74,9 +80,10 @@ pub fn summary(res: &Results) -> String {
         let iv: Vec<String> = m.intervals.iter().map(|(k, n)| format!("{k} {n}")).collect();
         let _ = writeln!(
             s,
-            "  mesh pass {}.{}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
+            "  mesh pass {}.{}{}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
             m.stage,
             m.pass,
+            if m.elastic { " (minimum violation)" } else { "" },
             iv.join(", "),
             m.max_local_error,
             m.status,
@@ -166,14 +173,26 @@ fn config(c: &CaseSummary) -> String {
 
 /// The line a finished sweep case prints.
 pub fn case_line(c: &CaseSummary) -> String {
-    format!(
-        "case {:03} {}: {} feasible={} {}",
-        c.index,
-        config(c),
-        c.status,
-        c.feasible,
-        c.binding.as_ref().map(|(k, v)| format!("binding {k} = {}", signed(*v, 3))).unwrap_or_default()
-    )
+    format!("case {:03} {}: {} ({}) {}", c.index, config(c), c.verdict.as_str(), c.status, decided(c))
+}
+
+/// What decided a case: the binding margin of a feasible one, the
+/// violations of an infeasible one, the error of a failed one.
+fn decided(c: &CaseSummary) -> String {
+    match c.verdict {
+        touchdown::io::results::Verdict::Infeasible => c
+            .violations
+            .iter()
+            .map(|v| format!("{} +{:.4}", v.limit, v.amount))
+            .collect::<Vec<_>>()
+            .join(", "),
+        _ => c
+            .binding
+            .as_ref()
+            .map(|(k, v)| format!("binding {k} {}", signed(*v, 3)))
+            .or(c.error.clone())
+            .unwrap_or_default(),
+    }
 }
 
 /// The feasibility map of a sweep summary as text: one line per case, then
@@ -182,22 +201,24 @@ pub fn sweep_summary(summary: &Summary) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{} cases finished, {} verified feasible, {} failed; case time {:.1} s, wall {:.1} s",
-        summary.finished, summary.feasible, summary.failed, summary.case_time_s, summary.wall_time_s
+        "{} cases finished: {} feasible, {} infeasible, {} undecided ({} failed); case time {:.1} s, wall {:.1} s",
+        summary.finished,
+        summary.feasible,
+        summary.infeasible,
+        summary.undecided,
+        summary.failed,
+        summary.case_time_s,
+        summary.wall_time_s
     );
     for c in &summary.cases {
         let _ = writeln!(
             s,
-            "  {:03} {:<48} {:<26} {:<5} {}",
+            "  {:03} {:<48} {:<10} {:<26} {}",
             c.index,
             config(c),
+            c.verdict.as_str(),
             c.status.as_str(),
-            if c.feasible { "yes" } else { "no" },
-            c.binding
-                .as_ref()
-                .map(|(k, v)| format!("{k} {}", signed(*v, 3)))
-                .or(c.error.clone())
-                .unwrap_or_default()
+            decided(c)
         );
     }
     for (title, list) in [
@@ -228,11 +249,11 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 /// The comparison table.
 pub fn comparison(c: &Comparison) -> String {
     let mut s = format!(
-        "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9} {:>9} {:>6}\n",
+        "{:<20} {:<11} {:<28} {:>10} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9} {:>9} {:>6}\n",
         "case",
         "method",
         "status",
-        "verified",
+        "verdict",
         "limits",
         "objective",
         "vx m/s",
@@ -252,11 +273,11 @@ pub fn comparison(c: &Comparison) -> String {
         status.truncate(28);
         let _ = writeln!(
             s,
-            "{:<20} {:<11} {:<28} {:>8} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9.2} {:>9} {:>6}",
+            "{:<20} {:<11} {:<28} {:>10} {:>6} {:>11} {:>7} {:>7} {:>6} {:>7} {:>9} {:>9.2} {:>9} {:>6}",
             r.case,
             r.method.as_str(),
             status,
-            if r.feasible { "yes" } else { "no" },
+            r.verdict.as_str(),
             if r.limits_met { "yes" } else { "no" },
             r.objective.map_or("-".into(), |v| format!("{v:.4e}")),
             opt(r.touchdown_vx_mps, 2),
@@ -273,10 +294,11 @@ pub fn comparison(c: &Comparison) -> String {
     for t in &c.totals {
         let _ = writeln!(
             s,
-            "  {:<11} {} cases, {} verified feasible, {} within every limit, {:.1} s, {} evaluations, {} IPOPT iterations",
+            "  {:<11} {} cases, {} feasible, {} infeasible, {} within every limit, {:.1} s, {} evaluations, {} IPOPT iterations",
             t.method.as_str(),
             t.cases,
             t.feasible,
+            t.infeasible,
             t.limits_met,
             t.wall_time_s,
             t.evaluations,

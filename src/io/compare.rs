@@ -3,7 +3,7 @@
 //! of work: NLP callbacks for collocation (each evaluates the model at every
 //! collocation point), whole-trajectory simulations for shooting.
 
-use super::results::{Method, Status};
+use super::results::{Method, Status, Verdict, Violation};
 use super::FileError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -25,6 +25,12 @@ pub struct Row {
     pub error: Option<String>,
     /// Verified feasible: solver success and the verification passed.
     pub feasible: bool,
+    /// The verdict.
+    #[serde(default)]
+    pub verdict: Verdict,
+    /// With `verdict: "infeasible"`: the violated limits.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<Violation>,
     /// The verification alone passed (every limit met within 1e-6, local
     /// error within tolerance) and the vehicle stopped, whatever the
     /// solver's status.
@@ -62,6 +68,9 @@ pub struct Total {
     pub cases: usize,
     /// Verified feasible.
     pub feasible: usize,
+    /// Decided infeasible.
+    #[serde(default)]
+    pub infeasible: usize,
     /// Limits met.
     pub limits_met: usize,
     /// Summed wall time of the cases, s.

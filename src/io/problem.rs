@@ -87,6 +87,10 @@ pub struct SolverSpec {
     pub hessian: HessianMode,
     /// IPOPT's console output level (0 = silent).
     pub print_level: i32,
+    /// Start every refinement pass after the first with a small barrier
+    /// parameter and no push off the bounds (it starts from the previous
+    /// pass's solution).
+    pub warm_passes: bool,
     /// Iterations one solve may spend over all its attempts and mesh
     /// passes (and, merged, its sequential start): the deterministic bound
     /// of a solve's cost.
@@ -109,6 +113,7 @@ impl Default for SolverSpec {
             mumps_pivot_order: 6,
             hessian: HessianMode::Exact,
             print_level: 0,
+            warm_passes: false,
             iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),
@@ -433,6 +438,19 @@ pub struct LandingSpec {
     pub merged_weight: f64,
     /// The touchdown state a `landing` problem starts from.
     pub touchdown: TouchdownState,
+    /// Further objective terms of the landing.
+    pub extra_terms: Vec<LandingTerm>,
+}
+
+/// Extra objective terms of the landing (weights in the cost's SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum LandingTerm {
+    /// `weight * stop distance` (m): the shortest stop.
+    StopDistance {
+        /// Weight.
+        weight: f64,
+    },
 }
 
 impl Default for LandingSpec {
@@ -443,6 +461,7 @@ impl Default for LandingSpec {
             objective_scale: 1e3,
             merged_weight: 1.0,
             touchdown: TouchdownState::default(),
+            extra_terms: Vec::new(),
         }
     }
 }

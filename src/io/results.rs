@@ -48,6 +48,48 @@ impl Method {
     }
 }
 
+/// What a solve concludes about the vehicle (`verdict`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The problem's solution is verified: the vehicle lands within every
+    /// limit, with the margins reported.
+    Feasible,
+    /// No feasible landing was found, and the verified minimum-violation
+    /// solution (a local optimum) violates the limits in `violations`.
+    Infeasible,
+    /// Neither the problem nor its minimum-violation form verified: no
+    /// conclusion (the notes say which solve failed and how).
+    #[default]
+    Undecided,
+}
+
+impl Verdict {
+    /// The name in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Feasible => "feasible",
+            Verdict::Infeasible => "infeasible",
+            Verdict::Undecided => "undecided",
+        }
+    }
+}
+
+/// A limit that the nearest landing found violates.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Violation {
+    /// The limit, by the name of its margin (`stop_distance_m`, ...).
+    pub limit: String,
+    /// By how much, in the limit's unit (positive).
+    pub amount: f64,
+    /// The unit (`m`, `deg`, `m/s`, `deg/s`, or empty).
+    pub unit: String,
+    /// The limit's value in the problem.
+    pub limit_value: f64,
+    /// Where the limit would have to be for this landing to meet it.
+    pub needed: f64,
+}
+
 /// How a solve, a simulation or a sweep case ended (`status`). Written as
 /// the snake-case strings of IPOPT's return codes, plus the outcomes that
 /// are not IPOPT's; a string this build does not know is kept as
@@ -315,10 +357,31 @@ pub struct Verification {
     pub outside_tolerance: f64,
 }
 
+/// The typical size of a margin (or of a limit's violation) of this name,
+/// by its unit, so that margins of different units can be compared: 10 for
+/// degrees, deg/s and m/s, 1000 m for the stop distance, 1e5 N for the
+/// normal load, 1 for the dimensionless ones (Mach, load factor) and for
+/// metres of gear clearance.
+pub fn margin_scale(name: &str) -> f64 {
+    if name.ends_with("_deg") || name.ends_with("_degps") || name.ends_with("_mps") {
+        10.0
+    } else if name == "stop_distance_m" {
+        1000.0
+    } else if name == "normal_load_n" {
+        1e5
+    } else {
+        1.0
+    }
+}
+
 /// One pass of the mesh refinement.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MeshPass {
-    /// Which NLP of the solve (0; 1 for the landing of a sequential solve).
+    /// Which NLP of the solve: 0 the problem (the descent of a sequential
+    /// or merged one), 1 the landing of a sequential or merged solve, 2 the
+    /// merged NLP; 3 and 4 the minimum-violation problems of the parts that
+    /// did not verify, 5 and 6 a landing re-solved from a moved touchdown,
+    /// 7 and 8 the problem re-solved from a minimum-violation solution.
     pub stage: usize,
     /// Pass number from 1.
     pub pass: usize,
@@ -334,6 +397,9 @@ pub struct MeshPass {
     pub wall_time_s: f64,
     /// Verified feasible after this pass.
     pub feasible: bool,
+    /// A pass of the minimum-violation (elastic) problem.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub elastic: bool,
 }
 
 /// A results file.
@@ -349,6 +415,13 @@ pub struct Results {
     /// its scale and every local re-integration error within 1e-3 of its
     /// state's scale; false for simulations.
     pub feasible: bool,
+    /// The verdict (absent for simulations).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<Verdict>,
+    /// With `verdict: "infeasible"`: every limit the nearest landing found
+    /// violates, and by how much.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<Violation>,
     /// Objective in the problem's own terms (absent for simulations).
     pub objective: Option<f64>,
     /// Problem name.

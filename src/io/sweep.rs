@@ -3,7 +3,7 @@
 //! summaries (`touchdown.sweep-summary/1`).
 
 use super::problem::{InputError, Mode};
-use super::results::{Status, TouchdownResult};
+use super::results::{Status, TouchdownResult, Verdict, Violation};
 use super::FileError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -232,12 +232,13 @@ impl Sweep {
         self.axes.iter().map(|a| short(a)).collect()
     }
 
-    /// The case this one warm-starts from (one step back on the first axis).
+    /// The case this one warm-starts from: one step back along the first
+    /// axis whose index is not zero. The sources form a tree rooted at the
+    /// first case, so every case but that one starts from a neighbour, and
+    /// the order does not depend on the number of workers.
     pub fn source(&self, case: &Case) -> Option<usize> {
-        if case.grid_index[0] == 0 {
-            return None;
-        }
-        let stride: usize = self.values[1..].iter().map(Vec::len).product();
+        let a = case.grid_index.iter().position(|&i| i > 0)?;
+        let stride: usize = self.values[a + 1..].iter().map(Vec::len).product();
         Some(case.index - stride)
     }
 }
@@ -257,6 +258,13 @@ pub struct CaseSummary {
     pub status: Status,
     /// Verified feasible.
     pub feasible: bool,
+    /// The verdict (`undecided` for a case that left no results).
+    #[serde(default)]
+    pub verdict: Verdict,
+    /// With `verdict: "infeasible"`: the limits the nearest landing found
+    /// violates.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<Violation>,
     /// Objective.
     pub objective: Option<f64>,
     /// Touchdown state.
@@ -292,6 +300,12 @@ pub struct Summary {
     pub finished: usize,
     /// Cases verified feasible.
     pub feasible: usize,
+    /// Cases decided infeasible.
+    #[serde(default)]
+    pub infeasible: usize,
+    /// Cases without a verdict (failed and crashed cases included).
+    #[serde(default)]
+    pub undecided: usize,
     /// Cases that failed or crashed.
     pub failed: usize,
     /// Sum of the case wall times, s.

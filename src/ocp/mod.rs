@@ -4,6 +4,7 @@
 //! glide-end and touchdown events, the impact map) and the extra objective
 //! terms, built into one [`TrajectoryNlp`].
 
+pub mod elastic;
 pub mod points;
 
 use crate::io::problem::{ObjectiveTerm, Problem};
@@ -14,7 +15,8 @@ use crate::sim::guess::SimPhase;
 use crate::transcription::phase::{Phase, PhaseNlp, PhaseTrajectory};
 use crate::transcription::trajectory::{Block, BlockKind, Param, TrajectoryNlp, BLOCK_N};
 use crate::transcription::{place, PhaseLayout, PhaseSpec, Range, TranscriptionError};
-use points::{state_scales, AirPoint, BrakingPoint, DerotationPoint, AIR_PATH};
+use elastic::{Limit, AIR_PATH_LIMITS, TOUCHDOWN_LIMITS};
+use points::{state_scales, AirPoint, BrakingPoint, DerotationPoint, AIR_PATH, ELASTIC_AIR_PATH};
 use std::sync::Arc;
 
 /// Why a problem could not be built into an NLP.
@@ -45,6 +47,16 @@ pub enum LandingStart {
     Linked,
 }
 
+/// Which form of the problem an NLP is built in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// The limits as hard constraints, the problem's objective.
+    #[default]
+    Original,
+    /// The minimum-violation form ([`elastic`]).
+    Elastic,
+}
+
 /// A built NLP and what its phases are.
 pub struct Transcribed {
     /// The NLP.
@@ -53,6 +65,58 @@ pub struct Transcribed {
     pub kinds: Vec<PhaseKind>,
     /// Gear down per phase.
     pub gear_down: Vec<bool>,
+    /// The form it was built in.
+    pub formulation: Formulation,
+    /// The elastic problem's slacks: each limit and the index of its
+    /// parameter in `nlp.params` (empty in the original problem).
+    pub slacks: Vec<(Limit, usize)>,
+}
+
+impl Transcribed {
+    /// Each slack's value at the NLP point `x`, in the limit's unit.
+    pub fn slack_values(&self, x: &[f64]) -> Vec<(Limit, f64)> {
+        self.slacks
+            .iter()
+            .map(|&(l, k)| (l, x[self.nlp.param_index(k)] * self.nlp.params[k].scale / l.si_per_unit()))
+            .collect()
+    }
+}
+
+/// The elastic form of a phase's description: the limits that become
+/// slack-relaxed leave the bounds (the pitch rate in flight, the touchdown
+/// box, the nose-contact rate, the stop distance) and the airborne path
+/// outputs become the elastic ones.
+fn make_elastic(spec: &mut PhaseSpec, kind: PhaseKind, problem: &Problem) {
+    let l = &problem.file.limits;
+    let free = (-INF, INF);
+    match kind {
+        PhaseKind::Glide | PhaseKind::Flare => {
+            // A physical bound stays, far outside any limit.
+            spec.state_bounds[air_ix::Q] = (-1.0, 1.0);
+            let q_max = l.q_max_degps.to_radians();
+            let clearance = if l.gear_clearance { 0.0 } else { -INF };
+            spec.path_names = ELASTIC_AIR_PATH.iter().map(|s| s.to_string()).collect();
+            spec.path_bounds = vec![
+                (-INF, l.alpha_deg[1].to_radians()),
+                (l.alpha_deg[0].to_radians(), INF),
+                (-INF, l.mach_max),
+                (-INF, l.nz_max),
+                (clearance, INF),
+                (-INF, q_max),
+                (-q_max, INF),
+            ];
+            let gear_scale = spec.path_scale[3];
+            spec.path_scale = vec![0.1, 0.1, 1.0, 1.0, gear_scale, 0.1, 0.1];
+            if kind == PhaseKind::Flare {
+                for i in [air_ix::VX, air_ix::VZ, air_ix::THETA] {
+                    spec.final_bounds[i] = free;
+                }
+            }
+        }
+        PhaseKind::Derotation => spec.final_bounds[derot_ix::Q] = free,
+        PhaseKind::Braking => spec.final_bounds[brake_ix::X] = free,
+    }
+    spec.cost_weight *= elastic::COST_WEIGHT;
 }
 
 /// Intervals per phase (uniform unless the caller gives fractions).
@@ -285,7 +349,9 @@ pub fn build(
     start: Option<LandingStart>,
     guesses: &[PhaseTrajectory],
     params_guess: Option<[f64; 2]>,
+    formulation: Formulation,
 ) -> Result<Transcribed, OcpError> {
+    let is_elastic = formulation == Formulation::Elastic;
     if mesh.len() != kinds.len() || guesses.len() != kinds.len() {
         return Err(OcpError::Mismatch(format!(
             "{} phases, {} meshes and {} guesses",
@@ -311,6 +377,7 @@ pub fn build(
                 problem.gear_down(kind),
                 rate_w,
                 (d.flare_weight, d.flare_tau_s, d.flare_sink_mps),
+                is_elastic,
             )),
             PhaseKind::Derotation => {
                 spec.cost_weight = landing_weight;
@@ -325,6 +392,9 @@ pub fn build(
                 PointOf::Braking(BrakingPoint::new(model.clone(), rate_w))
             }
         };
+        if is_elastic {
+            make_elastic(&mut spec, kind, problem);
+        }
         specs.push(spec);
         points.push(point);
     }
@@ -348,16 +418,44 @@ pub fn build(
             scale: 1000.0,
         });
     }
+    // The elastic problem's slacks, after the descent parameters; each
+    // starts at zero and is raised to the guess's violation below.
+    let mut slacks: Vec<(Limit, usize)> = Vec::new();
+    if is_elastic {
+        let mut limits: Vec<Limit> = Vec::new();
+        if kinds.iter().any(|k| k.airborne()) {
+            limits.extend(AIR_PATH_LIMITS);
+        }
+        if kinds.contains(&PhaseKind::Flare) {
+            limits.extend(TOUCHDOWN_LIMITS);
+        }
+        if kinds.contains(&PhaseKind::Derotation) {
+            limits.push(Limit::NoseContactQ);
+        }
+        if kinds.contains(&PhaseKind::Braking) {
+            limits.push(Limit::StopDistance);
+        }
+        for l in limits {
+            slacks.push((l, params.len()));
+            params.push(Param { name: l.param_name(), value: 0.0, bounds: (0.0, INF), scale: l.scale_si() });
+        }
+    }
     let param_var = |k: usize| (n_phase_vars + k, params[k].scale);
+    let slack_of = |l: Limit| slacks.iter().find(|s| s.0 == l).map(|&(_, k)| param_var(k));
 
     let mut phases: Vec<Box<dyn PhaseNlp>> = Vec::with_capacity(kinds.len());
     for (i, ((point, spec), layout)) in points.into_iter().zip(specs).zip(layouts).enumerate() {
-        // Only the glide sees a parameter: its cost tracks gamma0.
-        let (pv, pvals) = if kinds[i] == PhaseKind::Glide {
-            (vec![param_var(GAMMA0)], vec![params[GAMMA0].value])
-        } else {
-            (vec![], vec![])
-        };
+        // The glide's cost tracks gamma0; the airborne elastic path outputs
+        // see their six slacks.
+        let mut ks: Vec<usize> = Vec::new();
+        if kinds[i] == PhaseKind::Glide {
+            ks.push(GAMMA0);
+        }
+        if is_elastic && kinds[i].airborne() {
+            ks.extend(AIR_PATH_LIMITS.iter().filter_map(|&l| slacks.iter().find(|s| s.0 == l).map(|s| s.1)));
+        }
+        let pv: Vec<(usize, f64)> = ks.iter().map(|&k| param_var(k)).collect();
+        let pvals: Vec<f64> = ks.iter().map(|&k| params[k].value).collect();
         phases.push(point.phase(spec, layout, pv, &probe(&guesses[i], &pvals))?);
     }
 
@@ -439,17 +537,58 @@ pub fn build(
             f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![m.gear_height(z[0], z[1])]),
         });
         let (vx, vz) = (sv(fl, p, air_ix::VX), sv(fl, p, air_ix::VZ));
-        blocks.push(Block {
-            name: "touchdown.alpha".into(),
-            vars: vec![vx.0, vz.0, th.0],
-            scales: vec![vx.1, vz.1, th.1],
-            kind: BlockKind::Constraint {
-                lower: vec![f.limits.touchdown.alpha_min_deg.to_radians()],
-                upper: vec![INF],
-                scale: vec![0.1],
-            },
-            f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[2] - z[1].atan2(&z[0])]),
-        });
+        let alpha_min = f.limits.touchdown.alpha_min_deg.to_radians();
+        match slack_of(Limit::TouchdownAlphaMin) {
+            None => blocks.push(Block {
+                name: "touchdown.alpha".into(),
+                vars: vec![vx.0, vz.0, th.0],
+                scales: vec![vx.1, vz.1, th.1],
+                kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[2] - z[1].atan2(&z[0])]),
+            }),
+            Some(s) => blocks.push(Block {
+                name: "touchdown.alpha".into(),
+                vars: vec![vx.0, vz.0, th.0, s.0],
+                scales: vec![vx.1, vz.1, th.1, s.1],
+                kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[2] - z[1].atan2(&z[0]) + z[3]]),
+            }),
+        }
+        if is_elastic {
+            let t = &f.limits.touchdown;
+            let rad = |d: f64| d.to_radians();
+            // (state, slack below, slack above, limits, row scale)
+            let boxes = [
+                (vx, None, Some(Limit::TouchdownVxMax), (-INF, t.vx_max_mps), 10.0),
+                (
+                    vz,
+                    Some(Limit::TouchdownVzMin),
+                    Some(Limit::TouchdownVzMax),
+                    (t.vz_range_mps[0], t.vz_range_mps[1]),
+                    1.0,
+                ),
+                (
+                    th,
+                    Some(Limit::TouchdownThetaMin),
+                    Some(Limit::TouchdownThetaMax),
+                    (rad(t.theta_range_deg[0]), rad(t.theta_range_deg[1])),
+                    0.1,
+                ),
+            ];
+            for (name, (state, below, above, (lo, hi), scale)) in
+                ["touchdown.vx", "touchdown.vz", "touchdown.theta"].into_iter().zip(boxes)
+            {
+                blocks.extend(elastic_box(
+                    name,
+                    state,
+                    below.and_then(slack_of),
+                    above.and_then(slack_of),
+                    lo,
+                    hi,
+                    scale,
+                ));
+            }
+        }
         for term in &d.extra_terms {
             let td = |i: usize| sv(fl, p, i);
             let (vars, f, weight): (Vec<(usize, f64)>, crate::transcription::trajectory::BlockFn, f64) =
@@ -483,6 +622,62 @@ pub fn build(
             });
         }
     }
+    if is_elastic {
+        if let Some(di) = kinds.iter().position(|&k| k == PhaseKind::Derotation) {
+            let ph = &*phases[di];
+            let nq = f.limits.nose_contact_q_max_degps.to_radians();
+            let q = sv(ph, last(ph), derot_ix::Q);
+            let s = slack_of(Limit::NoseContactQ);
+            blocks.extend(elastic_box("nose_contact.q", q, s, s, -nq, nq, 0.02));
+        }
+        if let Some(bi) = kinds.iter().position(|&k| k == PhaseKind::Braking) {
+            let ph = &*phases[bi];
+            let x = sv(ph, last(ph), brake_ix::X);
+            let stop = f.limits.stop_distance_max_m;
+            // (The landing's extra terms are added below, in both forms.)
+            blocks.extend(elastic_box(
+                "stop_distance",
+                x,
+                None,
+                slack_of(Limit::StopDistance),
+                -INF,
+                stop,
+                1000.0,
+            ));
+        }
+        for &(l, k) in &slacks {
+            let v = param_var(k);
+            blocks.push(Block {
+                name: format!("objective.{}", l.param_name()),
+                vars: vec![v.0],
+                scales: vec![v.1],
+                kind: BlockKind::Objective { weight: 1.0 / l.scale_si() },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0]]),
+            });
+        }
+        for b in blocks.iter_mut() {
+            if let BlockKind::Objective { weight } = &mut b.kind {
+                if !b.name.starts_with("objective.slack.") {
+                    *weight *= elastic::COST_WEIGHT;
+                }
+            }
+        }
+    }
+    if let Some(bi) = kinds.iter().position(|&k| k == PhaseKind::Braking) {
+        let ph = &*phases[bi];
+        let x = sv(ph, last(ph), brake_ix::X);
+        for term in &f.landing.extra_terms {
+            let crate::io::problem::LandingTerm::StopDistance { weight } = *term;
+            let weight = if is_elastic { weight * elastic::COST_WEIGHT } else { weight };
+            blocks.push(Block {
+                name: "objective.stop_distance".into(),
+                vars: vec![x.0],
+                scales: vec![x.1],
+                kind: BlockKind::Objective { weight },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0]]),
+            });
+        }
+    }
     let objective_scale = if has_glide { 1.0 } else { f.landing.objective_scale };
     let mut nlp = TrajectoryNlp::new(phases, params, blocks, objective_scale)?;
     let mut x0 = nlp.x0.clone();
@@ -491,7 +686,91 @@ pub fn build(
     }
     nlp.x0 = x0;
     let gear_down = kinds.iter().map(|&k| problem.gear_down(k)).collect();
-    Ok(Transcribed { nlp, kinds: kinds.to_vec(), gear_down })
+    let mut t = Transcribed { nlp, kinds: kinds.to_vec(), gear_down, formulation, slacks };
+    if is_elastic {
+        start_slacks(&mut t, problem);
+    }
+    Ok(t)
+}
+
+/// Rows `lo <= v + s_below` and `v - s_above <= hi` of a state `v` and its
+/// slacks (one side or both; a shared slack serves a symmetric limit).
+fn elastic_box(
+    name: &str,
+    v: (usize, f64),
+    below: Option<(usize, f64)>,
+    above: Option<(usize, f64)>,
+    lo: f64,
+    hi: f64,
+    scale: f64,
+) -> Vec<Block> {
+    let mut out = Vec::new();
+    for (slack, sign, (l, u), side) in [(below, 1.0, (lo, INF), "min"), (above, -1.0, (-INF, hi), "max")] {
+        if let Some(s) = slack {
+            out.push(Block {
+                name: format!("{name}.{side}"),
+                vars: vec![v.0, s.0],
+                scales: vec![v.1, s.1],
+                kind: BlockKind::Constraint { lower: vec![l], upper: vec![u], scale: vec![scale] },
+                f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[0] + z[1] * sign]),
+            });
+        }
+    }
+    out
+}
+
+/// Raises every slack of an elastic NLP to the violation of its limit at
+/// the initial point, so that the start meets every constraint but the
+/// dynamics and the linkages.
+fn start_slacks(t: &mut Transcribed, problem: &Problem) {
+    let l = &problem.file.limits;
+    let x0 = t.nlp.x0.clone();
+    let mut need: std::collections::BTreeMap<Limit, f64> = std::collections::BTreeMap::new();
+    let mut raise = |lim: Limit, v: f64| {
+        let e = need.entry(lim).or_insert(0.0);
+        *e = e.max(v);
+    };
+    for (ph, &kind) in t.nlp.phases.iter().zip(&t.kinds) {
+        let tr = ph.extract(&x0);
+        let gear = problem.gear_down(kind);
+        if kind.airborne() {
+            for (x, u) in tr.x.iter().zip(&tr.u) {
+                let (_, d) = problem.model.rhs(kind, x, u, gear);
+                raise(Limit::AlphaMax, d.alpha.v - l.alpha_deg[1].to_radians());
+                raise(Limit::AlphaMin, l.alpha_deg[0].to_radians() - d.alpha.v);
+                raise(Limit::MachMax, d.mach.v - l.mach_max);
+                raise(Limit::NzMax, d.nz.v - l.nz_max);
+                if l.gear_clearance {
+                    raise(Limit::GearClearance, -d.gear_height.v);
+                }
+                raise(Limit::QMax, x[air_ix::Q].abs() - l.q_max_degps.to_radians());
+            }
+        }
+        let Some(end) = tr.x.last() else { continue };
+        let t_l = &l.touchdown;
+        match kind {
+            PhaseKind::Flare => {
+                let alpha = end[air_ix::THETA] - end[air_ix::VZ].atan2(end[air_ix::VX]);
+                raise(Limit::TouchdownVxMax, end[air_ix::VX] - t_l.vx_max_mps);
+                raise(Limit::TouchdownVzMin, t_l.vz_range_mps[0] - end[air_ix::VZ]);
+                raise(Limit::TouchdownVzMax, end[air_ix::VZ] - t_l.vz_range_mps[1]);
+                raise(Limit::TouchdownThetaMin, t_l.theta_range_deg[0].to_radians() - end[air_ix::THETA]);
+                raise(Limit::TouchdownThetaMax, end[air_ix::THETA] - t_l.theta_range_deg[1].to_radians());
+                raise(Limit::TouchdownAlphaMin, t_l.alpha_min_deg.to_radians() - alpha);
+            }
+            PhaseKind::Derotation => {
+                raise(Limit::NoseContactQ, end[derot_ix::Q].abs() - l.nose_contact_q_max_degps.to_radians())
+            }
+            PhaseKind::Braking => raise(Limit::StopDistance, end[brake_ix::X] - l.stop_distance_max_m),
+            PhaseKind::Glide => {}
+        }
+    }
+    for &(lim, k) in &t.slacks {
+        let v = need.get(&lim).copied().unwrap_or(0.0).max(0.0);
+        let i = t.nlp.param_index(k);
+        t.nlp.x0[i] = v / t.nlp.params[k].scale;
+        t.nlp.params[k].value = v;
+    }
 }
 
 #[cfg(test)]
@@ -538,7 +817,8 @@ mod tests {
         let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
         let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
         let mesh: Mesh = vec![vec![0.5, 0.5], vec![1.0], vec![1.0], vec![1.0]];
-        let t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None).unwrap();
+        let t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original)
+            .unwrap();
         // Hermite-Simpson: 2n + 1 points of nx + 2 values, plus T; then the
         // two parameters.
         let vars =
@@ -564,9 +844,25 @@ mod tests {
         let p = baseline("merged");
         let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
         let g: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
-        let e = build(&p, &[PhaseKind::Flare, PhaseKind::Glide], &vec![vec![1.0]; 2], None, &g[..2], None);
+        let e = build(
+            &p,
+            &[PhaseKind::Flare, PhaseKind::Glide],
+            &vec![vec![1.0]; 2],
+            None,
+            &g[..2],
+            None,
+            Formulation::Original,
+        );
         assert!(matches!(e, Err(OcpError::Sequence("flare", "glide"))), "{:?}", e.err());
-        let e = build(&p, &[PhaseKind::Glide, PhaseKind::Flare], &vec![vec![1.0]], None, &g[..2], None);
+        let e = build(
+            &p,
+            &[PhaseKind::Glide, PhaseKind::Flare],
+            &vec![vec![1.0]],
+            None,
+            &g[..2],
+            None,
+            Formulation::Original,
+        );
         assert!(matches!(e, Err(OcpError::Mismatch(_))));
     }
 }

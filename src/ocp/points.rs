@@ -15,9 +15,17 @@ use std::sync::Arc;
 /// Airborne path outputs: alpha (rad), Mach, nz, main-gear height (m).
 pub const AIR_PATH: [&str; 4] = ["alpha", "mach", "nz", "gear_height"];
 
+/// Airborne path outputs of the elastic problem, each a limit's quantity
+/// with its slack: `alpha - s`, `alpha + s`, `Mach - s`, `nz - s`,
+/// `gear height + s`, `q - s`, `q + s` (slacks in the order of
+/// [`super::elastic::AIR_PATH_LIMITS`]; `q`'s two sides share one).
+pub const ELASTIC_AIR_PATH: [&str; 7] =
+    ["alpha_max", "alpha_min", "mach_max", "nz_max", "gear_clearance", "q_max", "q_min"];
+
 /// Glide or flare at one point. `z = [x, z, vx, vz, theta, q, db, de, ddb,
-/// dde, gamma0]` (gamma0 only in the glide): the states at their
-/// [`air_ix`] indices, then the controls, then the parameter.
+/// dde, gamma0, slacks]` (gamma0 only in the glide, the six path slacks
+/// only in the elastic problem): the states at their [`air_ix`] indices,
+/// then the controls, then the parameters.
 pub struct AirPoint {
     /// The physics.
     pub model: Arc<Model>,
@@ -31,17 +39,35 @@ pub struct AirPoint {
     pub flare_law: (f64, f64, f64),
     linear: [(usize, usize, f64); 2],
     quadratic: [(usize, f64); 2],
+    /// The elastic path outputs' slack terms (empty in the original problem).
+    slack_terms: Vec<(usize, usize, f64)>,
 }
 
 impl AirPoint {
-    /// A glide (`flare = false`) or flare point model.
+    /// A glide (`flare = false`) or flare point model; `elastic` gives it
+    /// the elastic path outputs and their six slack parameters.
     pub fn new(
         model: Arc<Model>,
         flare: bool,
         gear_down: bool,
         rate_weight: f64,
         flare_law: (f64, f64, f64),
+        elastic: bool,
     ) -> Self {
+        let base = AIR_GAMMA0 + usize::from(!flare);
+        let slack_terms = if elastic {
+            vec![
+                (0, base, -1.0),
+                (1, base + 1, 1.0),
+                (2, base + 2, -1.0),
+                (3, base + 3, -1.0),
+                (4, base + 4, 1.0),
+                (5, base + 5, -1.0),
+                (6, base + 5, 1.0),
+            ]
+        } else {
+            Vec::new()
+        };
         AirPoint {
             model,
             flare,
@@ -50,7 +76,12 @@ impl AirPoint {
             flare_law,
             linear: [(air_ix::DB, AIR_DDB, 1.0), (air_ix::DE, AIR_DDE, 1.0)],
             quadratic: [(AIR_DDB, rate_weight), (AIR_DDE, rate_weight)],
+            slack_terms,
         }
+    }
+
+    fn elastic(&self) -> bool {
+        !self.slack_terms.is_empty()
     }
 }
 
@@ -67,10 +98,17 @@ impl PointModel for AirPoint {
         NU
     }
     fn n_params(&self) -> usize {
-        usize::from(!self.flare)
+        usize::from(!self.flare) + if self.elastic() { 6 } else { 0 }
     }
     fn n_path(&self) -> usize {
-        AIR_PATH.len()
+        if self.elastic() {
+            ELASTIC_AIR_PATH.len()
+        } else {
+            AIR_PATH.len()
+        }
+    }
+    fn linear_path(&self) -> &[(usize, usize, f64)] {
+        &self.slack_terms
     }
     fn jet_inputs(&self) -> &[usize] {
         // Everything but x (which nothing depends on) and the rates (linear
@@ -94,10 +132,22 @@ impl PointModel for AirPoint {
         let r = self.model.airborne(&x, &[ddb, dde], self.gear_down);
         f.copy_from_slice(&r.f);
         let d = r.derived;
-        path[0] = d.alpha;
-        path[1] = d.mach;
-        path[2] = d.nz;
-        path[3] = d.gear_height;
+        if self.elastic() {
+            let s = |k: usize| z[self.slack_terms[k].1];
+            let q = z[air_ix::Q];
+            path[0] = d.alpha - s(0);
+            path[1] = d.alpha + s(1);
+            path[2] = d.mach - s(2);
+            path[3] = d.nz - s(3);
+            path[4] = d.gear_height + s(4);
+            path[5] = q - s(5);
+            path[6] = q + s(6);
+        } else {
+            path[0] = d.alpha;
+            path[1] = d.mach;
+            path[2] = d.nz;
+            path[3] = d.gear_height;
+        }
         let rates = (ddb.sq() + dde.sq()) * self.rate_weight;
         if self.flare {
             let (w, tau, sink) = self.flare_law;

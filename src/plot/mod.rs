@@ -10,7 +10,7 @@
 
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::problem::{Limits, ProblemFile};
-use crate::io::results::{PhaseResult, Results, Status, RESULTS_SCHEMA};
+use crate::io::results::{margin_scale, PhaseResult, Results, Status, Verdict, RESULTS_SCHEMA};
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
 use plotters::coord::Shift;
@@ -395,8 +395,8 @@ struct MapFigure {
     y_axis: String,
     panel_axis: Option<String>,
     panel_values: Vec<f64>,
-    /// (panel value, x, y, feasible, failed, label)
-    points: Vec<(f64, f64, f64, bool, bool, String)>,
+    /// (panel value, x, y, verdict, label)
+    points: Vec<(f64, f64, f64, Verdict, String)>,
     /// (panel value, [(x_min_feasible, y)])
     boundary: Vec<(f64, Vec<(f64, f64)>)>,
 }
@@ -411,6 +411,15 @@ fn short_margin(name: &str) -> String {
         .replace("_m", "")
         .replace("_n", "")
         .replace('_', " ")
+}
+
+/// A unit after a number (`m`, `deg`, ...), or nothing.
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
 }
 
 /// IPOPT's status names, short enough to sit beside a point of the map.
@@ -437,15 +446,31 @@ fn map_figure(s: &Summary) -> MapFigure {
         .iter()
         .map(|c| {
             let pv = panel_axis.as_ref().map_or(0.0, |a| val(c, a));
-            let failed = c.status.is_failure();
-            let binding = c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default();
-            let label = match &c.status {
-                _ if failed => c.status.to_string(),
-                Status::SolveSucceeded if c.feasible => binding,
-                Status::SolveSucceeded => format!("not verified; {binding}"),
-                other => format!("{}; {binding}", short_status(other)),
+            let label = match c.verdict {
+                Verdict::Feasible => c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default(),
+                // The limits that must move, largest relative move first.
+                Verdict::Infeasible => {
+                    let mut v = c.violations.clone();
+                    v.sort_by(|a, b| {
+                        (b.amount / margin_scale(&b.limit)).total_cmp(&(a.amount / margin_scale(&a.limit)))
+                    });
+                    v.iter()
+                        .take(2)
+                        .map(|x| {
+                            format!(
+                                "{} +{}{}",
+                                short_margin(&x.limit),
+                                format_value(x.amount),
+                                unit_suffix(&x.unit)
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                }
+                Verdict::Undecided if c.status.is_success() => "not verified".into(),
+                Verdict::Undecided => short_status(&c.status),
             };
-            (pv, val(c, &x_axis), val(c, &y_axis), c.feasible, failed, label)
+            (pv, val(c, &x_axis), val(c, &y_axis), c.verdict, label)
         })
         .collect::<Vec<_>>();
     let ys = s.axes.get(&y_axis).cloned().unwrap_or_default();
@@ -457,7 +482,7 @@ fn map_figure(s: &Summary) -> MapFigure {
                 .filter_map(|&y| {
                     points
                         .iter()
-                        .filter(|p| p.0 == pv && p.2 == y && p.3)
+                        .filter(|p| p.0 == pv && p.2 == y && p.3 == Verdict::Feasible)
                         .map(|p| p.1)
                         .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.min(x))))
                         .map(|x| (x, y))
@@ -467,7 +492,14 @@ fn map_figure(s: &Summary) -> MapFigure {
         })
         .collect();
     MapFigure {
-        title: format!("{}: verified feasibility ({} of {} cases)", s.name, s.feasible, s.cases.len()),
+        title: format!(
+            "{}: {} feasible, {} infeasible, {} undecided of {} cases",
+            s.name,
+            s.feasible,
+            s.infeasible,
+            s.undecided,
+            s.cases.len()
+        ),
         x_axis,
         y_axis,
         panel_axis,
@@ -526,17 +558,15 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
             }
         }
         for p in m.points.iter().filter(|p| p.0 == pv) {
-            let c = if p.4 {
-                grey
-            } else if p.3 {
-                green
-            } else {
-                red
+            let c = match p.3 {
+                Verdict::Feasible => green,
+                Verdict::Infeasible => red,
+                Verdict::Undecided => grey,
             };
             chart.draw_series(std::iter::once(Circle::new((p.1, p.2), 9, c.filled()))).map_err(e)?;
             // One line per part (status, binding margin): a grid's columns
             // leave room for short lines only.
-            for (k, part) in p.5.split("; ").enumerate() {
+            for (k, part) in p.4.split("; ").enumerate() {
                 let y = p.2 + (0.025 - 0.03 * k as f64) * (y1 - y0);
                 chart
                     .draw_series(std::iter::once(Text::new(
@@ -549,9 +579,9 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
         }
     }
     let items = [
-        (green, "verified feasible (binding margin)"),
-        (red, "not verified (status; binding margin)"),
-        (grey, "failed"),
+        (green, "feasible (binding margin)"),
+        (red, "infeasible (limit to move, by how much)"),
+        (grey, "undecided (why)"),
         (LIMIT, "dashed: smallest feasible wing area per mass"),
     ];
     let w = legend.dim_in_pixel().0 as i32 / items.len() as i32;

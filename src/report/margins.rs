@@ -2,6 +2,7 @@
 //! unit, and the one rule that names the binding one.
 
 use crate::io::problem::Limits;
+pub use crate::io::results::margin_scale;
 use crate::io::results::{PhaseResult, StopResult, TouchdownResult};
 use std::collections::BTreeMap;
 
@@ -60,22 +61,6 @@ pub fn margins(
         }
     }
     m
-}
-
-/// The typical size of a margin, by its unit, so that margins of different
-/// units can be compared: 10 for degrees, deg/s and m/s, 1000 m for the stop
-/// distance, 1e5 N for the normal load, 1 for the dimensionless ones (Mach,
-/// load factor).
-pub fn margin_scale(name: &str) -> f64 {
-    if name.ends_with("_deg") || name.ends_with("_degps") || name.ends_with("_mps") {
-        10.0
-    } else if name == "stop_distance_m" {
-        1000.0
-    } else if name == "normal_load_n" {
-        1e5
-    } else {
-        1.0
-    }
 }
 
 /// The binding margin: the one smallest relative to its [`margin_scale`],

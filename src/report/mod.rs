@@ -125,6 +125,16 @@ pub fn results(problem: &Problem, method: Method, phases: &[Samples]) -> Results
     res
 }
 
+/// A violation as a reader reads it: the limit, by how much, and where the
+/// limit would have to be.
+pub fn violation_text(v: &crate::io::results::Violation) -> String {
+    let unit = if v.unit.is_empty() { String::new() } else { format!(" {}", v.unit) };
+    format!(
+        "{} by {:.4}{unit} (limit {}, this landing needs {:.4})",
+        v.limit, v.amount, v.limit_value, v.needed
+    )
+}
+
 /// The results file of a guess-law flight (`status: "simulated"`).
 pub fn flight_results(problem: &Problem, flight: &crate::sim::guess::Flight) -> Results {
     let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];

@@ -19,7 +19,8 @@ pub mod stages;
 
 use crate::io::problem::{Problem, ShootingSpec};
 use crate::io::results::{
-    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, WorstEntry,
+    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, Verdict,
+    WorstEntry,
 };
 use crate::ipopt::{HessianMode, Options, Quiet, Solver};
 use crate::model::dynamics::{air_ix, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX};
@@ -335,6 +336,19 @@ fn stages_and_trajectory(
     res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
     res.feasible =
         report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error, ver.outside_data);
+    // The baseline has no minimum-violation form: a result that does not
+    // verify decides nothing.
+    res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
+    if !res.feasible {
+        res.notes.push(format!(
+            "undecided: the shooting solution did not verify (status {}, worst violation {:.2e} at {} {}); \
+             the baseline has no minimum-violation form to say more",
+            res.status,
+            ver.max_constraint_violation,
+            ver.worst_resimulated.phase,
+            ver.worst_resimulated.quantity
+        ));
+    }
     res.verification = Some(ver);
     res.objective = Some(sh.stages.iter().map(|s| s.cost).sum());
     res.solver = Some(SolverStats {

@@ -7,17 +7,18 @@ pub mod guard;
 
 use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, WorstEntry};
+use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Verdict, WorstEntry};
 use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
-    build, default_mesh, sim_to_guess, uniform_mesh, LandingStart, Mesh, OcpError, Transcribed, GAMMA0,
-    H_FLARE,
+    build, default_mesh, sim_to_guess, uniform_mesh, Formulation, LandingStart, Mesh, OcpError, Transcribed,
+    GAMMA0, H_FLARE,
 };
 use crate::report::{self, Samples};
 use crate::sim::guess::GuessLaw;
 use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
+use crate::transcription::trajectory::Multipliers;
 use crate::transcription::verify::{verify_phase, PhaseCheck};
 use crate::transcription::Scheme;
 use guard::{Budget, Guard};
@@ -101,7 +102,8 @@ impl Solved {
     /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
     pub fn params(&self) -> Option<[f64; 2]> {
         let nlp = &self.transcribed.nlp;
-        (nlp.params.len() == 2).then(|| {
+        // Only a glide has them; a minimum-violation NLP's slacks follow.
+        self.transcribed.kinds.contains(&PhaseKind::Glide).then(|| {
             let v = |k: usize| self.report.x[nlp.param_index(k)] * nlp.params[k].scale;
             [v(GAMMA0), v(H_FLARE)]
         })
@@ -182,34 +184,69 @@ pub fn solve_nlp(
     params: Option<[f64; 2]>,
     sink: &mut dyn IterationSink,
     budget: &mut Budget,
+    formulation: Formulation,
+    warm: Option<&Solved>,
 ) -> Result<Solved, CollocationError> {
     let t0 = Instant::now();
-    let mut transcribed = build(problem, kinds, mesh, start, guesses, params)?;
+    let mut transcribed = build(problem, kinds, mesh, start, guesses, params, formulation)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let options = problem.file.solver.clone();
+    // A pass that starts from the previous pass's solution also starts from
+    // its multipliers, carried onto the new mesh, with a small barrier
+    // parameter and no push off the bounds (unless the file says otherwise).
+    let warm_start = warm.map(|prev| {
+        let old = Multipliers {
+            lambda: prev.report.lambda.clone(),
+            z_lower: prev.report.z_lower.clone(),
+            z_upper: prev.report.z_upper.clone(),
+        };
+        let m = transcribed.nlp.carry_multipliers(&prev.transcribed.nlp, &old);
+        crate::ipopt::WarmStart { lambda: m.lambda, z_lower: m.z_lower, z_upper: m.z_upper }
+    });
+    let mut warm_options = options.clone();
+    for (k, v) in [
+        ("mu_init", 1e-6),
+        ("warm_start_bound_push", 1e-9),
+        ("warm_start_bound_frac", 1e-9),
+        ("warm_start_slack_bound_push", 1e-9),
+        ("warm_start_slack_bound_frac", 1e-9),
+        ("warm_start_mult_bound_push", 1e-9),
+    ] {
+        warm_options.raw.entry(k.into()).or_insert(crate::ipopt::OptionValue::Num(v));
+    }
     let attempt = |options: crate::ipopt::Options,
                    nlp: &mut crate::transcription::trajectory::TrajectoryNlp,
                    sink: &mut dyn IterationSink,
-                   budget: &mut Budget|
+                   budget: &mut Budget,
+                   warm: Option<&crate::ipopt::WarmStart>|
      -> Result<SolveReport, CollocationError> {
         let mut guard = Guard::new(sink, budget);
-        let mut report = Solver::new(options).solve(nlp, &mut guard)?;
+        let mut report = Solver::new(options).solve_warm(nlp, &mut guard, warm)?;
         if let Some(stop) = guard.stopped {
             report.status = stop.status();
         }
         Ok(report)
     };
-    let mut report = attempt(options.clone(), &mut transcribed.nlp, sink, budget)?;
+    let mut report = match &warm_start {
+        Some(w) => attempt(warm_options, &mut transcribed.nlp, sink, budget, Some(w))?,
+        None => attempt(options.clone(), &mut transcribed.nlp, sink, budget, None)?,
+    };
     // The monotone barrier update is the default (adaptive took 2-4x more
     // iterations); when it fails, one retry from the same guess with the
     // adaptive update, guarded the same way, usually converges.
+    // Local infeasibility is IPOPT's own certificate that the limits
+    // cannot be met from here: the minimum-violation form answers that
+    // case, not a second barrier strategy.
     let hopeless = matches!(
         report.status,
-        Status::UserRequestedStop | Status::MaximumWallTimeExceeded | Status::IterationBudgetExhausted
+        Status::UserRequestedStop
+            | Status::MaximumWallTimeExceeded
+            | Status::IterationBudgetExhausted
+            | Status::InfeasibleProblemDetected
     );
     if !report.status.is_success() && !hopeless && options.mu_strategy == MuStrategy::Monotone {
         let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..options };
-        let second = attempt(options, &mut transcribed.nlp, sink, budget)?;
+        let second = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
         let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
         if second.status.is_success()
             || first_stopped
@@ -282,14 +319,19 @@ pub fn solve_refined(
     stage: usize,
     history: &mut Vec<MeshPass>,
     budget: &mut Budget,
+    formulation: Formulation,
 ) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
+    let mut prev: Option<Solved> = None;
     loop {
         pass += 1;
         let t0 = Instant::now();
-        let solved = solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink, budget)?;
+        // Carry the multipliers only from a pass that converged.
+        let warm = prev.as_ref().filter(|p| problem.file.solver.warm_passes && p.report.status.is_success());
+        let solved =
+            solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink, budget, formulation, warm)?;
         history.push(MeshPass {
             stage,
             pass,
@@ -299,9 +341,12 @@ pub fn solve_refined(
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
+            elastic: formulation == Formulation::Elastic,
         });
         let Some(r) = refine else { return Ok(solved) };
-        if solved.feasible(problem) || pass >= passes || budget.remaining == 0 {
+        // A finer mesh cures discretisation error, not a solve that did not
+        // converge: that one goes to the verdict as it is.
+        if solved.feasible(problem) || !converged(&solved.report.status) || pass >= passes || budget.remaining == 0 {
             return Ok(solved);
         }
         let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
@@ -316,6 +361,7 @@ pub fn solve_refined(
         guesses = solved.trajectories();
         params = solved.params();
         mesh = next;
+        prev = Some(solved);
     }
 }
 
@@ -394,6 +440,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         0,
         &mut history,
         &mut budget,
+        Formulation::Original,
     )?;
     first.setup_s += guess_s;
     let mut solved = vec![first];
@@ -422,6 +469,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             1,
             &mut history,
             &mut budget,
+            Formulation::Original,
         )?;
         solved.push(second);
     }
@@ -442,6 +490,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             2,
             &mut history,
             &mut budget,
+            Formulation::Original,
         )?;
         // The sequential solution satisfies every constraint of the merged
         // problem; when the joint NLP does not verify, it is the answer to
@@ -452,16 +501,214 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             fallback = Some(merged.report.status.clone());
         }
     }
-    let mut res = results(problem, &solved);
-    if let Some(status) = fallback {
-        res.notes.push(format!(
+    let merged_note = fallback.map(|status| {
+        format!(
             "the merged NLP ended with {status} without verifying; reported is the sequential solution \
              (descent, then landing from its touchdown), which satisfies every constraint of the merged problem"
-        ));
-    }
+        )
+    });
+    let mut ctx = Ctx { problem, sink, refine, history: &mut history, budget: &mut budget, law: &law };
+    let mut res = decide(&mut ctx, solved, mode)?;
+    res.notes.extend(merged_note);
     res.mesh_history = history;
     res.total_time_s = t_setup.elapsed().as_secs_f64();
     Ok(res)
+}
+
+/// What the verdict's further solves need.
+struct Ctx<'a, 'b> {
+    problem: &'a Problem,
+    sink: &'b mut dyn IterationSink,
+    refine: Option<&'a RefineSpec>,
+    history: &'b mut Vec<MeshPass>,
+    budget: &'b mut Budget,
+    law: &'a GuessLaw,
+}
+
+impl Ctx<'_, '_> {
+    /// Solves the NLP of `kinds` in `formulation` from trajectories (or,
+    /// when they are too far from the dynamics, from the guess law).
+    fn resolve(
+        &mut self,
+        from: &Solved,
+        start: Option<LandingStart>,
+        formulation: Formulation,
+        stage: usize,
+    ) -> Result<Solved, CollocationError> {
+        let kinds = from.transcribed.kinds.clone();
+        // The failing solve's last iterate, unless it is far from meeting
+        // the dynamics: then the guess law's flight, which meets them.
+        let (guesses, mesh, params) = if from.report.constraint_violation <= 1e-2 {
+            (from.trajectories(), from.mesh(), from.params())
+        } else {
+            let phases = match start {
+                Some(LandingStart::Fixed(x_d)) => {
+                    self.law.fly_landing(&self.problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?
+                }
+                _ => self.law.fly_problem(self.problem).map_err(CollocationError::Guess)?.phases,
+            };
+            let skip = if kinds[0] == PhaseKind::Derotation && phases.len() == 4 { 2 } else { 0 };
+            let g: Vec<PhaseTrajectory> =
+                phases.iter().skip(skip).take(kinds.len()).map(sim_to_guess).collect();
+            (g, from.mesh(), None)
+        };
+        solve_refined(
+            self.problem,
+            &kinds,
+            mesh,
+            start,
+            guesses,
+            params,
+            self.sink,
+            self.refine,
+            stage,
+            self.history,
+            self.budget,
+            formulation,
+        )
+    }
+}
+
+/// The landing start of a solved landing NLP (its first derotation state
+/// as a fixed start), or `Linked` for a merged one.
+fn landing_start(s: &Solved) -> Option<LandingStart> {
+    let kinds = &s.transcribed.kinds;
+    if kinds.first() == Some(&PhaseKind::Derotation) {
+        let tr = s.trajectories();
+        let x = tr.first().and_then(|t| t.x.first()).cloned().unwrap_or_default();
+        Some(LandingStart::Fixed(std::array::from_fn(|i| x.get(i).copied().unwrap_or(0.0))))
+    } else if kinds.contains(&PhaseKind::Derotation) {
+        Some(LandingStart::Linked)
+    } else {
+        None
+    }
+}
+
+/// The verdict: `feasible` when the problem's solution verifies; otherwise
+/// the minimum-violation problem of each unverified part, `infeasible` when
+/// it verifies with a slack beyond its tolerance (the violations are the
+/// answer), the original re-solved from it when every slack is within
+/// tolerance, and `undecided` when no solve verifies.
+fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, CollocationError> {
+    let problem = ctx.problem;
+    let mut original = results(problem, &solved);
+    if solved.iter().all(|s| s.feasible(problem)) {
+        original.verdict = Some(Verdict::Feasible);
+        return Ok(original);
+    }
+    original.feasible = false;
+    original.verdict = Some(Verdict::Undecided);
+    let why_original: Vec<String> =
+        solved.iter().filter(|s| !s.feasible(problem)).map(|s| why(s, problem)).collect();
+    // The minimum-violation problem of every part that did not verify; a
+    // sequential landing after an elastic descent starts from its touchdown.
+    let mut parts: Vec<Solved> = Vec::new();
+    let mut elastic_failed: Option<String> = None;
+    let mut moved = false;
+    for (i, s) in solved.into_iter().enumerate() {
+        let mut start = landing_start(&s);
+        let mut s = s;
+        if mode == Mode::Sequential && i == 1 && moved {
+            let tr = parts[0].trajectories();
+            let last = tr[1].x.last().cloned().unwrap_or_default();
+            let x_d =
+                problem.model.after_impact(&std::array::from_fn(|k| last.get(k).copied().unwrap_or(0.0)));
+            start = Some(LandingStart::Fixed(x_d));
+            s = ctx.resolve(&s, start, Formulation::Original, 5 + i)?;
+        }
+        if s.feasible(problem) {
+            parts.push(s);
+            continue;
+        }
+        let el = ctx.resolve(&s, start, Formulation::Elastic, 3 + i)?;
+        if !el.feasible(problem) {
+            elastic_failed.get_or_insert_with(|| why(&el, problem));
+        }
+        moved = true;
+        parts.push(el);
+    }
+    if let Some(e) = elastic_failed {
+        original.notes.push(format!(
+            "undecided: the problem did not verify ({}), and neither did its minimum-violation form ({e})",
+            why_original.join("; ")
+        ));
+        return Ok(original);
+    }
+    let limits = &problem.file.limits;
+    let violations: Vec<_> = parts
+        .iter()
+        .flat_map(|p| p.transcribed.slack_values(&p.report.x))
+        .filter(|&(l, v)| l.violated(v))
+        .map(|(l, v)| l.violation(v, limits))
+        .collect();
+    if violations.is_empty() {
+        // Every limit can be met: the problem itself, started from the
+        // minimum-violation optimum, gives the verdict.
+        let mut again = Vec::new();
+        for (i, p) in parts.into_iter().enumerate() {
+            again.push(if p.transcribed.formulation == Formulation::Elastic {
+                ctx.resolve(&p, landing_start(&p), Formulation::Original, 7 + i)?
+            } else {
+                p
+            });
+        }
+        let mut res = results(problem, &again);
+        if again.iter().all(|s| s.feasible(problem)) {
+            res.verdict = Some(Verdict::Feasible);
+            res.notes.push("feasible when started from the minimum-violation solution".into());
+            return Ok(res);
+        }
+        let w: Vec<String> = again.iter().filter(|s| !s.feasible(problem)).map(|s| why(s, problem)).collect();
+        original.notes.push(format!(
+            "undecided: the minimum-violation solution meets every limit, but the problem started from it \
+             did not verify ({})",
+            w.join("; ")
+        ));
+        return Ok(original);
+    }
+    let mut res = results(problem, &parts);
+    res.feasible = false;
+    res.verdict = Some(Verdict::Infeasible);
+    let list: Vec<String> = violations.iter().map(crate::report::violation_text).collect();
+    res.notes.push(format!(
+        "no feasible landing found (the problem did not verify: {}); the nearest landing found, a local optimum of \
+         the minimum-violation problem and not a proof of impossibility, violates: {}",
+        why_original.join("; "),
+        list.join("; ")
+    ));
+    res.violations = violations;
+    Ok(res)
+}
+
+/// Why a solve did not verify, in a few words.
+fn why(s: &Solved, problem: &Problem) -> String {
+    let local = s.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
+    let what =
+        if s.transcribed.formulation == Formulation::Elastic { "minimum-violation" } else { "problem" };
+    let mut reasons = Vec::new();
+    if !s.report.status.is_success() {
+        reasons.push(format!("IPOPT {}", s.report.status));
+    }
+    if s.report.constraint_violation > crate::report::VIOLATION_TOLERANCE {
+        reasons.push(format!("constraint violation {:.1e}", s.report.constraint_violation));
+    }
+    if local > crate::report::LOCAL_TOLERANCE {
+        reasons.push(format!("local error {local:.1e}"));
+    }
+    if reasons.is_empty() && !s.feasible(problem) {
+        reasons.push("outside the aerodynamic data".into());
+    }
+    format!(
+        "{what} {}: {}",
+        s.transcribed.kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join("+"),
+        reasons.join(", ")
+    )
+}
+
+/// A status after which a finer mesh can help: the solve converged, if
+/// only to IPOPT's acceptable tolerances.
+fn converged(status: &Status) -> bool {
+    status.is_success() || *status == Status::SolvedToAcceptableLevel
 }
 
 fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {

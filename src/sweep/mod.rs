@@ -11,17 +11,20 @@
 //! finishes), `cases/case_NNN.error.json` (a failed or crashed case), and
 //! `summary.json`.
 //!
-//! **Continuation is deterministic**: case `(i0, i1, ...)` warm-starts from
-//! `(i0 - 1, i1, ...)` along the first grid axis when that case is finished
-//! and verified feasible, otherwise from the guess law. A case waits for
-//! its source, so `--jobs 1` and `--jobs 2` give identical results. Across
-//! shards a source in another shard is not waited for.
+//! **Continuation is deterministic**: a case warm-starts from its neighbour
+//! one step back along the first axis whose index is not zero
+//! ([`Sweep::source`]; the sources form a tree rooted at the first case)
+//! when that neighbour has a verified trajectory (verdict `feasible`, or
+//! `infeasible` with its verified nearest landing), otherwise from the
+//! guess law. A case waits for its source, and solves are bounded by
+//! iterations, not seconds, so `--jobs 1` and `--jobs 2` give identical
+//! results. Across shards a source in another shard is not waited for.
 //!
 //! A worker is this program run as `touchdown worker` with the arguments of
 //! [`Job::args`]; it calls [`run_job`].
 
 use crate::io::problem::{InputError, Problem, ProblemFile};
-use crate::io::results::{Method, Results, Status};
+use crate::io::results::{Method, Results, Status, Verdict};
 use crate::io::sweep::{Case, CaseFailure, CaseSummary, Requirement, Summary, Sweep, SUMMARY_SCHEMA};
 use crate::io::{write_json_atomic, FileError};
 use crate::report::binding;
@@ -158,6 +161,9 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         };
         s.status = r.status.clone();
         s.feasible = r.feasible;
+        // Files written before verdicts existed: feasible or undecided.
+        s.verdict = r.verdict.unwrap_or(if r.feasible { Verdict::Feasible } else { Verdict::Undecided });
+        s.violations = r.violations.clone();
         s.objective = r.objective;
         s.touchdown = r.touchdown.clone();
         s.stop_distance_m = r.stop.as_ref().map(|x| x.distance_m);
@@ -201,6 +207,8 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64) -> Summary {
         if let Some(s) = s {
             sum.finished += 1;
             sum.feasible += usize::from(s.feasible);
+            sum.infeasible += usize::from(s.verdict == Verdict::Infeasible);
+            sum.undecided += usize::from(s.verdict == Verdict::Undecided);
             sum.failed += usize::from(s.error.is_some());
             sum.case_time_s += s.wall_time_s;
             sum.cases.push(s);
@@ -294,9 +302,10 @@ pub fn run(
     };
     progress(Progress::Start { label, total, done: total - pending.len() });
     let finished = |i: usize| case_paths(out, i).1.exists() || case_paths(out, i).2.exists();
-    let feasible_source = |i: usize| -> Option<PathBuf> {
+    let verified_source = |i: usize| -> Option<PathBuf> {
         let res = case_paths(out, i).1;
-        Results::read(&res).ok()?.feasible.then_some(res)
+        let r = Results::read(&res).ok()?;
+        matches!(r.verdict, Some(Verdict::Feasible | Verdict::Infeasible)).then_some(res)
     };
     let mut running: Vec<(usize, Child, Instant)> = Vec::new();
     let jobs = jobs.max(1);
@@ -314,7 +323,7 @@ pub fn run(
             let (prob, res, _) = case_paths(out, i);
             // The thesis' method has no warm start: every case is optimised
             // from its own swarm.
-            let warm_start = if method == Method::Shooting { None } else { src.and_then(feasible_source) };
+            let warm_start = if method == Method::Shooting { None } else { src.and_then(verified_source) };
             let job = Job { problem: prob, out: res, warm_start, method };
             let child = Command::new(&exe)
                 .args(job.args())

@@ -49,7 +49,7 @@ pub enum TranscriptionError {
 }
 
 /// The largest number of `z` entries a point model may have.
-pub const MAX_Z: usize = 16;
+pub const MAX_Z: usize = 20;
 
 impl Scheme {
     /// Collocation points for `n` intervals.
@@ -183,6 +183,11 @@ pub trait PointModel: Send + Sync {
     /// `(z index, weight)`: the integrand contains `weight * z_index^2` for
     /// entries outside [`PointModel::jet_inputs`].
     fn quadratic_cost(&self) -> &[(usize, f64)] {
+        &[]
+    }
+    /// `(path output, z index, coefficient)`: constant `d path / d z_index`
+    /// for entries outside [`PointModel::jet_inputs`] (an elastic slack).
+    fn linear_path(&self) -> &[(usize, usize, f64)] {
         &[]
     }
     /// Evaluates `f` (nx) and the path outputs, returns the cost integrand.

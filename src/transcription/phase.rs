@@ -63,6 +63,8 @@ enum Term {
 pub trait PhaseNlp: Send + Sync {
     /// The phase description.
     fn spec(&self) -> &PhaseSpec;
+    /// Where the phase's variables and rows are.
+    fn layout(&self) -> PhaseLayout;
     /// First variable (the duration) and the variable count.
     fn vars(&self) -> (usize, usize);
     /// First row and the row count.
@@ -218,7 +220,7 @@ impl<M: PointModel, const N: usize> Phase<M, N> {
                         } else if o == n_out - 1 {
                             model.quadratic_cost().iter().any(|&(zc, _)| zc == c)
                         } else {
-                            false
+                            model.linear_path().iter().any(|&(j, zc, _)| j == o - nx && zc == c)
                         };
                         if !declared {
                             return Err(err(format!(
@@ -390,6 +392,10 @@ fn check_finite(v: &[f64], phase: &str) -> EvalResult<()> {
 impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
     fn spec(&self) -> &PhaseSpec {
         &self.spec
+    }
+
+    fn layout(&self) -> PhaseLayout {
+        self.layout
     }
 
     fn vars(&self) -> (usize, usize) {
@@ -619,6 +625,15 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                         self.var_z(p, zc),
                         g[slot] * self.z_scale[zc] / self.spec.path_scale[j],
                     );
+                }
+                for &(jj, zc, coef) in self.model.linear_path() {
+                    if jj == j {
+                        emit(
+                            self.path_row(p, j),
+                            self.var_z(p, zc),
+                            coef * self.z_scale[zc] / self.spec.path_scale[j],
+                        );
+                    }
                 }
             }
         }

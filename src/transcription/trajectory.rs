@@ -369,3 +369,110 @@ impl Nlp for TrajectoryNlp {
             .map(|(b, &r0)| format!("{}[{}]", b.name, i - r0))
     }
 }
+
+/// Multipliers of a solution carried onto another mesh of the same phases
+/// and blocks: constraint multipliers (`lambda`, length of the rows) and
+/// bound multipliers (`z_lower`, `z_upper`, length of the variables).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Multipliers {
+    /// Constraint multipliers.
+    pub lambda: Vec<f64>,
+    /// Lower-bound multipliers.
+    pub z_lower: Vec<f64>,
+    /// Upper-bound multipliers.
+    pub z_upper: Vec<f64>,
+}
+
+/// Linear interpolation of `v(t)` given at increasing times `t` (held
+/// beyond the ends).
+fn lerp(t: &[f64], v: &[f64], s: f64) -> f64 {
+    let n = t.len();
+    if n == 1 || s <= t[0] {
+        return v[0];
+    }
+    if s >= t[n - 1] {
+        return v[n - 1];
+    }
+    let k = t.partition_point(|&x| x <= s).clamp(1, n - 1);
+    let w = if t[k] > t[k - 1] { (s - t[k - 1]) / (t[k] - t[k - 1]) } else { 0.0 };
+    v[k - 1] + w * (v[k] - v[k - 1])
+}
+
+/// The interval of a mesh (fractions) that holds normalised time `s`, and
+/// its length.
+fn interval_at(fr: &[f64], s: f64) -> (usize, f64) {
+    let mut acc = 0.0;
+    for (k, &f) in fr.iter().enumerate() {
+        if s <= acc + f || k + 1 == fr.len() {
+            return (k, f);
+        }
+        acc += f;
+    }
+    (0, fr.first().copied().unwrap_or(1.0))
+}
+
+impl TrajectoryNlp {
+    /// The multipliers `old` (of the NLP `from`, same phases and blocks on
+    /// another mesh) carried onto this NLP: bound multipliers interpolated
+    /// in time point by point; Simpson defect multipliers (estimates of the
+    /// costates, independent of the interval length) taken from the old
+    /// interval at each new interval's middle, Hermite defect and path
+    /// multipliers (proportional to the interval length) scaled by the
+    /// ratio of the lengths; the parameters' and blocks' multipliers as
+    /// they were.
+    pub fn carry_multipliers(&self, from: &TrajectoryNlp, old: &Multipliers) -> Multipliers {
+        let mut out =
+            Multipliers { lambda: vec![0.0; self.m], z_lower: vec![0.0; self.n], z_upper: vec![0.0; self.n] };
+        for (new, prev) in self.phases.iter().zip(&from.phases) {
+            let (ln, lo) = (new.layout(), prev.layout());
+            let (sn, so) = (new.spec(), prev.spec());
+            let tn = super::point_times(ln.scheme, &sn.fractions);
+            let to = super::point_times(lo.scheme, &so.fractions);
+            let nxu = ln.nx + ln.nu;
+            // The duration and the point variables.
+            out.z_lower[ln.var0] = old.z_lower[lo.var0];
+            out.z_upper[ln.var0] = old.z_upper[lo.var0];
+            for c in 0..nxu {
+                let col = |z: &[f64]| -> Vec<f64> { (0..to.len()).map(|p| z[lo.z_var(p, c)]).collect() };
+                let (zl, zu) = (col(&old.z_lower), col(&old.z_upper));
+                for (p, &s) in tn.iter().enumerate() {
+                    out.z_lower[ln.z_var(p, c)] = lerp(&to, &zl, s);
+                    out.z_upper[ln.z_var(p, c)] = lerp(&to, &zu, s);
+                }
+            }
+            // Defect rows, interval by interval.
+            let per_n = ln.n_defects() / ln.intervals.max(1);
+            let per_o = lo.n_defects() / lo.intervals.max(1);
+            let mut acc = 0.0;
+            for (k, &f) in sn.fractions.iter().enumerate() {
+                let (ko, fo) = interval_at(&so.fractions, acc + 0.5 * f);
+                acc += f;
+                for r in 0..per_n.min(per_o) {
+                    let hermite = ln.scheme == super::Scheme::HermiteSimpson && r >= ln.nx;
+                    let ratio = if hermite { f / fo } else { 1.0 };
+                    out.lambda[ln.row0 + per_n * k + r] = old.lambda[lo.row0 + per_o * ko + r] * ratio;
+                }
+            }
+            // Path rows, point by point, scaled by the local interval length.
+            for j in 0..ln.n_path {
+                let v: Vec<f64> = (0..to.len()).map(|p| old.lambda[lo.path_row(p, j)]).collect();
+                for (p, &s) in tn.iter().enumerate() {
+                    let ratio = interval_at(&sn.fractions, s).1 / interval_at(&so.fractions, s).1;
+                    out.lambda[ln.path_row(p, j)] = lerp(&to, &v, s) * ratio;
+                }
+            }
+        }
+        // Parameters, then block rows, in the same order in both NLPs.
+        let (np_new, np_old) = (self.n - self.params.len(), from.n - from.params.len());
+        for k in 0..self.params.len().min(from.params.len()) {
+            out.z_lower[np_new + k] = old.z_lower[np_old + k];
+            out.z_upper[np_new + k] = old.z_upper[np_old + k];
+        }
+        for ((b, &r_new), &r_old) in self.blocks.iter().zip(&self.block_row0).zip(&from.block_row0) {
+            for o in 0..b.n_rows() {
+                out.lambda[r_new + o] = old.lambda[r_old + o];
+            }
+        }
+        out
+    }
+}

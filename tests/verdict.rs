@@ -1,0 +1,176 @@
+//! Verdicts: a case that cannot land is `infeasible` with the limit that
+//! must move and by how much, a case that lands is `feasible` as before,
+//! and the minimum-violation problem is exact where the limits leave room.
+
+use std::path::PathBuf;
+use touchdown::io::problem::{LandingTerm, Problem};
+use touchdown::io::results::{Results, Verdict};
+use touchdown::ipopt::Quiet;
+use touchdown::model::dynamics::PhaseKind;
+use touchdown::nlp::check::{check_derivatives, CheckOptions};
+use touchdown::ocp::elastic::Limit;
+use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, LandingStart};
+use touchdown::sim::guess::GuessLaw;
+use touchdown::solve::guard::Budget;
+use touchdown::solve::{solve_nlp, solve_problem, SolveOptions};
+
+fn problem(name: &str) -> Problem {
+    Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
+}
+
+/// The baseline landing's start and guess.
+fn landing_parts(p: &Problem) -> (LandingStart, Vec<touchdown::transcription::phase::PhaseTrajectory>) {
+    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
+    let phases = GuessLaw::from_problem(p).fly_landing(&p.model, 0.0, &x_d).unwrap();
+    (LandingStart::Fixed(x_d), phases.iter().map(sim_to_guess).collect())
+}
+
+#[test]
+fn a_runway_too_short_is_infeasible_by_the_shortest_stop_this_vehicle_can_make() {
+    let mut p = problem("shuttle_landing.json");
+    p.file.limits.stop_distance_max_m = 800.0;
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
+    assert!(!res.feasible);
+    let stop = res.violations.iter().find(|v| v.limit == "stop_distance_m").expect("names the stop distance");
+    assert_eq!((stop.unit.as_str(), stop.limit_value), ("m", 800.0));
+    // The reported trajectory is the nearest landing: it stops where the
+    // violation says.
+    let distance = res.stop.as_ref().unwrap().distance_m;
+    assert!((distance - stop.needed).abs() < 1e-3, "{distance} vs {}", stop.needed);
+    assert!(res.notes.iter().any(|n| n.contains("not a proof of impossibility")), "{:?}", res.notes);
+    // A direct solve for the shortest stop, the other limits hard, agrees
+    // within the verification tolerance (1e-3 of the 1000 m scale).
+    let mut q = problem("shuttle_landing.json");
+    q.file.limits.stop_distance_max_m = 1e5;
+    q.file.landing.extra_terms = vec![LandingTerm::StopDistance { weight: 1.0 }];
+    let direct = solve_problem(&q, SolveOptions::default()).unwrap();
+    assert_eq!(direct.verdict, Some(Verdict::Feasible));
+    let shortest = direct.stop.unwrap().distance_m;
+    assert!(
+        (shortest - stop.needed).abs() < 1.0,
+        "shortest stop {shortest} m, elastic needs {} m",
+        stop.needed
+    );
+    assert!(shortest > 800.0);
+    // The file says so too.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r.json");
+    res.write(&out).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("\"verdict\": \"infeasible\"") && text.contains("\"violations\""));
+    assert_eq!(Results::read(&out).unwrap().violations, res.violations);
+}
+
+#[test]
+fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
+    let p = problem("shuttle_landing.json");
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert_eq!(res.verdict, Some(Verdict::Feasible));
+    assert!(res.feasible && res.violations.is_empty());
+    // The verdict adds nothing to a verified solve: no minimum-violation pass.
+    assert!(res.mesh_history.iter().all(|m| !m.elastic));
+    // The objective of today's solve (commit b91a3a1, `touchdown solve
+    // problems/shuttle_landing.json`, two mesh passes): 1.197253229031e-3.
+    let j = res.objective.unwrap();
+    assert!((j - 1.197253229031e-3).abs() <= 1e-9 * j, "{j}");
+}
+
+#[test]
+fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
+    let p = problem("shuttle_landing.json");
+    let (start, guesses) = landing_parts(&p);
+    let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = uniform_mesh(
+        &touchdown::io::problem::Intervals { derotation: 40, braking: 20, ..Default::default() },
+        &kinds,
+    );
+    let mut budget = Budget { remaining: 3000 };
+    let s = solve_nlp(
+        &p,
+        &kinds,
+        &mesh,
+        Some(start),
+        &guesses,
+        None,
+        &mut Quiet,
+        &mut budget,
+        Formulation::Elastic,
+        None,
+    )
+    .unwrap();
+    assert!(s.report.status.is_success(), "{}", s.report.status);
+    let slacks = s.transcribed.slack_values(&s.report.x);
+    assert_eq!(slacks.iter().map(|s| s.0).collect::<Vec<_>>(), [Limit::NoseContactQ, Limit::StopDistance]);
+    for (l, v) in slacks {
+        assert!(v <= 1e-6, "{}: {v}", l.name());
+    }
+    // The descent too, on a coarse mesh: its twelve slacks all vanish.
+    let p = problem("shuttle_descent.json");
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().take(2).map(sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare];
+    let mesh = uniform_mesh(
+        &touchdown::io::problem::Intervals { glide: 80, flare: 30, ..Default::default() },
+        &kinds,
+    );
+    let s = solve_nlp(
+        &p,
+        &kinds,
+        &mesh,
+        None,
+        &guesses,
+        None,
+        &mut Quiet,
+        &mut budget,
+        Formulation::Elastic,
+        None,
+    )
+    .unwrap();
+    assert!(s.report.status.is_success(), "{}", s.report.status);
+    let slacks = s.transcribed.slack_values(&s.report.x);
+    assert_eq!(slacks.len(), 12);
+    for (l, v) in slacks {
+        assert!(v <= 1e-6 * touchdown::io::results::margin_scale(l.name()), "{}: {v}", l.name());
+    }
+}
+
+#[test]
+fn the_minimum_violation_nlp_has_exact_derivatives() {
+    let p = problem("shuttle_merged.json");
+    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
+    let mut t =
+        build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Elastic).unwrap();
+    assert_eq!(t.slacks.len(), 14);
+    let x: Vec<f64> = t
+        .nlp
+        .x0
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)) + 1e-3)
+        .collect();
+    let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
+    let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
+    assert!(report.passed(), "{report}");
+}
+
+#[test]
+fn every_slack_starts_at_the_violation_of_the_guess() {
+    // A runway of 100 m: the guess stops about two kilometres further on.
+    let mut p = problem("shuttle_landing.json");
+    p.file.limits.stop_distance_max_m = 100.0;
+    let (start, guesses) = landing_parts(&p);
+    let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = uniform_mesh(
+        &touchdown::io::problem::Intervals { derotation: 10, braking: 5, ..Default::default() },
+        &kinds,
+    );
+    let t = build(&p, &kinds, &mesh, Some(start), &guesses, None, Formulation::Elastic).unwrap();
+    let stop = guesses[1].x.last().unwrap()[0];
+    let slacks = t.slack_values(&t.nlp.x0);
+    let s = slacks.iter().find(|s| s.0 == Limit::StopDistance).unwrap().1;
+    assert!((s - (stop - 100.0)).abs() < 1e-9, "{s} vs {}", stop - 100.0);
+}
