@@ -184,12 +184,46 @@ fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
     // Through the file format, as `--warm-start` reads it.
     let text = serde_json::to_string(&first).unwrap();
     let back: touchdown::io::results::Results = serde_json::from_str(&text).unwrap();
-    let warm = solve_problem(&p, SolveOptions { warm_start: Some(&back), ..opts() }).unwrap();
-    assert!(warm.feasible);
+    // The first iterate of each solve: the warm one starts at the solution.
+    let mut cold_log = FirstIterate::default();
+    let cold = solve_problem(&p, SolveOptions { sink: Some(&mut cold_log), ..opts() }).unwrap();
+    let mut warm_log = FirstIterate::default();
+    let warm =
+        solve_problem(&p, SolveOptions { warm_start: Some(&back), sink: Some(&mut warm_log), ..opts() })
+            .unwrap();
+    assert!(warm.feasible && cold.feasible);
     let (a, b) = (first.objective.unwrap(), warm.objective.unwrap());
     assert!((a - b).abs() < 1e-6 * a, "{a} vs {b}");
-    let it = |r: &touchdown::io::results::Results| r.solver.as_ref().unwrap().iterations;
-    // IPOPT pushes a primal-only start off its active bounds and restarts the
-    // barrier at mu_init, so a warm start saves no iterations here.
-    assert!(it(&warm) <= it(&first), "warm {} vs cold {}", it(&warm), it(&first));
+    let (w, c) = (warm_log.0.unwrap(), cold_log.0.unwrap());
+    // IPOPT moves a start that sits on a bound inside by `bound_push`
+    // (1e-2, relative), which is all the warm start's first infeasibility
+    // is: why a primal-only start saves few iterations (refinement passes
+    // also carry the multipliers, with pushes of 1e-9).
+    assert!(w.1 <= 1.1e-2 && w.1 < 0.05 * c.1, "first primal infeasibility: warm {} vs cold {}", w.1, c.1);
+    // Objectives as IPOPT sees them (scaled): the cold solve's last one is
+    // the optimum.
+    let optimum = cold_log.1;
+    assert!(
+        (w.0 - optimum).abs() < 1e-2 * optimum,
+        "warm start's first objective {} vs the optimum {optimum}",
+        w.0
+    );
+    assert!(
+        (c.0 - optimum).abs() > 0.1 * optimum,
+        "the cold start's first objective {} is near the optimum",
+        c.0
+    );
+}
+
+/// The objective and primal infeasibility of a solve's first iterate, and
+/// the objective of its last.
+#[derive(Default)]
+struct FirstIterate(Option<(f64, f64)>, f64);
+
+impl touchdown::ipopt::IterationSink for FirstIterate {
+    fn iteration(&mut self, it: &touchdown::ipopt::Iteration) -> touchdown::ipopt::Flow {
+        self.0.get_or_insert((it.objective, it.inf_pr));
+        self.1 = it.objective;
+        touchdown::ipopt::Flow::Continue
+    }
 }

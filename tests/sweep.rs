@@ -31,10 +31,13 @@ fn summary(dir: &Path) -> Summary {
 
 const GRID: &str = r#"{"mass_kg": [85230, 95000], "mu_brake": [0.3, 0.35]}"#;
 
+/// Two masses on the baseline runway and on one too short for either.
+const DECIDED: &str = r#"{"mass_kg": [85230, 95000], "limits.stop_distance_max_m": [2629, 800]}"#;
+
 #[test]
-fn jobs_one_and_two_give_identical_results() {
+fn jobs_one_and_two_give_identical_verdicts() {
     let tmp = tempfile::tempdir().unwrap();
-    let sweep = write_sweep(tmp.path(), GRID);
+    let sweep = write_sweep(tmp.path(), DECIDED);
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     for (dir, jobs) in [(&a, "1"), (&b, "2")] {
         let (ok, log) =
@@ -43,15 +46,27 @@ fn jobs_one_and_two_give_identical_results() {
     }
     let (sa, sb) = (summary(&a), summary(&b));
     assert_eq!(sa.finished, 4);
-    assert_eq!(sa.feasible, 4, "{:?}", sa.cases);
+    assert_eq!((sa.feasible, sa.infeasible, sa.undecided), (2, 2, 0), "{:?}", sa.cases);
     for (x, y) in sa.cases.iter().zip(&sb.cases) {
         assert_eq!((x.index, &x.status, x.feasible), (y.index, &y.status, y.feasible));
+        assert_eq!((x.verdict, &x.violations), (y.verdict, &y.violations), "case {}", x.index);
         assert_eq!(x.objective, y.objective, "case {}", x.index);
         assert_eq!(x.stop_distance_m, y.stop_distance_m);
         assert_eq!(x.warm_start_from, y.warm_start_from);
     }
-    // Continuation along the first axis: the heavier cases start from the lighter.
-    assert_eq!(sa.cases[2].warm_start_from, Some(0));
+    // The short runway is infeasible by the stop distance: the nearest
+    // landing's stop less the 800 m.
+    for c in [&sa.cases[1], &sa.cases[3]] {
+        assert_eq!(c.verdict, touchdown::io::results::Verdict::Infeasible);
+        let v = c.violations.iter().find(|v| v.limit == "stop_distance_m").expect("names the stop distance");
+        let stop = c.stop_distance_m.unwrap();
+        assert!(v.amount > 0.0 && (stop - 800.0 - v.amount).abs() < 1e-3, "{stop} m, over by {}", v.amount);
+    }
+    // Continuation: one step back along the first axis not at its start.
+    assert_eq!(
+        sa.cases.iter().map(|c| c.warm_start_from).collect::<Vec<_>>(),
+        [None, Some(0), Some(0), Some(1)]
+    );
     // Heavier vehicles need more runway.
     assert!(sa.cases[2].stop_distance_m.unwrap() > sa.cases[0].stop_distance_m.unwrap());
     // The requirement read-out is absent for axes it does not cover (no

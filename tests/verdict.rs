@@ -38,7 +38,12 @@ fn a_runway_too_short_is_infeasible_by_the_shortest_stop_this_vehicle_can_make()
     // violation says.
     let distance = res.stop.as_ref().unwrap().distance_m;
     assert!((distance - stop.needed).abs() < 1e-3, "{distance} vs {}", stop.needed);
-    assert!(res.notes.iter().any(|n| n.contains("not a proof of impossibility")), "{:?}", res.notes);
+    assert!(
+        res.notes.iter().any(|n| n
+            .starts_with("no feasible landing found; the nearest found violates: stop_distance_m needs ≥")),
+        "{:?}",
+        res.notes
+    );
     // A direct solve for the shortest stop, the other limits hard, agrees
     // within the verification tolerance (1e-3 of the 1000 m scale).
     let mut q = problem("shuttle_landing.json");

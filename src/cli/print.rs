@@ -27,8 +27,11 @@ pub fn summary(res: &Results) -> String {
     let st = res.solver.clone().unwrap_or_default();
     if let Some(v) = res.verdict {
         let _ = writeln!(s, "{}: verdict {}", res.name, v.as_str());
+        if !res.violations.is_empty() {
+            let _ = writeln!(s, "  no feasible landing found; the nearest found violates:");
+        }
         for x in &res.violations {
-            let _ = writeln!(s, "  violates {}", touchdown::report::violation_text(x));
+            let _ = writeln!(s, "    {}", touchdown::report::violation_text(x));
         }
     }
     let _ = writeln!(

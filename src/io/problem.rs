@@ -113,7 +113,7 @@ impl Default for SolverSpec {
             mumps_pivot_order: 6,
             hessian: HessianMode::Exact,
             print_level: 0,
-            warm_passes: false,
+            warm_passes: true,
             iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),

@@ -144,6 +144,8 @@ pub enum Status {
     Stalled,
     /// The iteration budget of the solve (every attempt and pass) was spent.
     IterationBudgetExhausted,
+    /// The barrier parameter ran away (above 1e6): the iterate is lost.
+    BarrierDiverged,
     /// A guess-law flight (`touchdown simulate`), not a solve.
     Simulated,
     /// A shooting stage could not fly its simulation.
@@ -159,7 +161,7 @@ pub enum Status {
     Other(String),
 }
 
-const STATUS_NAMES: [(Status, &str); 28] = [
+const STATUS_NAMES: [(Status, &str); 29] = [
     (Status::SolveSucceeded, "solve_succeeded"),
     (Status::SolvedToAcceptableLevel, "solved_to_acceptable_level"),
     (Status::InfeasibleProblemDetected, "infeasible_problem_detected"),
@@ -183,6 +185,7 @@ const STATUS_NAMES: [(Status, &str); 28] = [
     (Status::Cycled, "cycled"),
     (Status::Stalled, "stalled"),
     (Status::IterationBudgetExhausted, "iteration_budget_exhausted"),
+    (Status::BarrierDiverged, "barrier_diverged"),
     (Status::Simulated, "simulated"),
     (Status::SimulationFailed, "simulation_failed"),
     (Status::Failed, "failed"),

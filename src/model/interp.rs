@@ -80,6 +80,12 @@ struct Axis {
     breaks: Vec<f64>,
     knots: Vec<f64>,
     degree: usize,
+    /// Per knot span `s` (from `degree`), the Taylor coefficients at the
+    /// span's left knot of its `degree + 1` non-zero basis functions:
+    /// `B(t_s + u) = c0 + c1 u + c2 u² + c3 u³` (cubics are exact). Built
+    /// once by the recursion, so an evaluation is a search and a Horner
+    /// step.
+    spans: Vec<[[f64; 4]; 4]>,
 }
 
 /// Non-zero basis functions at one coordinate: the first index and the
@@ -108,7 +114,20 @@ impl Axis {
             knots.extend_from_slice(&breaks[2..n - 2]);
         }
         knots.extend(std::iter::repeat_n(breaks[n - 1], degree + 1));
-        Ok(Axis { breaks: breaks.to_vec(), knots, degree })
+        let mut a = Axis { breaks: breaks.to_vec(), knots, degree, spans: Vec::new() };
+        a.spans = (degree..n)
+            .map(|s| {
+                let (t0, h) = (a.knots[s], a.knots[s + 1] - a.knots[s]);
+                let (b0, bm) = (a.basis_recursive(t0), a.basis_recursive(t0 + 0.5 * h));
+                std::array::from_fn(|j| {
+                    // The third derivative is constant on the span: from
+                    // the second derivatives at its start and middle.
+                    let d3 = 2.0 * (bm.b[2][j] - b0.b[2][j]) / h;
+                    [b0.b[0][j], b0.b[1][j], 0.5 * b0.b[2][j], d3 / 6.0]
+                })
+            })
+            .collect();
+        Ok(a)
     }
 
     fn n(&self) -> usize {
@@ -148,17 +167,32 @@ impl Axis {
         (b, d)
     }
 
+    /// Basis functions and two derivatives at `x` (inside the grid), from
+    /// the span's Taylor coefficients.
+    fn basis(&self, x: f64) -> Basis {
+        let (p, n) = (self.degree, self.n());
+        let s = p + self.knots[p + 1..n].partition_point(|&k| k <= x);
+        let u = x - self.knots[s];
+        let c = &self.spans[s - p];
+        let mut b = [[0.0; 4]; 3];
+        for j in 0..=p {
+            let [c0, c1, c2, c3] = c[j];
+            b[0][j] = c0 + u * (c1 + u * (c2 + u * c3));
+            b[1][j] = c1 + u * (2.0 * c2 + 3.0 * c3 * u);
+            b[2][j] = 2.0 * c2 + 6.0 * c3 * u;
+        }
+        Basis { first: s - p, count: p + 1, b }
+    }
+
     /// Basis functions and two derivatives at `x` (inside the grid), by the
     /// Cox-de Boor recursion with derivatives (Piegl & Tiller, A2.3).
-    fn basis(&self, x: f64) -> Basis {
+    fn basis_recursive(&self, x: f64) -> Basis {
         let p = self.degree;
         let n = self.n();
         let t = &self.knots;
-        // Span index s with t[s] <= x < t[s+1], p <= s <= n-1.
-        let mut s = p;
-        while s < n - 1 && x >= t[s + 1] {
-            s += 1;
-        }
+        // Span index s with t[s] <= x < t[s+1], p <= s <= n-1 (binary
+        // search over the interior knots).
+        let s = p + t[p + 1..n].partition_point(|&k| k <= x);
         let mut ndu = [[0.0f64; 4]; 4];
         let mut left = [0.0f64; 4];
         let mut right = [0.0f64; 4];
@@ -221,7 +255,7 @@ impl Axis {
         let n = self.n();
         let mut a = DMatrix::<f64>::zeros(n, n);
         for (i, &x) in self.breaks.iter().enumerate() {
-            let b = self.basis(x);
+            let b = self.basis_recursive(x);
             for k in 0..b.count {
                 a[(i, b.first + k)] = b.b[0][k];
             }
@@ -340,24 +374,39 @@ impl Spline {
         let (s0, s1, s2) = (stride(0), stride(1), stride(2));
         let mut out = SplineValue { value: 0.0, grad: [0.0; 3], hess: [[0.0; 3]; 3], outside };
         let [b0, b1, b2] = bases;
+        // The tensor product contracted one axis at a time: over the last
+        // axis with its three derivative orders, then over the middle one
+        // with the six order pairs of total order <= 2, then over the
+        // first; about an eighth of the products of the direct triple sum.
+        // Order pairs (o1, o2) kept after the middle axis.
+        const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (0, 2), (1, 1)];
         for i in 0..b0.count {
+            let mut mid = [0.0; 6];
             for j in 0..b1.count {
+                let row = (b0.first + i) * s0 + (b1.first + j) * s1;
+                let mut last = [0.0; 3];
                 for k in 0..b2.count {
-                    let c = self.coef[(b0.first + i) * s0 + (b1.first + j) * s1 + (b2.first + k) * s2];
-                    // Derivative orders (o0, o1, o2) of the three factors.
-                    let term = |o0: usize, o1: usize, o2: usize| c * b0.b[o0][i] * b1.b[o1][j] * b2.b[o2][k];
-                    out.value += term(0, 0, 0);
-                    out.grad[0] += term(1, 0, 0);
-                    out.grad[1] += term(0, 1, 0);
-                    out.grad[2] += term(0, 0, 1);
-                    out.hess[0][0] += term(2, 0, 0);
-                    out.hess[1][1] += term(0, 2, 0);
-                    out.hess[2][2] += term(0, 0, 2);
-                    out.hess[0][1] += term(1, 1, 0);
-                    out.hess[0][2] += term(1, 0, 1);
-                    out.hess[1][2] += term(0, 1, 1);
+                    let c = self.coef[row + (b2.first + k) * s2];
+                    for (o, l) in last.iter_mut().enumerate() {
+                        *l += c * b2.b[o][k];
+                    }
+                }
+                for (m, &(o1, o2)) in mid.iter_mut().zip(&PAIRS) {
+                    *m += b1.b[o1][j] * last[o2];
                 }
             }
+            let [m00, m10, m01, m20, m02, m11] = mid;
+            let (v, d1, d2) = (b0.b[0][i], b0.b[1][i], b0.b[2][i]);
+            out.value += v * m00;
+            out.grad[0] += d1 * m00;
+            out.grad[1] += v * m10;
+            out.grad[2] += v * m01;
+            out.hess[0][0] += d2 * m00;
+            out.hess[1][1] += v * m20;
+            out.hess[2][2] += v * m02;
+            out.hess[0][1] += d1 * m10;
+            out.hess[0][2] += d1 * m01;
+            out.hess[1][2] += v * m11;
         }
         out.hess[1][0] = out.hess[0][1];
         out.hess[2][0] = out.hess[0][2];
@@ -393,6 +442,27 @@ mod tests {
             }
         }
         (x, y, v)
+    }
+
+    #[test]
+    fn the_span_coefficients_give_the_recursion_s_basis() {
+        // Every degree the axes use (1 to 3), uneven breaks, points across
+        // every span and on the knots.
+        for breaks in [vec![0.0, 2.0], vec![0.0, 1.0, 3.0], vec![-1.0, 0.0, 0.5, 2.0, 2.1, 4.0, 7.0]] {
+            let a = Axis::new(0, &breaks).unwrap();
+            let (lo, hi) = (breaks[0], breaks[breaks.len() - 1]);
+            for k in 0..=200 {
+                let x = lo + (hi - lo) * f64::from(k) / 200.0;
+                let (fast, slow) = (a.basis(x), a.basis_recursive(x));
+                assert_eq!((fast.first, fast.count), (slow.first, slow.count), "x = {x}");
+                for o in 0..3 {
+                    for j in 0..fast.count {
+                        let (f, s) = (fast.b[o][j], slow.b[o][j]);
+                        assert!((f - s).abs() <= 1e-11 * (1.0 + s.abs()), "x = {x}, order {o}: {f} vs {s}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
@@ -506,7 +576,12 @@ mod tests {
         // Two equal breakpoints (which `Axis::new` refuses) make two equal
         // rows of the interpolation matrix.
         let breaks = vec![0.0, 1.0, 1.0, 2.0, 3.0];
-        let axis = Axis { knots: vec![0.0, 0.0, 0.0, 0.0, 1.0, 3.0, 3.0, 3.0, 3.0], breaks, degree: 3 };
+        let axis = Axis {
+            knots: vec![0.0, 0.0, 0.0, 0.0, 1.0, 3.0, 3.0, 3.0, 3.0],
+            breaks,
+            degree: 3,
+            spans: Vec::new(),
+        };
         assert_eq!(axis.inverse_collocation(4), Err(InterpError::Singular { axis: 4 }));
     }
 

@@ -129,9 +129,12 @@ pub fn results(problem: &Problem, method: Method, phases: &[Samples]) -> Results
 /// limit would have to be.
 pub fn violation_text(v: &crate::io::results::Violation) -> String {
     let unit = if v.unit.is_empty() { String::new() } else { format!(" {}", v.unit) };
+    // The limit must be raised (an upper one) or lowered (a lower one) to
+    // what the nearest landing needs.
+    let side = if v.needed >= v.limit_value { '≥' } else { '≤' };
     format!(
-        "{} by {:.4}{unit} (limit {}, this landing needs {:.4})",
-        v.limit, v.amount, v.limit_value, v.needed
+        "{} needs {side} {:.4}{unit} (limit {}, beyond it by {:.4}{unit})",
+        v.limit, v.needed, v.limit_value, v.amount
     )
 }
 

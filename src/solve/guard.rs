@@ -13,6 +13,12 @@
 //! - **Stall**: the optimality error (the largest of the primal and dual
 //!   infeasibilities and the barrier parameter) has not improved by 1 % in
 //!   `STALL_ITERATIONS` iterations. Status `stalled`.
+//! - **Divergence**: the barrier parameter exceeds `MU_DIVERGED` (1e6).
+//!   The monotone update never raises it above its start (0.1); the
+//!   adaptive one did so after a failed attempt, at once to 1e7 and on to
+//!   1e11, where MUMPS' delayed pivots made single iterations take minutes
+//!   (32.5 t / 100 m² / XLD 2 of the thesis grid). Status
+//!   `barrier_diverged`.
 //! - **Budget**: the iterations of every attempt and pass of one solve
 //!   share a budget (`solver.iteration_budget`); when it is spent the solve
 //!   stops. Status `iteration_budget_exhausted`.
@@ -25,6 +31,8 @@ use crate::ipopt::{Flow, Iteration, IterationSink};
 
 /// Iterations without 1 % progress that make a stall.
 pub const STALL_ITERATIONS: usize = 300;
+/// A barrier parameter above this means the iterate is lost.
+pub const MU_DIVERGED: f64 = 1e6;
 /// Consecutive iterations that must repeat an earlier one to make a cycle.
 pub const CYCLE_RUN: usize = 30;
 
@@ -43,6 +51,8 @@ pub enum Stop {
     Cycled,
     /// No progress.
     Stalled,
+    /// The barrier parameter ran away.
+    Diverged,
     /// The budget is spent.
     Budget,
 }
@@ -53,6 +63,7 @@ impl Stop {
         match self {
             Stop::Cycled => Status::Cycled,
             Stop::Stalled => Status::Stalled,
+            Stop::Diverged => Status::BarrierDiverged,
             Stop::Budget => Status::IterationBudgetExhausted,
         }
     }
@@ -109,6 +120,10 @@ impl IterationSink for Guard<'_> {
             return Flow::Stop;
         }
         self.budget.remaining -= 1;
+        if it.mu > MU_DIVERGED {
+            self.stopped = Some(Stop::Diverged);
+            return Flow::Stop;
+        }
         if self.cycling(it) {
             self.stopped = Some(Stop::Cycled);
             return Flow::Stop;
@@ -187,6 +202,15 @@ mod tests {
         // Linear convergence at a rate of 0.985 per iteration.
         let (k, why) = run(|k| it(k, 1.0 + 0.985f64.powi(k), 1e-8, 0.985f64.powi(k)), 600);
         assert_eq!((k, why), (600, Some(Stop::Budget)), "ran out of budget, not of patience");
+    }
+
+    #[test]
+    fn a_runaway_barrier_parameter_stops_the_solve() {
+        // The adaptive retry's barrier parameter on the thesis grid: 1, then
+        // 7.9e6 at the next iteration.
+        let (k, why) =
+            run(|k| Iteration { mu: if k == 0 { 1.0 } else { 7.9e6 }, ..it(k, 26.4, 1.55, 1.5e4) }, 10_000);
+        assert_eq!((k, why), (1, Some(Stop::Diverged)));
     }
 
     #[test]

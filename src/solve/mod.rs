@@ -249,7 +249,7 @@ pub fn solve_nlp(
         let second = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
         let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
         if second.status.is_success()
-            || first_stopped
+            || (first_stopped && second.status != Status::BarrierDiverged)
             || second.constraint_violation < report.constraint_violation
         {
             let iterations = report.iterations + second.iterations;
@@ -346,7 +346,11 @@ pub fn solve_refined(
         let Some(r) = refine else { return Ok(solved) };
         // A finer mesh cures discretisation error, not a solve that did not
         // converge: that one goes to the verdict as it is.
-        if solved.feasible(problem) || !converged(&solved.report.status) || pass >= passes || budget.remaining == 0 {
+        if solved.feasible(problem)
+            || !converged(&solved.report.status)
+            || pass >= passes
+            || budget.remaining == 0
+        {
             return Ok(solved);
         }
         let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
@@ -671,10 +675,10 @@ fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, Col
     res.verdict = Some(Verdict::Infeasible);
     let list: Vec<String> = violations.iter().map(crate::report::violation_text).collect();
     res.notes.push(format!(
-        "no feasible landing found (the problem did not verify: {}); the nearest landing found, a local optimum of \
-         the minimum-violation problem and not a proof of impossibility, violates: {}",
-        why_original.join("; "),
-        list.join("; ")
+        "no feasible landing found; the nearest found violates: {} (a local optimum of the minimum-violation \
+         problem, not a proof that no landing exists; the problem itself did not verify: {})",
+        list.join("; "),
+        why_original.join("; ")
     ));
     res.violations = violations;
     Ok(res)
@@ -686,7 +690,9 @@ fn why(s: &Solved, problem: &Problem) -> String {
     let what =
         if s.transcribed.formulation == Formulation::Elastic { "minimum-violation" } else { "problem" };
     let mut reasons = Vec::new();
-    if !s.report.status.is_success() {
+    if s.report.status == Status::MaximumWallTimeExceeded {
+        reasons.push("stopped by the opt-in wall-clock limit solver.max_wall_time_s".into());
+    } else if !s.report.status.is_success() {
         reasons.push(format!("IPOPT {}", s.report.status));
     }
     if s.report.constraint_violation > crate::report::VIOLATION_TOLERANCE {
