@@ -144,8 +144,9 @@ pub enum Status {
     Stalled,
     /// The iteration budget of the solve (every attempt and pass) was spent.
     IterationBudgetExhausted,
-    /// The barrier parameter ran away (above 1e6): the iterate is lost.
-    BarrierDiverged,
+    /// The iterate ran away (the primal infeasibility a hundredfold up,
+    /// or the barrier parameter above 1e6) and the solve was stopped.
+    Diverged,
     /// A guess-law flight (`touchdown simulate`), not a solve.
     Simulated,
     /// A shooting stage could not fly its simulation.
@@ -185,7 +186,7 @@ const STATUS_NAMES: [(Status, &str); 29] = [
     (Status::Cycled, "cycled"),
     (Status::Stalled, "stalled"),
     (Status::IterationBudgetExhausted, "iteration_budget_exhausted"),
-    (Status::BarrierDiverged, "barrier_diverged"),
+    (Status::Diverged, "diverged"),
     (Status::Simulated, "simulated"),
     (Status::SimulationFailed, "simulation_failed"),
     (Status::Failed, "failed"),

@@ -232,12 +232,27 @@ impl Sweep {
         self.axes.iter().map(|a| short(a)).collect()
     }
 
-    /// The case this one warm-starts from: one step back along the first
-    /// axis whose index is not zero. The sources form a tree rooted at the
-    /// first case, so every case but that one starts from a neighbour, and
-    /// the order does not depend on the number of workers.
+    /// The case this one warm-starts from: its neighbour one step back
+    /// along the axis where that step is the smallest relative change
+    /// (`|ln(v_i / v_(i-1))|` for values of one sign; the first such axis
+    /// on a tie). A neighbour that differs least is the best start: on the
+    /// thesis grid the step from 10 to 32.5 t left a start 1.8 off the
+    /// dynamics that IPOPT could not recover from, where the step from lift
+    /// factor 1.5 to 2 converged. Every source has a smaller index, so the
+    /// sources form a tree rooted at the first case, and the choice does
+    /// not depend on the number of workers.
     pub fn source(&self, case: &Case) -> Option<usize> {
-        let a = case.grid_index.iter().position(|&i| i > 0)?;
+        let step = |a: usize| {
+            let (v, w) = (self.values[a][case.grid_index[a]], self.values[a][case.grid_index[a] - 1]);
+            if v * w > 0.0 {
+                (v / w).ln().abs()
+            } else {
+                (v - w).abs() / v.abs().max(w.abs()).max(f64::MIN_POSITIVE)
+            }
+        };
+        let a = (0..case.grid_index.len())
+            .filter(|&a| case.grid_index[a] > 0)
+            .min_by(|&a, &b| step(a).total_cmp(&step(b)))?;
         let stride: usize = self.values[a + 1..].iter().map(Vec::len).product();
         Some(case.index - stride)
     }

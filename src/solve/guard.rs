@@ -13,12 +13,15 @@
 //! - **Stall**: the optimality error (the largest of the primal and dual
 //!   infeasibilities and the barrier parameter) has not improved by 1 % in
 //!   `STALL_ITERATIONS` iterations. Status `stalled`.
-//! - **Divergence**: the barrier parameter exceeds `MU_DIVERGED` (1e6).
+//! - **Divergence**: the primal infeasibility has grown a hundredfold
+//!   over the attempt's first one and above 1 (seen on the thesis grid:
+//!   0.1 to 70 in twenty iterations, each slower than the last as MUMPS'
+//!   fronts filled), or the barrier parameter exceeds `MU_DIVERGED` (1e6).
 //!   The monotone update never raises it above its start (0.1); the
 //!   adaptive one did so after a failed attempt, at once to 1e7 and on to
 //!   1e11, where MUMPS' delayed pivots made single iterations take minutes
 //!   (32.5 t / 100 m² / XLD 2 of the thesis grid). Status
-//!   `barrier_diverged`.
+//!   `diverged`.
 //! - **Budget**: the iterations of every attempt and pass of one solve
 //!   share a budget (`solver.iteration_budget`); when it is spent the solve
 //!   stops. Status `iteration_budget_exhausted`.
@@ -51,7 +54,7 @@ pub enum Stop {
     Cycled,
     /// No progress.
     Stalled,
-    /// The barrier parameter ran away.
+    /// The primal infeasibility or the barrier parameter ran away.
     Diverged,
     /// The budget is spent.
     Budget,
@@ -63,7 +66,7 @@ impl Stop {
         match self {
             Stop::Cycled => Status::Cycled,
             Stop::Stalled => Status::Stalled,
-            Stop::Diverged => Status::BarrierDiverged,
+            Stop::Diverged => Status::Diverged,
             Stop::Budget => Status::IterationBudgetExhausted,
         }
     }
@@ -77,6 +80,7 @@ pub struct Guard<'a> {
     since: usize,
     recent: Vec<(f64, f64)>,
     repeating: usize,
+    first_inf_pr: Option<f64>,
     /// Why it stopped the attempt, if it did.
     pub stopped: Option<Stop>,
 }
@@ -91,6 +95,7 @@ impl<'a> Guard<'a> {
             since: 0,
             recent: Vec::new(),
             repeating: 0,
+            first_inf_pr: None,
             stopped: None,
         }
     }
@@ -120,7 +125,8 @@ impl IterationSink for Guard<'_> {
             return Flow::Stop;
         }
         self.budget.remaining -= 1;
-        if it.mu > MU_DIVERGED {
+        let first_pr = *self.first_inf_pr.get_or_insert(it.inf_pr);
+        if it.mu > MU_DIVERGED || (it.inf_pr > 1.0 && it.inf_pr > 100.0 * first_pr) {
             self.stopped = Some(Stop::Diverged);
             return Flow::Stop;
         }
@@ -211,6 +217,15 @@ mod tests {
         let (k, why) =
             run(|k| Iteration { mu: if k == 0 { 1.0 } else { 7.9e6 }, ..it(k, 26.4, 1.55, 1.5e4) }, 10_000);
         assert_eq!((k, why), (1, Some(Stop::Diverged)));
+    }
+
+    #[test]
+    fn a_runaway_primal_infeasibility_stops_the_solve() {
+        // 0.102 at the start, then growing by a fifth per iteration.
+        let (k, why) = run(|k| it(k, 3.9, 0.102 * 1.2f64.powi(k), 1.0), 10_000);
+        assert_eq!(why, Some(Stop::Diverged));
+        // 0.102 * 1.2^k passes 10.2 at k = 26.
+        assert_eq!(k, 26);
     }
 
     #[test]

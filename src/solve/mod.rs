@@ -249,7 +249,7 @@ pub fn solve_nlp(
         let second = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
         let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
         if second.status.is_success()
-            || (first_stopped && second.status != Status::BarrierDiverged)
+            || (first_stopped && second.status != Status::Diverged)
             || second.constraint_violation < report.constraint_violation
         {
             let iterations = report.iterations + second.iterations;
@@ -539,26 +539,38 @@ impl Ctx<'_, '_> {
         formulation: Formulation,
         stage: usize,
     ) -> Result<Solved, CollocationError> {
-        let kinds = from.transcribed.kinds.clone();
-        // The failing solve's last iterate, unless it is far from meeting
-        // the dynamics: then the guess law's flight, which meets them.
-        let (guesses, mesh, params) = if from.report.constraint_violation <= 1e-2 {
-            (from.trajectories(), from.mesh(), from.params())
-        } else {
-            let phases = match start {
-                Some(LandingStart::Fixed(x_d)) => {
-                    self.law.fly_landing(&self.problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?
-                }
-                _ => self.law.fly_problem(self.problem).map_err(CollocationError::Guess)?.phases,
-            };
-            let skip = if kinds[0] == PhaseKind::Derotation && phases.len() == 4 { 2 } else { 0 };
-            let g: Vec<PhaseTrajectory> =
-                phases.iter().skip(skip).take(kinds.len()).map(sim_to_guess).collect();
-            (g, from.mesh(), None)
-        };
+        // The failing solve's last iterate first, unless it is far from
+        // meeting the dynamics: then the guess law's flight, which meets
+        // them. A minimum-violation solve that does not converge from one
+        // start is tried from the other: on the thesis grid each of the two
+        // ran away where the other converged.
+        let iterate_first = from.report.constraint_violation <= 1e-2;
+        let mut best = self.solve_from(from, start, formulation, stage, iterate_first)?;
+        if formulation == Formulation::Elastic && !converged(&best.report.status) && self.budget.remaining > 0
+        {
+            let other = self.solve_from(from, start, formulation, stage, !iterate_first)?;
+            if converged(&other.report.status)
+                || other.report.constraint_violation < best.report.constraint_violation
+            {
+                best = other;
+            }
+        }
+        Ok(best)
+    }
+
+    /// One further solve of `from`'s NLP from one of the two starts.
+    fn solve_from(
+        &mut self,
+        from: &Solved,
+        start: Option<LandingStart>,
+        formulation: Formulation,
+        stage: usize,
+        use_iterate: bool,
+    ) -> Result<Solved, CollocationError> {
+        let (guesses, mesh, params) = self.start_from(from, start, use_iterate)?;
         solve_refined(
             self.problem,
-            &kinds,
+            &from.transcribed.kinds,
             mesh,
             start,
             guesses,
@@ -570,6 +582,30 @@ impl Ctx<'_, '_> {
             self.budget,
             formulation,
         )
+    }
+
+    /// A start for a further solve of `from`'s NLP: its last iterate, or
+    /// the guess law's flight on its mesh.
+    #[allow(clippy::type_complexity)]
+    fn start_from(
+        &self,
+        from: &Solved,
+        start: Option<LandingStart>,
+        use_iterate: bool,
+    ) -> Result<(Vec<PhaseTrajectory>, Mesh, Option<[f64; 2]>), CollocationError> {
+        if use_iterate {
+            return Ok((from.trajectories(), from.mesh(), from.params()));
+        }
+        let kinds = &from.transcribed.kinds;
+        let phases = match start {
+            Some(LandingStart::Fixed(x_d)) => {
+                self.law.fly_landing(&self.problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?
+            }
+            _ => self.law.fly_problem(self.problem).map_err(CollocationError::Guess)?.phases,
+        };
+        let skip = if kinds[0] == PhaseKind::Derotation && phases.len() == 4 { 2 } else { 0 };
+        let g: Vec<PhaseTrajectory> = phases.iter().skip(skip).take(kinds.len()).map(sim_to_guess).collect();
+        Ok((g, from.mesh(), None))
     }
 }
 

@@ -12,7 +12,7 @@
 //! `summary.json`.
 //!
 //! **Continuation is deterministic**: a case warm-starts from its neighbour
-//! one step back along the first axis whose index is not zero
+//! one step back along the axis of the smallest relative step
 //! ([`Sweep::source`]; the sources form a tree rooted at the first case)
 //! when that neighbour has a verified trajectory (verdict `feasible`, or
 //! `infeasible` with its verified nearest landing), otherwise from the
