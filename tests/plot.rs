@@ -65,8 +65,11 @@ fn a_landing_result_gives_only_the_landing_figure() {
 fn a_sweep_summary_gives_the_feasibility_map() {
     let tmp = tempfile::tempdir().unwrap();
     let files = touchdown::plot::plot(&root().join("results/sweep_thesis/summary.json"), tmp.path()).unwrap();
-    assert_png_and_svg(&files, "verified feasible");
+    assert_png_and_svg(&files, "feasible (binding margin)");
     let svg = std::fs::read_to_string(&files[1]).unwrap();
+    // The shipped summary predates verdicts: its verified cases are drawn
+    // feasible with their binding margin (nz_max binds at 10 t).
+    assert!(svg.contains("nz"), "no binding margin on the map");
     for panel in ["= 1.5", "wing area, m^2", "mass, kg"] {
         assert!(svg.contains(panel), "{panel}");
     }

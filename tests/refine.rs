@@ -40,8 +40,11 @@ fn refined_mesh_meets_the_tolerance_with_fewer_intervals_than_any_uniform_mesh_t
         let mut q = p.clone();
         q.file.transcription.intervals = Intervals { derotation: n, braking: n, ..Intervals::default() };
         let r = solve_problem(&q, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
-        assert_eq!(r.mesh_history.len(), 1);
-        if r.feasible {
+        // The problem's own solve on that mesh (a mesh that does not verify
+        // goes on to the minimum-violation passes of the verdict).
+        let own = &r.mesh_history[0];
+        assert!(r.mesh_history[1..].iter().all(|m| m.elastic || m.stage >= 5), "{:?}", r.mesh_history);
+        if own.feasible {
             smallest = Some(2 * n);
             break;
         }

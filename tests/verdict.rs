@@ -77,8 +77,11 @@ fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
     assert!(res.mesh_history.iter().all(|m| !m.elastic));
     // The objective of today's solve (commit b91a3a1, `touchdown solve
     // problems/shuttle_landing.json`, two mesh passes): 1.197253229031e-3.
+    // Its second pass now starts from the first's multipliers and stops at
+    // another point within IPOPT's tolerance (1e-8 on the scaled problem;
+    // measured 8.7e-9 relative).
     let j = res.objective.unwrap();
-    assert!((j - 1.197253229031e-3).abs() <= 1e-9 * j, "{j}");
+    assert!((j - 1.197253229031e-3).abs() <= 1e-7 * j, "{j}");
 }
 
 #[test]

@@ -144,8 +144,8 @@ pub enum Status {
     Stalled,
     /// The iteration budget of the solve (every attempt and pass) was spent.
     IterationBudgetExhausted,
-    /// The iterate ran away (the primal infeasibility a hundredfold up,
-    /// or the barrier parameter above 1e6) and the solve was stopped.
+    /// The barrier parameter ran away (above 1e6) and the solve was
+    /// stopped.
     Diverged,
     /// A guess-law flight (`touchdown simulate`), not a solve.
     Simulated,

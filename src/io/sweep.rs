@@ -345,7 +345,16 @@ pub struct Requirement {
 impl Summary {
     /// Reads a sweep summary (schema checked, errors with their JSON path).
     pub fn read(path: &Path) -> Result<Summary, FileError> {
-        super::read_schema(path, SUMMARY_SCHEMA)
+        let mut s: Summary = super::read_schema(path, SUMMARY_SCHEMA)?;
+        // A summary written before verdicts existed has none: its verified
+        // cases are `feasible`, the others stay `undecided`.
+        let old = s.cases.iter().all(|c| c.verdict == Verdict::Undecided && c.violations.is_empty());
+        if old {
+            for c in s.cases.iter_mut().filter(|c| c.feasible) {
+                c.verdict = Verdict::Feasible;
+            }
+        }
+        Ok(s)
     }
 }
 

@@ -13,15 +13,13 @@
 //! - **Stall**: the optimality error (the largest of the primal and dual
 //!   infeasibilities and the barrier parameter) has not improved by 1 % in
 //!   `STALL_ITERATIONS` iterations. Status `stalled`.
-//! - **Divergence**: the primal infeasibility has grown a hundredfold
-//!   over the attempt's first one and above 1 (seen on the thesis grid:
-//!   0.1 to 70 in twenty iterations, each slower than the last as MUMPS'
-//!   fronts filled), or the barrier parameter exceeds `MU_DIVERGED` (1e6).
+//! - **Divergence**: the barrier parameter exceeds `MU_DIVERGED` (1e6).
 //!   The monotone update never raises it above its start (0.1); the
 //!   adaptive one did so after a failed attempt, at once to 1e7 and on to
 //!   1e11, where MUMPS' delayed pivots made single iterations take minutes
-//!   (32.5 t / 100 m² / XLD 2 of the thesis grid). Status
-//!   `diverged`.
+//!   (32.5 t / 100 m² / XLD 2 of the thesis grid). Status `diverged`. A
+//!   rule on the primal infeasibility (ten times its start) was tried and
+//!   dropped: sound minimum-violation solves pass through such transients.
 //! - **Budget**: the iterations of every attempt and pass of one solve
 //!   share a budget (`solver.iteration_budget`); when it is spent the solve
 //!   stops. Status `iteration_budget_exhausted`.
@@ -80,7 +78,6 @@ pub struct Guard<'a> {
     since: usize,
     recent: Vec<(f64, f64)>,
     repeating: usize,
-    first_inf_pr: Option<f64>,
     /// Why it stopped the attempt, if it did.
     pub stopped: Option<Stop>,
 }
@@ -95,7 +92,6 @@ impl<'a> Guard<'a> {
             since: 0,
             recent: Vec::new(),
             repeating: 0,
-            first_inf_pr: None,
             stopped: None,
         }
     }
@@ -125,8 +121,7 @@ impl IterationSink for Guard<'_> {
             return Flow::Stop;
         }
         self.budget.remaining -= 1;
-        let first_pr = *self.first_inf_pr.get_or_insert(it.inf_pr);
-        if it.mu > MU_DIVERGED || (it.inf_pr > 1.0 && it.inf_pr > 100.0 * first_pr) {
+        if it.mu > MU_DIVERGED {
             self.stopped = Some(Stop::Diverged);
             return Flow::Stop;
         }
@@ -220,12 +215,20 @@ mod tests {
     }
 
     #[test]
-    fn a_runaway_primal_infeasibility_stops_the_solve() {
-        // 0.102 at the start, then growing by a fifth per iteration.
-        let (k, why) = run(|k| it(k, 3.9, 0.102 * 1.2f64.powi(k), 1.0), 10_000);
-        assert_eq!(why, Some(Stop::Diverged));
-        // 0.102 * 1.2^k passes 10.2 at k = 26.
-        assert_eq!(k, 26);
+    fn a_transient_primal_infeasibility_is_not_a_divergence() {
+        // From 1e-8 up to 20 within a few iterations, then converging: a
+        // sound minimum-violation solve of the baseline descent does so.
+        let pr = |k: i32| {
+            if k < 3 {
+                1e-8
+            } else if k < 10 {
+                20.0
+            } else {
+                20.0 * 0.5f64.powi(k - 9)
+            }
+        };
+        let (k, why) = run(|k| it(k, 1.0 + 0.5f64.powi(k), pr(k), 0.5f64.powi(k)), 200);
+        assert_eq!((k, why), (200, Some(Stop::Budget)));
     }
 
     #[test]
