@@ -2,6 +2,8 @@
 //! the whole NLP, solutions verified by re-integration, and the two
 //! schemes converging to each other.
 
+mod common;
+
 use std::path::PathBuf;
 use touchdown::io::problem::{Problem, Scheme};
 use touchdown::io::results::Status;
@@ -47,12 +49,7 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
 fn merged_nlp_derivatives_hold_across_every_table_edge() {
     use touchdown::model::dynamics::{air_ix, derot_ix};
     let p = problem("shuttle_merged.json");
-    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
-    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
-    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
-    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
-    let mut t =
-        build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original).unwrap();
+    let mut t = common::small_merged_nlp(Formulation::Original);
     // Off the guess (whose first point sits on the Mach 0.8 breakpoint,
     // where the third derivative jumps), then onto the edges.
     let mut x: Vec<f64> = t
@@ -96,7 +93,7 @@ fn merged_nlp_derivatives_hold_across_every_table_edge() {
     }
     // The points do lie beyond every edge.
     let mut passed = touchdown::model::aero::Edges::default();
-    for (ph, kind) in t.nlp.phases.iter().zip(kinds) {
+    for (ph, kind) in t.nlp.phases.iter().zip(t.kinds.clone()) {
         let tr = ph.extract(&x);
         for (xs, us) in tr.x.iter().zip(&tr.u) {
             passed = passed.union(p.model.rhs(kind, xs, us, p.gear_down(kind)).1.edges);

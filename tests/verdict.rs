@@ -2,6 +2,8 @@
 //! must move and by how much, a case that lands is `feasible` as before,
 //! and the minimum-violation problem is exact where the limits leave room.
 
+mod common;
+
 use std::path::PathBuf;
 use touchdown::io::problem::{LandingTerm, Problem};
 use touchdown::io::results::{Results, Verdict};
@@ -84,6 +86,19 @@ fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
     assert!((j - 1.197253229031e-3).abs() <= 1e-7 * j, "{j}");
 }
 
+/// One minimum-violation solve on a fixed mesh.
+fn elastic_solve(
+    p: &Problem,
+    kinds: &[PhaseKind],
+    mesh: &touchdown::ocp::Mesh,
+    start: Option<LandingStart>,
+    guesses: &[touchdown::transcription::phase::PhaseTrajectory],
+) -> touchdown::solve::Solved {
+    let mut budget = Budget { remaining: 3000 };
+    solve_nlp(p, kinds, mesh, start, guesses, None, &mut Quiet, &mut budget, Formulation::Elastic, None)
+        .unwrap()
+}
+
 #[test]
 fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
     let p = problem("shuttle_landing.json");
@@ -93,20 +108,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
         &touchdown::io::problem::Intervals { derotation: 40, braking: 20, ..Default::default() },
         &kinds,
     );
-    let mut budget = Budget { remaining: 3000 };
-    let s = solve_nlp(
-        &p,
-        &kinds,
-        &mesh,
-        Some(start),
-        &guesses,
-        None,
-        &mut Quiet,
-        &mut budget,
-        Formulation::Elastic,
-        None,
-    )
-    .unwrap();
+    let s = elastic_solve(&p, &kinds, &mesh, Some(start), &guesses);
     assert!(s.report.status.is_success(), "{}", s.report.status);
     let slacks = s.transcribed.slack_values(&s.report.x);
     assert_eq!(slacks.iter().map(|s| s.0).collect::<Vec<_>>(), [Limit::NoseContactQ, Limit::StopDistance]);
@@ -122,19 +124,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
         &touchdown::io::problem::Intervals { glide: 80, flare: 30, ..Default::default() },
         &kinds,
     );
-    let s = solve_nlp(
-        &p,
-        &kinds,
-        &mesh,
-        None,
-        &guesses,
-        None,
-        &mut Quiet,
-        &mut budget,
-        Formulation::Elastic,
-        None,
-    )
-    .unwrap();
+    let s = elastic_solve(&p, &kinds, &mesh, None, &guesses);
     assert!(s.report.status.is_success(), "{}", s.report.status);
     let slacks = s.transcribed.slack_values(&s.report.x);
     assert_eq!(slacks.len(), 12);
@@ -145,13 +135,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
 
 #[test]
 fn the_minimum_violation_nlp_has_exact_derivatives() {
-    let p = problem("shuttle_merged.json");
-    let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
-    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
-    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
-    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
-    let mut t =
-        build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Elastic).unwrap();
+    let mut t = common::small_merged_nlp(Formulation::Elastic);
     assert_eq!(t.slacks.len(), 14);
     let x: Vec<f64> = t
         .nlp

@@ -183,3 +183,17 @@ impl Nlp for Infeasible {
         Ok(())
     }
 }
+
+/// The baseline merged NLP on a four-phase, seven-interval mesh, started
+/// from the guess law's flight: small enough for the derivative checker.
+pub fn small_merged_nlp(formulation: touchdown::ocp::Formulation) -> touchdown::ocp::Transcribed {
+    use touchdown::model::dynamics::PhaseKind;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_merged.json");
+    let p = touchdown::io::problem::Problem::load(&path).unwrap();
+    let flight = touchdown::sim::guess::GuessLaw::from_problem(&p).fly_problem(&p).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().map(touchdown::ocp::sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
+    let start = Some(touchdown::ocp::LandingStart::Linked);
+    touchdown::ocp::build(&p, &kinds, &mesh, start, &guesses, None, formulation).unwrap()
+}
