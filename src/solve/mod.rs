@@ -99,6 +99,15 @@ impl Solved {
         report::verified(&self.report.status, self.report.constraint_violation, local, outside)
     }
 
+    /// The derotation's start after a descent NLP's touchdown: the flare's
+    /// last state through the impact map.
+    pub fn after_touchdown(&self, problem: &Problem) -> [f64; crate::model::dynamics::DEROT_NX] {
+        let traj = self.trajectories();
+        let last = traj.get(1).and_then(|t| t.x.last()).cloned().unwrap_or_default();
+        let td: [f64; AIR_NX] = std::array::from_fn(|i| last.get(i).copied().unwrap_or(0.0));
+        problem.model.after_impact(&td)
+    }
+
     /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
     pub fn params(&self) -> Option<[f64; 2]> {
         let nlp = &self.transcribed.nlp;
@@ -408,6 +417,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut history = Vec::new();
     let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
     let law = GuessLaw::from_problem(problem);
+    let mut ctx = Ctx { problem, sink, refine, history: &mut history, budget: &mut budget, law: &law };
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
@@ -432,27 +442,19 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         Mode::Merged if !via_sequential => Some(LandingStart::Linked),
         _ => None,
     };
-    let mut first = solve_refined(
-        problem,
+    let mut first = ctx.refined(
         first_kinds,
         mesh_for(first_kinds),
         start,
         guesses,
         params_warm,
-        sink,
-        refine,
         0,
-        &mut history,
-        &mut budget,
         Formulation::Original,
     )?;
     first.setup_s += guess_s;
     let mut solved = vec![first];
     if mode == Mode::Sequential || via_sequential {
-        let traj = solved[0].trajectories();
-        let last = traj[1].x.last().cloned().unwrap_or_default();
-        let td: [f64; AIR_NX] = std::array::from_fn(|i| last.get(i).copied().unwrap_or(0.0));
-        let x_d = problem.model.after_impact(&td);
+        let x_d = solved[0].after_touchdown(problem);
         let guesses: Vec<PhaseTrajectory> = match opts.warm_start.map(|w| warm_guesses(w, &LANDING)) {
             Some(Ok(g)) => g,
             _ => {
@@ -461,20 +463,8 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             }
         };
         let start = Some(LandingStart::Fixed(x_d));
-        let second = solve_refined(
-            problem,
-            &LANDING,
-            mesh_for(&LANDING),
-            start,
-            guesses,
-            None,
-            sink,
-            refine,
-            1,
-            &mut history,
-            &mut budget,
-            Formulation::Original,
-        )?;
+        let second =
+            ctx.refined(&LANDING, mesh_for(&LANDING), start, guesses, None, 1, Formulation::Original)?;
         solved.push(second);
     }
     let mut fallback = None;
@@ -482,18 +472,13 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
         let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
         let params = solved[0].params();
-        let merged = solve_refined(
-            problem,
+        let merged = ctx.refined(
             &MERGED,
             mesh,
             Some(LandingStart::Linked),
             guesses,
             params,
-            sink,
-            refine,
             2,
-            &mut history,
-            &mut budget,
             Formulation::Original,
         )?;
         // The sequential solution satisfies every constraint of the merged
@@ -511,7 +496,6 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
              (descent, then landing from its touchdown), which satisfies every constraint of the merged problem"
         )
     });
-    let mut ctx = Ctx { problem, sink, refine, history: &mut history, budget: &mut budget, law: &law };
     let mut res = decide(&mut ctx, solved, mode)?;
     res.notes.extend(merged_note);
     res.mesh_history = history;
@@ -568,9 +552,25 @@ impl Ctx<'_, '_> {
         use_iterate: bool,
     ) -> Result<Solved, CollocationError> {
         let (guesses, mesh, params) = self.start_from(from, start, use_iterate)?;
+        self.refined(&from.transcribed.kinds, mesh, start, guesses, params, stage, formulation)
+    }
+
+    /// [`solve_refined`] with this solve's problem, log, refinement,
+    /// history and budget.
+    #[allow(clippy::too_many_arguments)]
+    fn refined(
+        &mut self,
+        kinds: &[PhaseKind],
+        mesh: Mesh,
+        start: Option<LandingStart>,
+        guesses: Vec<PhaseTrajectory>,
+        params: Option<[f64; 2]>,
+        stage: usize,
+        formulation: Formulation,
+    ) -> Result<Solved, CollocationError> {
         solve_refined(
             self.problem,
-            &from.transcribed.kinds,
+            kinds,
             mesh,
             start,
             guesses,
@@ -649,11 +649,7 @@ fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, Col
         let mut start = landing_start(&s);
         let mut s = s;
         if mode == Mode::Sequential && i == 1 && moved {
-            let tr = parts[0].trajectories();
-            let last = tr[1].x.last().cloned().unwrap_or_default();
-            let x_d =
-                problem.model.after_impact(&std::array::from_fn(|k| last.get(k).copied().unwrap_or(0.0)));
-            start = Some(LandingStart::Fixed(x_d));
+            start = Some(LandingStart::Fixed(parts[0].after_touchdown(problem)));
             s = ctx.resolve(&s, start, Formulation::Original, 5 + i)?;
         }
         if s.feasible(problem) {
