@@ -14,7 +14,7 @@ use touchdown::ocp::elastic::Limit;
 use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, LandingStart};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::guard::Budget;
-use touchdown::solve::{solve_nlp, solve_problem, SolveOptions};
+use touchdown::solve::{original_objective, solve_nlp, solve_problem, SolveOptions};
 
 fn problem(name: &str) -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
@@ -115,6 +115,33 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
     for (l, v) in slacks {
         assert!(v <= 1e-6, "{}: {v}", l.name());
     }
+    // With every slack at zero the minimum-violation optimum is a feasible
+    // point of the problem itself: its cost there is no lower than the plain
+    // optimum on the same mesh, and near it (the cost weighs 1e-4 in the
+    // minimum-violation objective, so IPOPT's tolerance leaves it ~0.3 %
+    // above).
+    let mut budget = Budget { remaining: 3000 };
+    let plain = solve_nlp(
+        &p,
+        &kinds,
+        &mesh,
+        Some(start),
+        &guesses,
+        None,
+        &mut Quiet,
+        &mut budget,
+        Formulation::Original,
+        None,
+    )
+    .unwrap();
+    assert!(plain.report.status.is_success());
+    let j_plain = plain.report.objective / plain.transcribed.nlp.objective_scale;
+    let j_elastic = original_objective(&p, &s).unwrap();
+    assert!(j_elastic >= j_plain * (1.0 - 1e-8) && j_elastic <= 1.01 * j_plain, "{j_elastic} vs {j_plain}");
+    assert!(
+        j_elastic != s.report.objective / s.transcribed.nlp.objective_scale,
+        "the cost, not the elastic objective"
+    );
     // The descent too, on a coarse mesh: its twelve slacks all vanish.
     let p = problem("shuttle_descent.json");
     let flight = GuessLaw::from_problem(&p).fly_problem(&p).unwrap();

@@ -48,6 +48,9 @@ pub enum CollocationError {
     /// The warm-start file does not fit the problem.
     #[error("warm start: {0}")]
     WarmStart(String),
+    /// The problem's cost could not be evaluated at a solution.
+    #[error("objective at the solution: {0}")]
+    Objective(#[from] crate::nlp::EvalError),
 }
 
 /// Options of a solve beyond the problem file.
@@ -680,27 +683,43 @@ fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, Col
     if violations.is_empty() {
         // Every limit can be met: the problem itself, started from the
         // minimum-violation optimum, gives the verdict.
-        let mut again = Vec::new();
-        for (i, p) in parts.into_iter().enumerate() {
+        let mut again: Vec<Option<Solved>> = Vec::with_capacity(parts.len());
+        for p in &parts {
             again.push(if p.transcribed.formulation == Formulation::Elastic {
-                ctx.resolve(&p, landing_start(&p), Formulation::Original, 7 + i)?
+                Some(ctx.resolve(p, landing_start(p), Formulation::Original, 7 + again.len())?)
             } else {
-                p
+                None
             });
         }
-        let mut res = results(problem, &again);
-        if again.iter().all(|s| s.feasible(problem)) {
+        if again.iter().zip(&parts).all(|(a, p)| a.as_ref().unwrap_or(p).feasible(problem)) {
+            let list: Vec<Solved> = again.into_iter().zip(parts).map(|(a, p)| a.unwrap_or(p)).collect();
+            let mut res = results(problem, &list);
             res.verdict = Some(Verdict::Feasible);
             res.notes.push("feasible when started from the minimum-violation solution".into());
             return Ok(res);
         }
-        let w: Vec<String> = again.iter().filter(|s| !s.feasible(problem)).map(|s| why(s, problem)).collect();
-        original.notes.push(format!(
-            "undecided: the minimum-violation solution meets every limit, but the problem started from it \
-             did not verify ({})",
+        // The minimum-violation solution itself verified and meets every
+        // limit within the constraints' tolerance: it is a landing this
+        // vehicle can fly (the rule of a feasible verdict), though not the
+        // problem's optimum. Its objective is the problem's own cost there.
+        let w: Vec<String> =
+            again.iter().flatten().filter(|s| !s.feasible(problem)).map(|s| why(s, problem)).collect();
+        let mut cost = 0.0;
+        for p in &parts {
+            cost += original_objective(problem, p)?;
+        }
+        let mut res = results(problem, &parts);
+        res.objective = Some(cost);
+        if let Some(s) = res.solver.as_mut() {
+            s.objective = cost;
+        }
+        res.verdict = Some(Verdict::Feasible);
+        res.notes.push(format!(
+            "feasible: the minimum-violation solution meets every limit and verifies; the problem started \
+             from it did not verify ({}), so the objective is this landing's cost, not the problem's optimum",
             w.join("; ")
         ));
-        return Ok(original);
+        return Ok(res);
     }
     let mut res = results(problem, &parts);
     res.feasible = false;
@@ -714,6 +733,27 @@ fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, Col
     ));
     res.violations = violations;
     Ok(res)
+}
+
+/// The problem's own objective (the original formulation's cost) at a
+/// solved NLP's trajectory, on its mesh.
+pub fn original_objective(problem: &Problem, s: &Solved) -> Result<f64, CollocationError> {
+    if s.transcribed.formulation == Formulation::Original {
+        return Ok(s.report.objective / s.transcribed.nlp.objective_scale);
+    }
+    let kinds = &s.transcribed.kinds;
+    let mut t = build(
+        problem,
+        kinds,
+        &s.mesh(),
+        landing_start(s),
+        &s.trajectories(),
+        s.params(),
+        Formulation::Original,
+    )?;
+    let x0 = t.nlp.x0.clone();
+    let f = crate::nlp::Nlp::objective(&mut t.nlp, &x0, true)?;
+    Ok(f / t.nlp.objective_scale)
 }
 
 /// Why a solve did not verify, in a few words.
