@@ -117,7 +117,8 @@ pub fn compare(
         let mut dirs: Vec<(Method, PathBuf)> = Vec::new();
         for m in [Method::Collocation, Method::Shooting] {
             let dir = out.join(m.as_str());
-            crate::sweep::run(path, &dir, jobs, None, m, progress)?;
+            let opts = crate::sweep::RunOptions { jobs, shard: None, method: m, retry_failed: false };
+            crate::sweep::run(path, &dir, opts, progress)?;
             dirs.push((m, dir));
         }
         for case in &sweep.cases {

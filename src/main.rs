@@ -97,6 +97,10 @@ enum Command {
         /// `collocation` (default) or the thesis' `shooting` baseline.
         #[arg(long, value_enum, default_value_t = MethodArg::Collocation)]
         method: MethodArg,
+        /// Run again the cases that failed in an earlier run into the same
+        /// `--out` (crashed cases always run again).
+        #[arg(long)]
+        retry_failed: bool,
     },
     /// Run collocation and the thesis' shooting baseline on a problem or a
     /// sweep's cases and print the side-by-side table.
@@ -153,6 +157,9 @@ enum Command {
         /// Collocation or shooting.
         #[arg(long, value_enum, default_value_t = MethodArg::Collocation)]
         method: MethodArg,
+        /// The case's fingerprint, written into its results.
+        #[arg(long)]
+        fingerprint: Option<String>,
     },
 }
 
@@ -165,8 +172,8 @@ fn main() -> ExitCode {
             cli::solve(&problem, out.as_deref(), warm_start.as_deref(), verbose, no_refine, method.into())
         }
         Command::Bench { problems, scales } => cli::bench(&problems, &scales),
-        Command::Sweep { sweep, jobs, out, shard, method } => {
-            cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into())
+        Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
+            cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into(), retry_failed)
         }
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
         Command::Merge { dirs } => cli::merge(&dirs),
@@ -174,8 +181,14 @@ fn main() -> ExitCode {
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             cli::trim(&problem, &mach, bodyflap_deg, altitude_m)
         }
-        Command::Worker { problem, out, warm_start, method } => {
-            cli::worker(touchdown::sweep::Job { problem, out, warm_start, method: method.into() })
+        Command::Worker { problem, out, warm_start, method, fingerprint } => {
+            cli::worker(touchdown::sweep::Job {
+                problem,
+                out,
+                warm_start,
+                method: method.into(),
+                fingerprint,
+            })
         }
     };
     match result {

@@ -95,3 +95,15 @@ fn every_shipped_output_reads_with_its_reader() {
     }
     assert!(seen >= 10, "only {seen} files");
 }
+
+#[test]
+fn a_results_file_with_a_non_finite_number_is_refused_not_written() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/shuttle_landing.json");
+    let mut r = Results::read(&shipped).unwrap();
+    r.phases[0].t[1] = f64::NAN;
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r.json");
+    let e = r.write(&out).unwrap_err().to_string();
+    assert!(e.contains("$.phases[0].t[1]") && e.contains("not finite"), "{e}");
+    assert!(!out.exists(), "an unreadable file was written");
+}

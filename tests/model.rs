@@ -64,6 +64,14 @@ fn bad_problem_files_name_the_field_and_fail() {
         (r#", "vehicle": {"mass_kg": NaN}"#, "expected value"),
         (r#", "transcription": {"intervals": {"glide": 0}}"#, "$.transcription.intervals.glide"),
         (r#", "aero": "aero/missing.json""#, "$.aero"),
+        // Accepted before, failing late or never:
+        (r#", "initial": {"mach": 5}"#, "$.initial.mach"),
+        (r#", "solver": {"max_wall_time_s": -3}"#, "$.solver.max_wall_time_s"),
+        (r#", "environment": {"runway_elevation_m": -2000}"#, "$.environment.runway_elevation_m"),
+        (r#", "landing": {"touchdown": {"theta_deg": 40}}"#, "$.landing.touchdown.theta_deg"),
+        (r#", "landing": {"touchdown": {"elevon_deg": 90}}"#, "$.landing.touchdown.elevon_deg"),
+        (r#", "initial": {"bodyflap_deg": -90}"#, "$.initial.bodyflap_deg"),
+        (r#", "transcription": {"refine": {"max_intervals": 10}}"#, "$.transcription.refine.max_intervals"),
     ];
     for (patch, want) in cases {
         let (ok, err) = run_check(Some(&base.replace("PATCH", patch)), dir.path());

@@ -25,6 +25,9 @@ pub fn check(path: &Path) -> Result<()> {
 /// `touchdown simulate`.
 pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
     let p = Problem::load(path)?;
+    if let Some(out) = out {
+        touchdown::io::check_output(out, &[path], false)?;
+    }
     let flight = GuessLaw::from_problem(&p).fly_problem(&p)?;
     let res = touchdown::report::flight_results(&p, &flight);
     if let Some(td) = &res.touchdown {
@@ -94,8 +97,12 @@ pub fn solve(
     method: Method,
 ) -> Result<()> {
     let p = Problem::load(path)?;
-    let (res, suffix) = if method == Method::Shooting {
-        (touchdown::shooting::solve_shooting(&p), "_shooting")
+    let suffix = if method == Method::Shooting { "_shooting" } else { "" };
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, suffix));
+    let inputs: Vec<&Path> = std::iter::once(path).chain(warm).collect();
+    touchdown::io::check_output(&out, &inputs, false)?;
+    let res = if method == Method::Shooting {
+        touchdown::shooting::solve_shooting(&p)
     } else {
         let warm = warm.map(Results::read).transpose()?;
         let mut log = |it: &Iteration| {
@@ -108,11 +115,10 @@ pub fn solve(
             no_refine,
             ..Default::default()
         };
-        (solve_problem(&p, opts)?, "")
+        solve_problem(&p, opts)?
     };
     print!("{}", print::summary(&res));
     print!("{}", print::stages(&res));
-    let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, suffix));
     res.write(&out)?;
     println!("wrote {}", out.display());
     Ok(())
@@ -200,6 +206,10 @@ impl ProgressView {
                     eprintln!("sweep {label}: {total} cases, {done} already finished");
                 }
             }
+            Progress::Note(n) => match &self.bar {
+                Some(b) => b.println(format!("note: {n}")),
+                None => eprintln!("note: {n}"),
+            },
             Progress::Case(c) => {
                 let line = print::case_line(c);
                 match &self.bar {
@@ -233,6 +243,7 @@ pub fn sweep(
     out: Option<&Path>,
     shard: Option<&str>,
     method: Method,
+    retry_failed: bool,
 ) -> Result<()> {
     let shard = shard
         .map(|s| -> Result<(usize, usize)> {
@@ -251,9 +262,10 @@ pub fn sweep(
     let name =
         if sw.file.name.is_empty() { touchdown::io::file_stem(path, "sweep") } else { sw.file.name.clone() };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
+    touchdown::io::check_output(&out, &[path], true)?;
     let mut view = ProgressView::new();
-    let summary =
-        touchdown::sweep::run(path, &out, default_jobs(jobs), shard, method, &mut |p| view.report(p))?;
+    let opts = touchdown::sweep::RunOptions { jobs: default_jobs(jobs), shard, method, retry_failed };
+    let summary = touchdown::sweep::run(path, &out, opts, &mut |p| view.report(p))?;
     drop(view);
     print!("{}", print::sweep_summary(&summary));
     println!("wrote {}", out.join("summary.json").display());
@@ -262,17 +274,22 @@ pub fn sweep(
 
 /// `touchdown compare`.
 pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<()> {
+    let dir = out.map_or_else(|| touchdown::compare::default_dir(path), Path::to_path_buf);
+    touchdown::io::check_output(&dir, &[path], true)?;
     let mut view = ProgressView::new();
     let c = touchdown::compare::compare(path, out, default_jobs(jobs), &mut |p| view.report(p))?;
     drop(view);
     print!("{}", print::comparison(&c));
-    let dir = out.map_or_else(|| touchdown::compare::default_dir(path), Path::to_path_buf);
     println!("wrote {}", dir.join("comparison.json").display());
     Ok(())
 }
 
 /// `touchdown plot`.
 pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    if let Some(out) = out {
+        let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+        touchdown::io::check_output(out, &inputs, true)?;
+    }
     for w in touchdown::plot::plot_files(files, out)? {
         println!("wrote {}", w.display());
     }

@@ -144,6 +144,101 @@ fn write_atomic(
     })
 }
 
+/// A 64-bit FNV-1a digest of `bytes` as 16 hex digits. It tells a stale
+/// case file from a current one; it is not meant to resist forgery.
+pub fn digest(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// `value` as compact JSON with every object's keys in sorted order, so
+/// that two documents that differ only in key order read the same.
+pub fn canonical_json(value: &serde_json::Value) -> String {
+    fn write(v: &serde_json::Value, out: &mut String) {
+        match v {
+            serde_json::Value::Object(m) => {
+                let mut keys: Vec<&String> = m.keys().collect();
+                keys.sort();
+                out.push('{');
+                for (i, k) in keys.into_iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    out.push_str(&serde_json::Value::from(k.as_str()).to_string());
+                    out.push(':');
+                    write(&m[k], out);
+                }
+                out.push('}');
+            }
+            serde_json::Value::Array(a) => {
+                out.push('[');
+                for (i, x) in a.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    write(x, out);
+                }
+                out.push(']');
+            }
+            other => out.push_str(&other.to_string()),
+        }
+    }
+    let mut out = String::new();
+    write(value, &mut out);
+    out
+}
+
+/// Checks, before any work, that `out` can be written and would not
+/// replace one of the `inputs`: a results file written over its own problem
+/// file, or a solve whose output directory turns out to be read-only after
+/// minutes of work, is refused up front. `dir` says whether `out` is a
+/// directory (created here) or a file (its directory is created here).
+pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileError> {
+    let err = |reason: String| FileError::Io {
+        path: out.display().to_string(),
+        action: "cannot write",
+        source: std::io::Error::other(reason),
+    };
+    let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    };
+    for input in inputs {
+        if same(out, input) {
+            return Err(err(format!("it is the input {}; give another --out", input.display())));
+        }
+        if dir
+            && std::fs::canonicalize(input)
+                .ok()
+                .zip(std::fs::canonicalize(out).ok())
+                .is_some_and(|(i, o)| o.starts_with(&i))
+        {
+            return Err(err(format!("it lies inside the input {}", input.display())));
+        }
+    }
+    if !dir && out.is_dir() {
+        return Err(err("it is a directory; --out names the file to write".into()));
+    }
+    let folder = if dir { out } else { parent_dir(out) };
+    std::fs::create_dir_all(folder).map_err(|source| FileError::Io {
+        path: folder.display().to_string(),
+        action: "cannot create",
+        source,
+    })?;
+    let probe = folder.join(format!(".touchdown-probe.{}", std::process::id()));
+    std::fs::File::create(&probe).map_err(|source| FileError::Io {
+        path: folder.display().to_string(),
+        action: "cannot write into",
+        source,
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// The directory a file lives in (`.` for a bare name).
 pub fn parent_dir(path: &Path) -> &Path {
     path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
@@ -168,6 +263,40 @@ pub fn relative_to(target: &Path, base: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_canonical_form_ignores_key_order_and_the_digest_tells_documents_apart() {
+        let a: serde_json::Value = serde_json::from_str(r#"{"b": 1, "a": {"y": [1, 2], "x": "s"}}"#).unwrap();
+        let b: serde_json::Value = serde_json::from_str(r#"{"a": {"x": "s", "y": [1, 2]}, "b": 1}"#).unwrap();
+        let c: serde_json::Value = serde_json::from_str(r#"{"a": {"x": "s", "y": [2, 1]}, "b": 1}"#).unwrap();
+        assert_eq!(canonical_json(&a), r#"{"a":{"x":"s","y":[1,2]},"b":1}"#);
+        assert_eq!(canonical_json(&a), canonical_json(&b));
+        assert_ne!(digest(canonical_json(&a).as_bytes()), digest(canonical_json(&c).as_bytes()));
+        // The published FNV-1a 64 test vectors.
+        assert_eq!(digest(b""), "cbf29ce484222325");
+        assert_eq!(digest(b"a"), "af63dc4c8601ec8c");
+    }
+
+    #[test]
+    fn an_output_over_its_input_or_in_a_read_only_place_is_refused_before_any_work() {
+        let tmp = std::env::temp_dir().join(format!("touchdown-out-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).unwrap();
+        let input = tmp.join("p.json");
+        std::fs::write(&input, "{}").unwrap();
+        let e = check_output(&input, &[&input], false).unwrap_err().to_string();
+        assert!(e.contains("it is the input"), "{e}");
+        // The same file by another spelling.
+        let e = check_output(&tmp.join(".").join("p.json"), &[&input], false).unwrap_err().to_string();
+        assert!(e.contains("it is the input"), "{e}");
+        let e = check_output(&tmp, &[&input], false).unwrap_err().to_string();
+        assert!(e.contains("is a directory"), "{e}");
+        assert!(check_output(&tmp.join("new/r.json"), &[&input], false).is_ok());
+        assert!(tmp.join("new").is_dir() && std::fs::read_dir(tmp.join("new")).unwrap().next().is_none());
+        // A file where a directory must go.
+        let e = check_output(&input.join("r.json"), &[], false).unwrap_err().to_string();
+        assert!(e.contains("p.json"), "{e}");
+        std::fs::remove_dir_all(&tmp).unwrap();
+    }
 
     #[test]
     fn relative_paths_climb_out_of_the_base() {

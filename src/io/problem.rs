@@ -865,6 +865,56 @@ impl ProblemFile {
         if self.solver.iteration_budget == 0 {
             return err("$.solver.iteration_budget", "must be at least 1".into());
         }
+        if let Some(t) = self.solver.max_wall_time_s {
+            pos("$.solver.max_wall_time_s", t)?;
+        }
+        // The initial Mach number must lie inside the aerodynamic database
+        // (`limits.mach_max` is its edge by default): the guess law would
+        // otherwise fly outside the data from the first step.
+        if self.initial.mach > l.mach_max {
+            return err(
+                "$.initial.mach",
+                format!(
+                    "{} lies above limits.mach_max = {} (the aerodynamic database's edge)",
+                    self.initial.mach, l.mach_max
+                ),
+            );
+        }
+        // The ISA troposphere of docs/model.md: below -500 m or above the
+        // initial altitude the runway is outside the model or the flight.
+        let rw = self.environment.runway_elevation_m;
+        if !(rw.is_finite() && (-500.0..=10_000.0).contains(&rw)) {
+            return err(
+                "$.environment.runway_elevation_m",
+                format!("{rw} m: expected -500 to 10000 m (the atmosphere model's troposphere)"),
+            );
+        }
+        let start: usize = [sv.glide, sv.flare, sv.derotation, sv.braking].iter().sum();
+        if r.max_intervals < start {
+            return err(
+                "$.transcription.refine.max_intervals",
+                format!("{} is below the start mesh's {start} intervals", r.max_intervals),
+            );
+        }
+        let ld = &self.landing.touchdown;
+        for (at, v, [lo, hi]) in [
+            ("$.landing.touchdown.theta_deg", ld.theta_deg, l.touchdown.theta_range_deg),
+            ("$.landing.touchdown.elevon_deg", ld.elevon_deg, l.elevon_range_deg),
+            ("$.landing.touchdown.bodyflap_deg", ld.bodyflap_deg, l.bodyflap_range_deg),
+            ("$.landing.touchdown.vz_mps", ld.vz_mps, l.touchdown.vz_range_mps),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return err(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+            }
+        }
+        for (at, v, [lo, hi]) in [
+            ("$.initial.elevon_deg", self.initial.elevon_deg, l.elevon_range_deg),
+            ("$.initial.bodyflap_deg", self.initial.bodyflap_deg, l.bodyflap_range_deg),
+        ] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && (lo..=hi).contains(v))) {
+                return err(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+            }
+        }
         Ok(())
     }
 }

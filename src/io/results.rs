@@ -462,6 +462,10 @@ pub struct Results {
     /// (`method: "shooting"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shooting: Option<ShootingReport>,
+    /// A sweep case's fingerprint (its problem, method and program
+    /// version): a resumed sweep reuses the file only under the same one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
 }
 
 impl Results {
@@ -486,6 +490,21 @@ impl Results {
                 })?;
                 *a = super::relative_to(Path::new(s), dir).display().to_string().into();
             }
+        }
+        // A non-finite number is written as null, which no reader takes:
+        // such a file is refused here, naming the first place, rather than
+        // written and found unreadable later.
+        let text = serde_json::to_string(&out).map_err(|e| FileError::format(path, "$", e.to_string()))?;
+        if let Err(e) = super::parse_json::<Results>(&text, path) {
+            let at = match &e {
+                FileError::Format { at, .. } => at.clone(),
+                _ => "$".into(),
+            };
+            return Err(FileError::format(
+                path,
+                &at,
+                "not finite (NaN or infinite): the solve produced no usable number here",
+            ));
         }
         super::write_json_atomic(path, &out)
     }

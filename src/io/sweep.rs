@@ -3,7 +3,7 @@
 //! summaries (`touchdown.sweep-summary/1`).
 
 use super::problem::{InputError, Mode};
-use super::results::{Status, TouchdownResult, Verdict, Violation};
+use super::results::{Method, Status, TouchdownResult, Verdict, Violation};
 use super::FileError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -96,6 +96,9 @@ pub struct Sweep {
     pub cases: Vec<Case>,
     /// The base problem as JSON (aero path made absolute).
     pub base: Value,
+    /// The digest of the aero file the base names by path: a case's
+    /// fingerprint knows the data by its content, not by where it lies.
+    pub aero_digest: Option<String>,
 }
 
 fn input_err(file: &Path, at: &str, reason: impl Into<String>) -> InputError {
@@ -156,7 +159,11 @@ impl Sweep {
             base.get("aero").and_then(Value::as_str).unwrap_or("aero/shuttle_subsonic.json").to_string();
         let abs = std::fs::canonicalize(super::parent_dir(&base_path).join(&aero))
             .map_err(|e| input_err(&base_path, "$.aero", format!("{aero}: {e}")))?;
+        let mut aero_digest = None;
         if base.get("aero").is_none_or(Value::is_string) {
+            let bytes =
+                std::fs::read(&abs).map_err(|e| input_err(&base_path, "$.aero", format!("{aero}: {e}")))?;
+            aero_digest = Some(super::digest(&bytes));
             base["aero"] = Value::from(abs.display().to_string());
         }
         for (k, v) in &file.set {
@@ -209,21 +216,45 @@ impl Sweep {
                 axes.iter().zip(&gi).enumerate().map(|(a, (k, &i))| (short(k), values[a][i])).collect();
             cases.push(Case { index, grid_index: gi, config });
         }
-        Ok(Sweep { file, base_path, axes, values, cases, base })
+        Ok(Sweep { file, base_path, axes, values, cases, base, aero_digest })
     }
 
     /// The problem JSON of a case (not yet validated), with its aero path
     /// made relative to `dir`, where the case file will be written.
     pub fn case_problem(&self, case: &Case, dir: &Path) -> Result<Value, SetPathError> {
+        let mut p = self.case_value(case)?;
+        if let Some(aero) = p.get("aero").and_then(Value::as_str).filter(|a| Path::new(a).is_absolute()) {
+            p["aero"] = super::relative_to(Path::new(aero), dir).display().to_string().into();
+        }
+        Ok(p)
+    }
+
+    /// The case's problem JSON with the aero path as loaded (absolute).
+    fn case_value(&self, case: &Case) -> Result<Value, SetPathError> {
         let mut p = self.base.clone();
         for (a, (axis, &i)) in self.axes.iter().zip(&case.grid_index).enumerate() {
             set_path(&mut p, axis, self.values[a][i])?;
         }
         p["name"] = Value::from(format!("case_{:03}", case.index));
-        if let Some(aero) = p.get("aero").and_then(Value::as_str).filter(|a| Path::new(a).is_absolute()) {
-            p["aero"] = super::relative_to(Path::new(aero), dir).display().to_string().into();
-        }
         Ok(p)
+    }
+
+    /// The fingerprint of a case: a digest of its problem (keys in sorted
+    /// order, the aero file by its content), the method and this program's
+    /// version. A case file is reused, summarised or merged only under the
+    /// fingerprint of the current sweep file.
+    pub fn fingerprint(&self, case: &Case, method: Method) -> Result<String, SetPathError> {
+        let mut p = self.case_value(case)?;
+        if let Some(d) = &self.aero_digest {
+            p["aero"] = Value::from(format!("digest:{d}"));
+        }
+        let text = format!(
+            "{}|{}|touchdown {}",
+            super::canonical_json(&p),
+            method.as_str(),
+            env!("CARGO_PKG_VERSION")
+        );
+        Ok(super::digest(text.as_bytes()))
     }
 
     /// The names of the axes as a summary lists them (`mass_kg`,
@@ -372,6 +403,9 @@ pub struct CaseFailure {
     /// Wall time until it ended, s.
     #[serde(default)]
     pub wall_time_s: f64,
+    /// The case's fingerprint ([`Sweep::fingerprint`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
 }
 
 impl CaseFailure {

@@ -338,7 +338,7 @@ impl Spline {
             let mut line = vec![0.0; n];
             for start in 0..want {
                 // `start` is the first element of a line along `ax`.
-                if (start / stride) % n != 0 {
+                if !(start / stride).is_multiple_of(n) {
                     continue;
                 }
                 for (i, l) in line.iter_mut().enumerate() {

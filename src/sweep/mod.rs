@@ -61,6 +61,32 @@ pub enum SweepError {
     /// `merge` without directories.
     #[error("merge needs at least one directory")]
     NoDirectories,
+    /// Another sweep holds the output directory.
+    #[error("{0}: another sweep is running into this directory (its lock is held); wait for it or use another --out")]
+    Busy(String),
+    /// `merge` of directories that hold different sweeps.
+    #[error("{dir}: its sweep.json defines other cases than {first}'s (case {case} differs); merge only shards of one sweep")]
+    Mismatch {
+        /// The directory that differs.
+        dir: String,
+        /// The first directory.
+        first: String,
+        /// The first case whose problem differs.
+        case: usize,
+    },
+    /// A summary would lose finished cases.
+    #[error(
+        "{path}: not replaced: it lists {old} finished cases, the case files found give {new} \
+         (are the shards' cases/ directories missing?)"
+    )]
+    Shrink {
+        /// The summary kept.
+        path: String,
+        /// Its finished cases.
+        old: usize,
+        /// The finished cases found now.
+        new: usize,
+    },
     /// The scheduler found cases that can never start.
     #[error("internal error: the remaining cases wait for sources that never finish")]
     Stuck,
@@ -81,6 +107,8 @@ pub struct Job {
     pub warm_start: Option<PathBuf>,
     /// Collocation or shooting.
     pub method: Method,
+    /// The case's fingerprint, written into its results.
+    pub fingerprint: Option<String>,
 }
 
 impl Job {
@@ -94,6 +122,9 @@ impl Job {
         if self.method == Method::Shooting {
             a.extend(["--method".into(), "shooting".into()]);
         }
+        if let Some(f) = &self.fingerprint {
+            a.extend(["--fingerprint".into(), f.into()]);
+        }
         a
     }
 }
@@ -101,7 +132,7 @@ impl Job {
 /// Runs one case in this process: solves and writes its results file.
 pub fn run_job(job: &Job) -> Result<Results, SweepError> {
     let p = Problem::load(&job.problem)?;
-    let res = match job.method {
+    let mut res = match job.method {
         Method::Shooting => crate::shooting::solve_shooting(&p),
         _ => {
             let warm = job.warm_start.as_deref().map(Results::read).transpose()?;
@@ -109,6 +140,7 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
             crate::solve::solve_problem(&p, opts)?
         }
     };
+    res.fingerprint = job.fingerprint.clone();
     res.write(&job.out)?;
     Ok(res)
 }
@@ -127,6 +159,8 @@ pub enum Progress<'a> {
     },
     /// A case finished.
     Case(&'a CaseSummary),
+    /// Something the user should know before the cases run.
+    Note(String),
 }
 
 /// Files of a case in an output directory: its problem, its results and
@@ -140,7 +174,75 @@ pub fn case_paths(out: &Path, index: usize) -> (PathBuf, PathBuf, PathBuf) {
     )
 }
 
-fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<CaseSummary> {
+/// What a case's files in an output directory say, judged against the
+/// fingerprints the current sweep file gives it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum CaseFiles {
+    /// No file.
+    Absent,
+    /// Results of this very case.
+    Done,
+    /// A failure record of this case: the worker reported an error.
+    Failed,
+    /// A failure record of this case: the worker died (a signal).
+    Crashed,
+    /// Files of another problem, method or program version, or unreadable
+    /// ones of unknown origin.
+    Stale,
+}
+
+/// The fingerprint a case file carries and the method it was made with.
+fn file_fingerprint(path: &Path) -> Option<(Option<String>, Option<Method>)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let fp = v.get("fingerprint").and_then(|f| f.as_str()).map(String::from);
+    let method = v.get("method").and_then(|m| serde_json::from_value(m.clone()).ok());
+    Some((fp, method))
+}
+
+/// Judges a case's files: results count only under the fingerprint of
+/// their own method (`method` when given), a failure record under that of
+/// `method` or, when none is given, of either method.
+fn case_files(sweep: &Sweep, case: &Case, out: &Path, method: Option<Method>) -> CaseFiles {
+    let (_, res, err) = case_paths(out, case.index);
+    let expect = |m: Method| sweep.fingerprint(case, m).ok();
+    if res.exists() {
+        let ours = |fp: Option<&str>, m: Option<Method>| match (fp, m) {
+            (Some(fp), Some(m)) => method.is_none_or(|x| x == m) && expect(m).as_deref() == Some(fp),
+            _ => false,
+        };
+        // A results file of this case that this program cannot read (a
+        // non-finite number, a truncated write) is a failed case: counted,
+        // reported, and run again with `--retry-failed`.
+        return match Results::read(&res) {
+            Ok(r) if ours(r.fingerprint.as_deref(), Some(r.method)) => CaseFiles::Done,
+            Ok(_) => CaseFiles::Stale,
+            Err(_) => match file_fingerprint(&res) {
+                Some((fp, m)) if ours(fp.as_deref(), m) => CaseFiles::Failed,
+                _ => CaseFiles::Stale,
+            },
+        };
+    }
+    if !err.exists() {
+        return CaseFiles::Absent;
+    }
+    let ok = |fp: &str| match method {
+        Some(m) => expect(m).as_deref() == Some(fp),
+        None => [Method::Collocation, Method::Shooting].iter().any(|&m| expect(m).as_deref() == Some(fp)),
+    };
+    match CaseFailure::read(&err) {
+        Ok(f) if f.fingerprint.as_deref().is_some_and(ok) => {
+            if f.status == Status::Crashed {
+                CaseFiles::Crashed
+            } else {
+                CaseFiles::Failed
+            }
+        }
+        _ => CaseFiles::Stale,
+    }
+}
+
+fn summarize_case(case: &Case, out: &Path, source: Option<usize>, files: CaseFiles) -> Option<CaseSummary> {
     let (_, res_path, err_path) = case_paths(out, case.index);
     let mut s = CaseSummary {
         index: case.index,
@@ -148,7 +250,7 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         warm_start_from: source,
         ..Default::default()
     };
-    if res_path.exists() {
+    if files == CaseFiles::Done {
         let r = match Results::read(&res_path) {
             Ok(r) => r,
             Err(e) => {
@@ -175,8 +277,15 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
         s.wall_time_s = r.total_time_s;
         return Some(s);
     }
-    if !err_path.exists() {
+    if !matches!(files, CaseFiles::Failed | CaseFiles::Crashed) {
         return None;
+    }
+    if res_path.exists() {
+        s.status = Status::Failed;
+        s.error = Some(
+            Results::read(&res_path).err().map_or_else(|| "unreadable results".into(), |e| e.to_string()),
+        );
+        return Some(s);
     }
     match CaseFailure::read(&err_path) {
         Ok(f) => {
@@ -192,8 +301,9 @@ fn summarize_case(case: &Case, out: &Path, source: Option<usize>) -> Option<Case
     Some(s)
 }
 
-/// Builds the summary from whatever case files exist in `dirs`.
-pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64) -> Summary {
+/// Builds the summary from the case files in `dirs` that belong to this
+/// sweep (their fingerprints match; of `method` when given).
+pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64, method: Option<Method>) -> Summary {
     let names = sweep.axis_names();
     let mut sum = Summary {
         schema: SUMMARY_SCHEMA.into(),
@@ -203,7 +313,9 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64) -> Summary {
         ..Default::default()
     };
     for case in &sweep.cases {
-        let s = dirs.iter().find_map(|d| summarize_case(case, d, sweep.source(case)));
+        let s = dirs
+            .iter()
+            .find_map(|d| summarize_case(case, d, sweep.source(case), case_files(sweep, case, d, method)));
         if let Some(s) = s {
             sum.finished += 1;
             sum.feasible += usize::from(s.feasible);
@@ -242,25 +354,83 @@ fn write_sweep_copy(sweep: &Sweep, out: &Path) -> Result<(), FileError> {
     write_json_atomic(&out.join("sweep.json"), &copy)
 }
 
-/// Runs a sweep (or one shard of it) into `out` with `jobs` workers,
-/// reporting each finished case to `progress`.
+/// How a sweep runs beyond its file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// Worker processes.
+    pub jobs: usize,
+    /// Only slice K of N (1-based).
+    pub shard: Option<(usize, usize)>,
+    /// Collocation or shooting.
+    pub method: Method,
+    /// Run again the cases whose workers reported an error (crashed cases
+    /// are always run again).
+    pub retry_failed: bool,
+}
+
+fn create_dir(d: &Path) -> Result<(), FileError> {
+    std::fs::create_dir_all(d).map_err(|source| FileError::Io {
+        path: d.display().to_string(),
+        action: "cannot create",
+        source,
+    })
+}
+
+/// Takes the output directory's lock (`.lock`, held until the returned
+/// file is dropped; the system releases it when the process dies, so a
+/// killed sweep leaves no stale lock).
+fn lock(out: &Path) -> Result<std::fs::File, SweepError> {
+    let path = out.join(".lock");
+    let f = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(
+        |source| FileError::Io { path: path.display().to_string(), action: "cannot open", source },
+    )?;
+    match f.try_lock() {
+        Ok(()) => Ok(f),
+        Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::Busy(out.display().to_string())),
+        Err(std::fs::TryLockError::Error(source)) => {
+            Err(FileError::Io { path: path.display().to_string(), action: "cannot lock", source }.into())
+        }
+    }
+}
+
+/// Moves a case's files of another problem (or a retried failure) to
+/// `cases/stale/`, named with their fingerprint, instead of deleting them.
+fn set_aside(out: &Path, index: usize) -> Result<(), FileError> {
+    let (_, res, err) = case_paths(out, index);
+    let stale = out.join("cases").join("stale");
+    for f in [res, err].iter().filter(|f| f.exists()) {
+        create_dir(&stale)?;
+        let tag = file_fingerprint(f).and_then(|x| x.0).unwrap_or_else(|| "unknown".into());
+        let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let to = stale.join(name.replacen(".json", &format!(".{tag}.json"), 1));
+        std::fs::rename(f, &to).map_err(|source| FileError::Io {
+            path: f.display().to_string(),
+            action: "cannot move aside",
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// Runs a sweep (or one shard of it) into `out`, reporting each finished
+/// case to `progress`. Resume: a case whose results carry the fingerprint
+/// the sweep file now gives it is kept; files of another problem, method
+/// or version are set aside and the case runs again, as does a crashed
+/// case (and a failed one with `retry_failed`).
 pub fn run(
     path: &Path,
     out: &Path,
-    jobs: usize,
-    shard: Option<(usize, usize)>,
-    method: Method,
+    opts: RunOptions,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Summary, SweepError> {
+    let RunOptions { jobs, shard, method, retry_failed } = opts;
     let t0 = Instant::now();
     let sweep = Sweep::load(path)?;
     let problems = out.join("problems");
+    create_dir(out)?;
+    let _lock = lock(out)?;
     for d in [&problems, &out.join("cases")] {
-        std::fs::create_dir_all(d).map_err(|source| FileError::Io {
-            path: d.display().to_string(),
-            action: "cannot create",
-            source,
-        })?;
+        create_dir(d)?;
     }
     write_sweep_copy(&sweep, out)?;
     let exe = std::env::current_exe().map_err(SweepError::Exe)?;
@@ -273,24 +443,44 @@ pub fn run(
     // Write every case's problem, validated: a case with a bad value is
     // recorded as failed now and never run.
     let mut pending: Vec<usize> = Vec::new();
+    let mut fingerprints: BTreeMap<usize, String> = BTreeMap::new();
+    let (mut stale, mut retried) = (0, 0);
     for &i in &mine {
         let case = &sweep.cases[i];
-        let (prob, res, err) = case_paths(out, i);
-        if res.exists() || err.exists() {
-            continue;
-        }
-        let value = sweep.case_problem(case, &problems).map_err(|e| InputError {
+        let (prob, _, err) = case_paths(out, i);
+        let bad_grid = |e: crate::io::sweep::SetPathError| InputError {
             file: path.display().to_string(),
             at: "$.grid".into(),
             reason: e.to_string(),
-        })?;
+        };
+        let fp = sweep.fingerprint(case, method).map_err(bad_grid)?;
+        match case_files(&sweep, case, out, Some(method)) {
+            CaseFiles::Done => continue,
+            CaseFiles::Failed if !retry_failed => continue,
+            CaseFiles::Absent => {}
+            CaseFiles::Stale => {
+                stale += 1;
+                set_aside(out, i)?;
+            }
+            CaseFiles::Failed | CaseFiles::Crashed => {
+                retried += 1;
+                set_aside(out, i)?;
+            }
+        }
+        let value = sweep.case_problem(case, &problems).map_err(bad_grid)?;
         let text = serde_json::to_string_pretty(&value).unwrap_or_default();
         if let Err(e) = ProblemFile::parse(&text, &prob.display().to_string()) {
-            let f =
-                CaseFailure { status: Status::Failed, error: e.to_string(), exit: None, wall_time_s: 0.0 };
+            let f = CaseFailure {
+                status: Status::Failed,
+                error: e.to_string(),
+                exit: None,
+                wall_time_s: 0.0,
+                fingerprint: Some(fp),
+            };
             write_json_atomic(&err, &f)?;
             continue;
         }
+        fingerprints.insert(i, fp);
         write_json_atomic(&prob, &value)?;
         pending.push(i);
     }
@@ -300,6 +490,16 @@ pub fn run(
     } else {
         sweep.file.name.clone()
     };
+    if stale > 0 {
+        progress(Progress::Note(format!(
+            "{stale} case file(s) in {} belong to another problem, method or program version: set aside in \
+             cases/stale/ and run again",
+            out.display()
+        )));
+    }
+    if retried > 0 {
+        progress(Progress::Note(format!("{retried} crashed or failed case(s) run again")));
+    }
     progress(Progress::Start { label, total, done: total - pending.len() });
     let finished = |i: usize| case_paths(out, i).1.exists() || case_paths(out, i).2.exists();
     let verified_source = |i: usize| -> Option<PathBuf> {
@@ -324,7 +524,13 @@ pub fn run(
             // The thesis' method has no warm start: every case is optimised
             // from its own swarm.
             let warm_start = if method == Method::Shooting { None } else { src.and_then(verified_source) };
-            let job = Job { problem: prob, out: res, warm_start, method };
+            let job = Job {
+                problem: prob,
+                out: res,
+                warm_start,
+                method,
+                fingerprint: fingerprints.get(&i).cloned(),
+            };
             let child = Command::new(&exe)
                 .args(job.args())
                 .stdout(Stdio::null())
@@ -353,17 +559,26 @@ pub fn run(
             if !status.is_some_and(|s| s.success()) || !res.exists() {
                 let code = status.and_then(|s| s.code());
                 let kind = if code.is_none() { Status::Crashed } else { Status::Failed };
-                let msg =
-                    stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("no message").to_string();
+                let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).map(String::from);
+                let msg = match (status.and_then(signal_of), last) {
+                    (Some(sig), Some(l)) => format!("{sig}; last words: {l}"),
+                    (Some(sig), None) => sig,
+                    (None, Some(l)) => l,
+                    (None, None) => format!("the worker exited with {status:?} without a message"),
+                };
                 let f = CaseFailure {
                     status: kind,
                     error: msg,
                     exit: code,
                     wall_time_s: started.elapsed().as_secs_f64(),
+                    fingerprint: fingerprints.get(&i).cloned(),
                 };
                 write_json_atomic(&err, &f)?;
             }
-            if let Some(s) = summarize_case(&sweep.cases[i], out, sweep.source(&sweep.cases[i])) {
+            let case = &sweep.cases[i];
+            if let Some(s) =
+                summarize_case(case, out, sweep.source(case), case_files(&sweep, case, out, Some(method)))
+            {
                 progress(Progress::Case(&s));
             }
         }
@@ -377,17 +592,62 @@ pub fn run(
             return Err(SweepError::Stuck);
         }
     }
-    let summary = summarize(&sweep, &[out.to_path_buf()], t0.elapsed().as_secs_f64());
+    let summary = summarize(&sweep, &[out.to_path_buf()], t0.elapsed().as_secs_f64(), Some(method));
     write_json_atomic(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }
 
+/// "killed by signal 9 (SIGKILL)" for a worker a signal ended.
+fn signal_of(status: std::process::ExitStatus) -> Option<String> {
+    use std::os::unix::process::ExitStatusExt;
+    let sig = status.signal()?;
+    let name = match sig {
+        1 => " (SIGHUP)",
+        2 => " (SIGINT)",
+        6 => " (SIGABRT: an abort, e.g. in the solver)",
+        9 => " (SIGKILL: killed, e.g. by the out-of-memory killer)",
+        11 => " (SIGSEGV: a crash)",
+        15 => " (SIGTERM)",
+        _ => "",
+    };
+    Some(format!("the worker was killed by signal {sig}{name}"))
+}
+
 /// Combines the case files of several output directories (shards) into one
-/// summary written to the first directory.
+/// summary written to the first directory. Every directory must hold the
+/// same sweep (the same case fingerprints), and a summary that would list
+/// fewer finished cases than the one it replaces is not written.
 pub fn merge(dirs: &[PathBuf]) -> Result<Summary, SweepError> {
     let Some(first) = dirs.first() else { return Err(SweepError::NoDirectories) };
     let sweep = Sweep::load(&first.join("sweep.json"))?;
-    let summary = summarize(&sweep, dirs, 0.0);
-    write_json_atomic(&first.join("summary.json"), &summary)?;
+    let prints = |s: &Sweep| -> Vec<Option<String>> {
+        s.cases.iter().map(|c| s.fingerprint(c, Method::Collocation).ok()).collect()
+    };
+    let mine = prints(&sweep);
+    for d in &dirs[1..] {
+        let other = prints(&Sweep::load(&d.join("sweep.json"))?);
+        if other != mine {
+            let case =
+                mine.iter().zip(&other).position(|(a, b)| a != b).unwrap_or(mine.len().min(other.len()));
+            return Err(SweepError::Mismatch {
+                dir: d.display().to_string(),
+                first: first.display().to_string(),
+                case,
+            });
+        }
+    }
+    let summary = summarize(&sweep, dirs, 0.0, None);
+    let path = first.join("summary.json");
+    if path.exists() {
+        let old = Summary::read(&path)?;
+        if old.finished > summary.finished {
+            return Err(SweepError::Shrink {
+                path: path.display().to_string(),
+                old: old.finished,
+                new: summary.finished,
+            });
+        }
+    }
+    write_json_atomic(&path, &summary)?;
     Ok(summary)
 }
