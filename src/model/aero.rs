@@ -256,6 +256,19 @@ impl Aero {
         }
     }
 
+    /// The flight envelope the data cover: angle of attack (rad, low and
+    /// high) and the highest Mach number of the clean tables; `None` for a
+    /// polynomial model, which has no edges.
+    pub fn data_range(&self) -> Option<([f64; 2], f64)> {
+        match self {
+            Aero::Tables(t) => {
+                let a = t.clean[0].breaks(1);
+                Some(([a[0] * super::RAD_PER_DEG, a[a.len() - 1] * super::RAD_PER_DEG], t.mach_range().1))
+            }
+            Aero::Polynomial(_) => None,
+        }
+    }
+
     /// Coefficients at a flight condition.
     pub fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
         match self {

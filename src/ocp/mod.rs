@@ -105,8 +105,14 @@ fn make_elastic(spec: &mut PhaseSpec, kind: PhaseKind, problem: &Problem) {
                 (-INF, q_max),
                 (-q_max, INF),
             ];
+            let (alpha_data, mach_data) = problem
+                .model
+                .aero
+                .data_range()
+                .map_or(((-INF, INF), (-INF, INF)), |(a, m)| ((a[0], a[1]), (-INF, m)));
+            spec.path_bounds.extend([alpha_data, mach_data]);
             let gear_scale = spec.path_scale[3];
-            spec.path_scale = vec![0.1, 0.1, 1.0, 1.0, gear_scale, 0.1, 0.1];
+            spec.path_scale = vec![0.1, 0.1, 1.0, 1.0, gear_scale, 0.1, 0.1, 0.1, 1.0];
             if kind == PhaseKind::Flare {
                 for i in [air_ix::VX, air_ix::VZ, air_ix::THETA] {
                     spec.final_bounds[i] = free;
@@ -784,6 +790,36 @@ mod tests {
         let file = crate::io::problem::ProblemFile::parse(&text, "t.json").unwrap();
         let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/t.json"));
         Problem::from_file(file, dir).unwrap()
+    }
+
+    #[test]
+    fn the_minimum_violation_flight_stays_inside_the_aerodynamic_data() {
+        // The data's envelope read from the file itself: its CL table's
+        // alpha and Mach breakpoints.
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/aero/shuttle_subsonic.json"
+        ))
+        .unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let axis = |k: &str| -> Vec<f64> {
+            v["tables"]["CL"][k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        };
+        let (alpha, mach) = (axis("alpha_deg"), axis("mach"));
+        let p = baseline("merged");
+        for kind in [PhaseKind::Glide, PhaseKind::Flare] {
+            let mut spec = phase_spec(&p, kind, vec![1.0], None);
+            make_elastic(&mut spec, kind, &p);
+            let row = |n: &str| spec.path_names.iter().position(|x| x == n).unwrap();
+            let (lo, hi) = spec.path_bounds[row("alpha_data")];
+            assert!(
+                (lo.to_degrees() - alpha[0]).abs() < 1e-12
+                    && (hi.to_degrees() - alpha[alpha.len() - 1]).abs() < 1e-12
+            );
+            assert_eq!(spec.path_bounds[row("mach_data")], (-INF, mach[mach.len() - 1]));
+            // The limit itself stays relaxed by its slack.
+            assert_eq!(spec.path_bounds[row("alpha_max")], (-INF, p.file.limits.alpha_deg[1].to_radians()));
+        }
     }
 
     #[test]

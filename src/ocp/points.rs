@@ -18,9 +18,21 @@ pub const AIR_PATH: [&str; 4] = ["alpha", "mach", "nz", "gear_height"];
 /// Airborne path outputs of the elastic problem, each a limit's quantity
 /// with its slack: `alpha - s`, `alpha + s`, `Mach - s`, `nz - s`,
 /// `gear height + s`, `q - s`, `q + s` (slacks in the order of
-/// [`super::elastic::AIR_PATH_LIMITS`]; `q`'s two sides share one).
-pub const ELASTIC_AIR_PATH: [&str; 7] =
-    ["alpha_max", "alpha_min", "mach_max", "nz_max", "gear_clearance", "q_max", "q_min"];
+/// [`super::elastic::AIR_PATH_LIMITS`]; `q`'s two sides share one), then
+/// alpha and Mach without slack, held inside the aerodynamic data: beyond
+/// the tables no solution verifies, and the extrapolated model there drew
+/// minimum-violation solves into runaways on the thesis grid.
+pub const ELASTIC_AIR_PATH: [&str; 9] = [
+    "alpha_max",
+    "alpha_min",
+    "mach_max",
+    "nz_max",
+    "gear_clearance",
+    "q_max",
+    "q_min",
+    "alpha_data",
+    "mach_data",
+];
 
 /// Glide or flare at one point. `z = [x, z, vx, vz, theta, q, db, de, ddb,
 /// dde, gamma0, slacks]` (gamma0 only in the glide, the six path slacks
@@ -142,6 +154,8 @@ impl PointModel for AirPoint {
             path[4] = d.gear_height + s(4);
             path[5] = q - s(5);
             path[6] = q + s(6);
+            path[7] = d.alpha;
+            path[8] = d.mach;
         } else {
             path[0] = d.alpha;
             path[1] = d.mach;
