@@ -71,7 +71,16 @@ fn bad_problem_files_name_the_field_and_fail() {
         (r#", "landing": {"touchdown": {"theta_deg": 40}}"#, "$.landing.touchdown.theta_deg"),
         (r#", "landing": {"touchdown": {"elevon_deg": 90}}"#, "$.landing.touchdown.elevon_deg"),
         (r#", "initial": {"bodyflap_deg": -90}"#, "$.initial.bodyflap_deg"),
-        (r#", "transcription": {"refine": {"max_intervals": 10}}"#, "$.transcription.refine.max_intervals"),
+        (
+            r#", "transcription": {"refine": {"max_intervals": 10}}"#,
+            "transcription.refine.max_intervals = 10",
+        ),
+        // 100 000 intervals a phase ran silently at 7 GB.
+        (
+            r#", "transcription": {"intervals": {"glide": 100000}}"#,
+            "exceed transcription.refine.max_intervals",
+        ),
+        (r#", "transcription": {"refine": {"max_intervals": 100000000}}"#, "at most 1000000"),
     ];
     for (patch, want) in cases {
         let (ok, err) = run_check(Some(&base.replace("PATCH", patch)), dir.path());

@@ -17,6 +17,16 @@ fn write_sweep(dir: &Path, grid: &str) -> PathBuf {
     p
 }
 
+/// The exit code and the output: 2 is "finished, without a verdict for
+/// every answer".
+fn code(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
+}
+
 fn run(args: &[&str]) -> (bool, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).output().unwrap();
     (
@@ -102,8 +112,9 @@ fn a_broken_case_is_reported_and_the_others_finish() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = write_sweep(tmp.path(), r#"{"xld": [1.0, -1.0], "mu_brake": [0.3]}"#);
     let out = tmp.path().join("out");
-    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert!(ok, "{log}");
+    let (exit, log) = code(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(exit, Some(2), "finished, one case without a verdict: {log}");
+    assert!(log.contains("1 of 2 cases without a verdict"), "{log}");
     let s = summary(&out);
     assert_eq!(s.finished, 2);
     assert_eq!(s.failed, 1);
@@ -121,4 +132,28 @@ fn bad_sweep_files_name_the_field() {
     assert!(!ok && log.contains("$.grid.mass_kg"), "{log}");
     let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--shard", "3/2"]);
     assert!(!ok && log.contains("--shard"), "{log}");
+    // A misspelt axis or `set` path is refused before any case runs (it
+    // used to fail every case and exit 0).
+    let out = tmp.path().join("typo");
+    let sweep = write_sweep(tmp.path(), r#"{"mass_kgg": [85230, 95000]}"#);
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!ok && log.contains("$.grid.mass_kgg") && log.contains("no problem field"), "{log}");
+    assert!(!out.join("cases").exists(), "a case ran");
+    let text = std::fs::read_to_string(&sweep).unwrap().replace(
+        r#""grid": {"mass_kgg""#,
+        r#""set": {"solver.raw.mumps_pivtolmax": 0.01, "limits.stop_distanse_max_m": 900}, "grid": {"mass_kg""#,
+    );
+    std::fs::write(&sweep, text).unwrap();
+    let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!ok && log.contains("$.set.limits.stop_distanse_max_m"), "{log}");
+    // Sizes are bounded before anything is allocated: one axis of 1e9
+    // steps (an 8 GB allocation before), three of 1e7 (an overflow panic).
+    for grid in [
+        r#"{"mass_kg": {"from": 1e4, "to": 1e5, "steps": 1000000000}}"#,
+        r#"{"mass_kg": {"from": 1e4, "to": 1e5, "steps": 10000}, "xld": {"from": 1, "to": 2, "steps": 10000}, "wing_area_m2": {"from": 100, "to": 300, "steps": 10000}}"#,
+    ] {
+        let sweep = write_sweep(tmp.path(), grid);
+        let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(!ok && log.contains("$.max_cases raises it") && !log.contains("panicked"), "{log}");
+    }
 }

@@ -25,6 +25,16 @@ fn touchdown() -> Command {
     Command::new(env!("CARGO_BIN_EXE_touchdown"))
 }
 
+/// The exit code and the output: 2 is "finished, without a verdict for
+/// every answer".
+fn code(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
+}
+
 fn run(args: &[&str]) -> (bool, String) {
     let out = touchdown().args(args).output().unwrap();
     (
@@ -139,7 +149,9 @@ fn a_killed_worker_is_recorded_with_its_signal_and_run_again_on_resume() {
 fn an_interrupted_sweep_loses_no_finished_case() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
-    let sweep = write_sweep(tmp.path(), "s.json", "shuttle_descent.json", r#"{"mass_kg": [85230, 90000]}"#);
+    // A quick first case, a slower second one (a runway too short).
+    let grid = r#"{"limits.stop_distance_max_m": [2629, 800]}"#;
+    let sweep = write_sweep(tmp.path(), "s.json", "shuttle_landing.json", grid);
     // Its own process group, as a shell gives a foreground job: Ctrl-C
     // reaches the parent and its workers.
     let mut parent = touchdown()
@@ -202,15 +214,15 @@ fn retry_failed_runs_a_failed_case_again() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let sweep = write_sweep(tmp.path(), "s.json", "shuttle_landing.json", r#"{"xld": [-1.0]}"#);
-    let (ok, log) = sweep_into(&sweep, &out);
-    assert!(ok, "{log}");
+    let args = ["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let (exit, log) = code(&args);
+    assert_eq!(exit, Some(2), "{log}");
     assert_eq!(summary(&out).failed, 1);
     // Kept as it is without the flag, run again with it.
-    let (ok, log) = sweep_into(&sweep, &out);
-    assert!(ok && log.contains("1 already finished"), "{log}");
-    let (ok, log) =
-        run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--retry-failed"]);
-    assert!(ok && log.contains("1 crashed or failed case(s) run again"), "{log}");
+    let (exit, log) = code(&args);
+    assert!(exit == Some(2) && log.contains("1 already finished"), "{log}");
+    let (exit, log) = code(&[&args[..], &["--retry-failed"]].concat());
+    assert!(exit == Some(2) && log.contains("1 crashed or failed case(s) run again"), "{log}");
     assert_eq!(summary(&out).failed, 1, "the case is still broken");
     assert_eq!(std::fs::read_dir(out.join("cases/stale")).unwrap().count(), 1);
 }
@@ -226,8 +238,8 @@ fn an_unreadable_results_file_is_counted_as_failed_and_retried() {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
     v["phases"][0]["t"][0] = serde_json::Value::Null;
     std::fs::write(&case, serde_json::to_string(&v).unwrap()).unwrap();
-    let (ok, log) = sweep_into(&sweep, &out);
-    assert!(ok, "{log}");
+    let (exit, log) = code(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(exit, Some(2), "{log}");
     let s = summary(&out);
     assert_eq!((s.finished, s.failed), (1, 1), "counted, not dropped");
     assert!(s.cases[0].error.as_deref().unwrap_or("").contains("$.phases[0].t[0]"), "{:?}", s.cases[0].error);

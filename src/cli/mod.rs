@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use touchdown::io::problem::{Intervals, Mode, Problem};
-use touchdown::io::results::{Method, Results};
+use touchdown::io::results::{Method, Results, Verdict};
 use touchdown::ipopt::{Flow, Iteration};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{solve_problem, SolveOptions};
@@ -121,8 +121,20 @@ pub fn solve(
     print!("{}", print::stages(&res));
     res.write(&out)?;
     println!("wrote {}", out.display());
+    // The shooting baseline has no verdict stage: its answer is its
+    // verification, feasible or not.
+    if method != Method::Shooting && res.verdict.is_none_or(|v| v == Verdict::Undecided) {
+        return Err(NoVerdict(format!("{}: undecided (see its notes)", out.display())).into());
+    }
     Ok(())
 }
+
+/// A run that finished and wrote its files without a verdict for every
+/// answer (an `undecided` solve, a failed or undecided sweep case): exit
+/// code 2, apart from the errors (bad input, files) of exit code 1.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoVerdict(pub String);
 
 /// `touchdown worker`: one sweep case, in its own process.
 pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
@@ -153,6 +165,11 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
                 braking: sc(iv.braking),
             };
             let iv = p.file.transcription.intervals;
+            // The scaled mesh is a problem of its own: the same checks (and
+            // size limit) as a file.
+            p.file.validate().map_err(|(at, reason)| {
+                anyhow::anyhow!("{} at --scales {s}: {at}: {reason}", path.display())
+            })?;
             let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() })?;
             let intervals = match p.file.mode {
                 Mode::Descent => format!("{}+{}", iv.glide, iv.flare),
@@ -269,6 +286,15 @@ pub fn sweep(
     drop(view);
     print!("{}", print::sweep_summary(&summary));
     println!("wrote {}", out.join("summary.json").display());
+    let open = summary.cases.iter().filter(|c| c.verdict == Verdict::Undecided || c.error.is_some()).count();
+    if open > 0 {
+        return Err(NoVerdict(format!(
+            "{}: {open} of {} cases without a verdict (undecided or failed)",
+            out.join("summary.json").display(),
+            summary.cases.len()
+        ))
+        .into());
+    }
     Ok(())
 }
 

@@ -615,6 +615,10 @@ impl Default for ShootingSpec {
     }
 }
 
+/// The largest `transcription.refine.max_intervals` accepted: the NLP of
+/// that many intervals takes about 18 GB.
+pub const MAX_INTERVALS_HARD: usize = 1_000_000;
+
 /// The problem file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -887,6 +891,27 @@ impl ProblemFile {
             return err(
                 "$.environment.runway_elevation_m",
                 format!("{rw} m: expected -500 to 10000 m (the atmosphere model's troposphere)"),
+            );
+        }
+        // The NLP's size is bounded before anything is allocated: about
+        // 18 kB per interval (measured: 400 000 intervals took 7 GB), so the
+        // default 20 000 is ~0.4 GB; raise `refine.max_intervals` to allow
+        // more, up to the hard limit.
+        if r.max_intervals > MAX_INTERVALS_HARD {
+            return err(
+                "$.transcription.refine.max_intervals",
+                format!("{}: at most {MAX_INTERVALS_HARD} (about 18 GB)", r.max_intervals),
+            );
+        }
+        let fixed: usize = [iv.glide, iv.flare, iv.derotation, iv.braking].iter().sum();
+        if fixed > r.max_intervals {
+            return err(
+                "$.transcription.intervals",
+                format!(
+                    "{fixed} intervals in all exceed transcription.refine.max_intervals = {} (the size limit; \
+                     raise it to allow a larger NLP)",
+                    r.max_intervals
+                ),
             );
         }
         let start: usize = [sv.glide, sv.flare, sv.derotation, sv.braking].iter().sum();

@@ -68,7 +68,16 @@ pub struct SweepFile {
     /// value (e.g. `"transcription.refine.max_passes": 4`).
     #[serde(default)]
     pub set: serde_json::Map<String, Value>,
+    /// The most cases the grid may expand into (default
+    /// [`DEFAULT_MAX_CASES`]); a larger grid is refused before anything is
+    /// allocated.
+    #[serde(default)]
+    pub max_cases: Option<usize>,
 }
+
+/// The default bound on a sweep's cases (at tens of seconds a case, days
+/// of computing); a sweep file's `max_cases` raises it.
+pub const DEFAULT_MAX_CASES: usize = 10_000;
 
 /// One case of the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -134,6 +143,23 @@ fn set_path(root: &mut Value, path: &str, v: impl Into<Value>) -> Result<(), Set
     Ok(())
 }
 
+/// True when the dotted `path` names a field of the problem file whose
+/// every field `defaults` holds; below a free map (`solver.raw`) any key is.
+fn known_path(defaults: &Value, path: &str) -> bool {
+    let mut node = defaults;
+    for part in path.split('.') {
+        match node.as_object() {
+            Some(m) if m.is_empty() => return true,
+            Some(m) => match m.get(part) {
+                Some(next) => node = next,
+                None => return false,
+            },
+            None => return false,
+        }
+    }
+    true
+}
+
 impl Sweep {
     /// Reads and validates a sweep file and its base problem.
     pub fn load(path: &Path) -> Result<Sweep, InputError> {
@@ -181,6 +207,21 @@ impl Sweep {
                 s.entry("max_wall_time_s").or_insert(Value::from(limit));
             }
         }
+        // Every axis and `set` path must name a field of a problem file:
+        // a typo would otherwise fail every case, after the sweep started.
+        let defaults = super::problem::ProblemFile::parse(
+            r#"{"schema": "touchdown.problem/1", "mode": "merged"}"#,
+            "the default problem",
+        )
+        .ok()
+        .and_then(|f| serde_json::to_value(f).ok())
+        .unwrap_or_default();
+        for (k, at) in file.grid.keys().map(|k| (k, "grid")).chain(file.set.keys().map(|k| (k, "set"))) {
+            let dotted = if at == "grid" && !k.contains('.') { format!("vehicle.{k}") } else { k.clone() };
+            if !known_path(&defaults, &dotted) {
+                return Err(input_err(path, &format!("$.{at}.{k}"), format!("no problem field {dotted}")));
+            }
+        }
         let mut axes = Vec::new();
         let mut values = Vec::new();
         for (k, v) in &file.grid {
@@ -188,9 +229,19 @@ impl Sweep {
             let ax: AxisValues = serde_json::from_value(v.clone()).map_err(|_| {
                 input_err(path, &at, "expected a list of numbers or {\"from\", \"to\", \"steps\"}")
             })?;
+            let max_cases = file.max_cases.unwrap_or(DEFAULT_MAX_CASES);
             if let AxisValues::Range { steps, .. } = ax {
                 if steps < 2 {
                     return Err(input_err(path, &format!("{at}.steps"), "at least 2"));
+                }
+                if steps > max_cases {
+                    return Err(input_err(
+                        path,
+                        &format!("{at}.steps"),
+                        format!(
+                            "{steps} steps exceed the sweep's case limit {max_cases} ($.max_cases raises it)"
+                        ),
+                    ));
                 }
             }
             let vals = ax.values();
@@ -203,7 +254,16 @@ impl Sweep {
         if axes.is_empty() {
             return Err(input_err(path, "$.grid", "needs at least one axis"));
         }
-        let total: usize = values.iter().map(Vec::len).product();
+        let max_cases = file.max_cases.unwrap_or(DEFAULT_MAX_CASES);
+        let total = values.iter().try_fold(1usize, |n, v| n.checked_mul(v.len())).filter(|&n| n <= max_cases);
+        let Some(total) = total else {
+            let sizes: Vec<String> = values.iter().map(|v| v.len().to_string()).collect();
+            return Err(input_err(
+                path,
+                "$.grid",
+                format!("{} cases exceed the limit {max_cases} ($.max_cases raises it)", sizes.join(" x ")),
+            ));
+        };
         let mut cases = Vec::with_capacity(total);
         for index in 0..total {
             let mut rem = index;
