@@ -14,7 +14,13 @@ fn root() -> &'static Path {
 fn run(args: &[String]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).current_dir(root()).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "touchdown {}: {text}", args.join(" "));
+    // The coarse merged stand-in (one mesh pass of 60 + 16 intervals) may
+    // end `undecided` (exit 2: finished and written, no verdict); every
+    // other command must succeed.
+    let coarse = args.iter().any(|a| a.ends_with("merged_problem.json"));
+    let ok = out.status.success()
+        || (coarse && out.status.code() == Some(2) && text.contains("verdict undecided"));
+    assert!(ok, "touchdown {}: {text}", args.join(" "));
     text
 }
 
@@ -40,7 +46,7 @@ fn coarse_merged_problem(dir: &Path) -> PathBuf {
     v["transcription"] = serde_json::json!({"refine": {
         "start_intervals": {"glide": 40, "flare": 20, "derotation": 10, "braking": 6}, "max_passes": 1
     }});
-    let p = dir.join("merged.json");
+    let p = dir.join("merged_problem.json");
     std::fs::write(&p, v.to_string()).unwrap();
     p
 }

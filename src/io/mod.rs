@@ -22,14 +22,15 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     /// The operating system refused.
-    #[error("{path}: {action}: {source}")]
+    #[error("{path}: {action}: {cause}")]
     Io {
         /// The file.
         path: String,
         /// What was tried (`cannot read`, `cannot write`, ...).
         action: &'static str,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (part of the message, not a chained source, so that a
+        /// printed chain does not say it twice).
+        cause: std::io::Error,
     },
     /// The content is not what the format requires, at a JSON path.
     #[error("{path}: {at}: {reason}")]
@@ -61,7 +62,7 @@ pub fn read_text(path: &Path) -> Result<String, FileError> {
     std::fs::read_to_string(path).map_err(|source| FileError::Io {
         path: path.display().to_string(),
         action: "cannot read",
-        source,
+        cause: source,
     })
 }
 
@@ -140,7 +141,7 @@ fn write_atomic(
     result.map_err(|source| FileError::Io {
         path: path.display().to_string(),
         action: "cannot write",
-        source,
+        cause: source,
     })
 }
 
@@ -201,7 +202,7 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
     let err = |reason: String| FileError::Io {
         path: out.display().to_string(),
         action: "cannot write",
-        source: std::io::Error::other(reason),
+        cause: std::io::Error::other(reason),
     };
     let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
         (Ok(x), Ok(y)) => x == y,
@@ -227,13 +228,13 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
     std::fs::create_dir_all(folder).map_err(|source| FileError::Io {
         path: folder.display().to_string(),
         action: "cannot create",
-        source,
+        cause: source,
     })?;
     let probe = folder.join(format!(".touchdown-probe.{}", std::process::id()));
     std::fs::File::create(&probe).map_err(|source| FileError::Io {
         path: folder.display().to_string(),
         action: "cannot write into",
-        source,
+        cause: source,
     })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())

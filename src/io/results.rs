@@ -486,7 +486,7 @@ impl Results {
                 std::fs::create_dir_all(dir).map_err(|source| FileError::Io {
                     path: dir.display().to_string(),
                     action: "cannot create",
-                    source,
+                    cause: source,
                 })?;
                 *a = super::relative_to(Path::new(s), dir).display().to_string().into();
             }

@@ -243,7 +243,7 @@ fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBu
     std::fs::rename(&tmp_png, &png).map_err(|source| FileError::Io {
         path: png.display().to_string(),
         action: "cannot write",
-        source,
+        cause: source,
     })?;
     let mut text = String::new();
     draw_figure(SVGBackend::with_string(&mut text, size).into_drawing_area(), &fig)
@@ -755,7 +755,7 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
     std::fs::create_dir_all(out).map_err(|source| FileError::Io {
         path: out.display().to_string(),
         action: "cannot create",
-        source,
+        cause: source,
     })?;
     let mut written = Vec::new();
     match schema.as_str() {

@@ -372,7 +372,7 @@ fn create_dir(d: &Path) -> Result<(), FileError> {
     std::fs::create_dir_all(d).map_err(|source| FileError::Io {
         path: d.display().to_string(),
         action: "cannot create",
-        source,
+        cause: source,
     })
 }
 
@@ -382,13 +382,14 @@ fn create_dir(d: &Path) -> Result<(), FileError> {
 fn lock(out: &Path) -> Result<std::fs::File, SweepError> {
     let path = out.join(".lock");
     let f = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(
-        |source| FileError::Io { path: path.display().to_string(), action: "cannot open", source },
+        |source| FileError::Io { path: path.display().to_string(), action: "cannot open", cause: source },
     )?;
     match f.try_lock() {
         Ok(()) => Ok(f),
         Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::Busy(out.display().to_string())),
         Err(std::fs::TryLockError::Error(source)) => {
-            Err(FileError::Io { path: path.display().to_string(), action: "cannot lock", source }.into())
+            Err(FileError::Io { path: path.display().to_string(), action: "cannot lock", cause: source }
+                .into())
         }
     }
 }
@@ -406,7 +407,7 @@ fn set_aside(out: &Path, index: usize) -> Result<(), FileError> {
         std::fs::rename(f, &to).map_err(|source| FileError::Io {
             path: f.display().to_string(),
             action: "cannot move aside",
-            source,
+            cause: source,
         })?;
     }
     Ok(())
