@@ -88,6 +88,8 @@ fn bad_problem_files_name_the_field_and_fail() {
         assert!(err.contains(want), "{patch}: stderr {err:?} lacks {want:?}");
         assert!(!err.contains("panicked"), "{patch}: {err}");
     }
+    let (ok, err) = run_check(Some("[1, 2]"), dir.path());
+    assert!(!ok && err.contains("$: expected a JSON object (a problem file), found an array"), "{err}");
     let (ok, err) = run_check(Some(r#"{"schema": "touchdown.problem/1", "mode": "hover"}"#), dir.path());
     assert!(!ok && err.contains("$.mode") && err.contains("unknown variant"), "{err}");
     let (ok, err) = run_check(Some(&base.replace("PATCH", "")), dir.path());

@@ -26,6 +26,9 @@ fn an_output_over_the_input_is_refused_and_the_input_kept() {
         assert!(!ok && log.contains("it is the input"), "{cmd:?}: {log}");
         assert_eq!(std::fs::read_to_string(&problem).unwrap(), text, "{cmd:?} replaced the problem file");
     }
+    // A nameless problem is known by its file's stem.
+    let (ok, log) = run(&["solve", p, "--out", tmp.path().join("r.json").to_str().unwrap()]);
+    assert!(ok && log.starts_with("p: verdict feasible"), "{log}");
     // A sweep or a comparison into a directory named like its input file.
     let sweep = tmp.path().join("s.json");
     std::fs::write(&sweep, "{}").unwrap();

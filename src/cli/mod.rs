@@ -53,6 +53,12 @@ pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
 /// `q = 0`, versus angle of attack, at the given Mach numbers.
 pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> Result<()> {
     let p = Problem::load(path)?;
+    if let Some(m) = machs.iter().find(|m| !(m.is_finite() && **m > 0.0)) {
+        bail!("--mach {m}: expected positive Mach numbers");
+    }
+    if !(altitude_m.is_finite() && (-500.0..=30_000.0).contains(&altitude_m)) {
+        bail!("--altitude-m {altitude_m}: expected -500 to 30000 m (the atmosphere model)");
+    }
     let [lo, hi] = p.file.limits.elevon_range_deg;
     print!("{:>9}", "alpha_deg");
     for m in machs {
@@ -96,7 +102,11 @@ pub fn solve(
     no_refine: bool,
     method: Method,
 ) -> Result<()> {
-    let p = Problem::load(path)?;
+    let mut p = Problem::load(path)?;
+    // A nameless problem is known by its file's stem.
+    if p.file.name.is_empty() {
+        p.file.name = touchdown::io::file_stem(path, "problem");
+    }
     let suffix = if method == Method::Shooting { "_shooting" } else { "" };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, suffix));
     let inputs: Vec<&Path> = std::iter::once(path).chain(warm).collect();

@@ -689,6 +689,24 @@ fn range_ok(r: [f64; 2]) -> bool {
 impl ProblemFile {
     /// Parses JSON text; errors carry the JSON path.
     pub fn parse(text: &str, file: &str) -> Result<ProblemFile, InputError> {
+        // A document that is JSON but not an object is named as such, not
+        // by the first field serde happens to expect.
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(text) {
+            if !v.is_object() {
+                let kind = match v {
+                    serde_json::Value::Array(_) => "an array",
+                    serde_json::Value::String(_) => "a string",
+                    serde_json::Value::Number(_) => "a number",
+                    serde_json::Value::Bool(_) => "a boolean",
+                    _ => "null",
+                };
+                return Err(InputError {
+                    file: file.into(),
+                    at: "$".into(),
+                    reason: format!("expected a JSON object (a problem file), found {kind}"),
+                });
+            }
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
         let parsed: ProblemFile = serde_path_to_error::deserialize(de).map_err(|e| {
             let at = e.path().to_string();

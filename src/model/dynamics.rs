@@ -476,7 +476,9 @@ impl Model {
             self.airborne(&x, &[Jet::constant(0.0); 2], false).f[air_ix::Q]
         };
         let (flo, fhi) = (moment(lo).v, moment(hi).v);
-        if flo.signum() == fhi.signum() {
+        // No bracket, or no moment at all (zero airspeed, a non-finite
+        // condition): no trim in the range.
+        if !(flo.is_finite() && fhi.is_finite()) || flo == 0.0 || fhi == 0.0 || flo.signum() == fhi.signum() {
             return None;
         }
         // Safeguarded Newton on the bracket [lo, hi].
@@ -570,6 +572,15 @@ pub(crate) mod tests {
         let mut out = r.f.to_vec();
         out.extend([d.alpha, d.gamma, d.mach, d.qbar, d.nz, d.nz_body, d.gear_height]);
         out
+    }
+
+    #[test]
+    fn there_is_no_trim_without_airspeed() {
+        let m = shuttle();
+        let (lo, hi) = (-40f64.to_radians(), 25f64.to_radians());
+        // No moment at all at Mach 0: the elevon bound is no trim.
+        assert_eq!(m.trim_elevon(0.0, 0.1, 0.0, 5000.0, lo, hi), None);
+        assert!(m.trim_elevon(0.5, 0.1, 0.0, 5000.0, lo, hi).is_some_and(|d| d > lo && d < hi));
     }
 
     #[test]
