@@ -225,11 +225,7 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
         return Err(err("it is a directory; --out names the file to write".into()));
     }
     let folder = if dir { out } else { parent_dir(out) };
-    std::fs::create_dir_all(folder).map_err(|source| FileError::Io {
-        path: folder.display().to_string(),
-        action: "cannot create",
-        cause: source,
-    })?;
+    create_dir(folder)?;
     let probe = folder.join(format!(".touchdown-probe.{}", std::process::id()));
     std::fs::File::create(&probe).map_err(|source| FileError::Io {
         path: folder.display().to_string(),
@@ -238,6 +234,15 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
     })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
+}
+
+/// Creates a directory and its parents (`cannot create` with the path).
+pub fn create_dir(d: &Path) -> Result<(), FileError> {
+    std::fs::create_dir_all(d).map_err(|cause| FileError::Io {
+        path: d.display().to_string(),
+        action: "cannot create",
+        cause,
+    })
 }
 
 /// The directory a file lives in (`.` for a bare name).

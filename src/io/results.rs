@@ -483,11 +483,7 @@ impl Results {
         if let Some(a) = out.problem.get_mut("aero") {
             if let Some(s) = a.as_str().filter(|s| Path::new(s).is_absolute()) {
                 let dir = super::parent_dir(path);
-                std::fs::create_dir_all(dir).map_err(|source| FileError::Io {
-                    path: dir.display().to_string(),
-                    action: "cannot create",
-                    cause: source,
-                })?;
+                super::create_dir(dir)?;
                 *a = super::relative_to(Path::new(s), dir).display().to_string().into();
             }
         }

@@ -752,11 +752,7 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| FileError::format(path, "$", format!("not JSON: {e}")))?;
     let schema = crate::io::schema_of(&v).unwrap_or_default();
-    std::fs::create_dir_all(out).map_err(|source| FileError::Io {
-        path: out.display().to_string(),
-        action: "cannot create",
-        cause: source,
-    })?;
+    crate::io::create_dir(out)?;
     let mut written = Vec::new();
     match schema.as_str() {
         RESULTS_SCHEMA => {

@@ -26,7 +26,7 @@
 use crate::io::problem::{InputError, Problem, ProblemFile};
 use crate::io::results::{Method, Results, Status, Verdict};
 use crate::io::sweep::{Case, CaseFailure, CaseSummary, Requirement, Summary, Sweep, SUMMARY_SCHEMA};
-use crate::io::{write_json_atomic, FileError};
+use crate::io::{create_dir, write_json_atomic, FileError};
 use crate::report::binding;
 use crate::solve::CollocationError;
 use std::collections::BTreeMap;
@@ -175,17 +175,17 @@ pub fn case_paths(out: &Path, index: usize) -> (PathBuf, PathBuf, PathBuf) {
 }
 
 /// What a case's files in an output directory say, judged against the
-/// fingerprints the current sweep file gives it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// fingerprints the current sweep file gives it, with what was read.
+#[derive(Debug)]
 enum CaseFiles {
     /// No file.
     Absent,
     /// Results of this very case.
-    Done,
-    /// A failure record of this case: the worker reported an error.
-    Failed,
-    /// A failure record of this case: the worker died (a signal).
-    Crashed,
+    Done(Box<Results>),
+    /// This case ended without results: its failure record (`failed`: the
+    /// worker reported an error, or its results file cannot be read;
+    /// `crashed`: the worker died).
+    Ended(CaseFailure),
     /// Files of another problem, method or program version, or unreadable
     /// ones of unknown origin.
     Stale,
@@ -215,10 +215,15 @@ fn case_files(sweep: &Sweep, case: &Case, out: &Path, method: Option<Method>) ->
         // non-finite number, a truncated write) is a failed case: counted,
         // reported, and run again with `--retry-failed`.
         return match Results::read(&res) {
-            Ok(r) if ours(r.fingerprint.as_deref(), Some(r.method)) => CaseFiles::Done,
+            Ok(r) if ours(r.fingerprint.as_deref(), Some(r.method)) => CaseFiles::Done(Box::new(r)),
             Ok(_) => CaseFiles::Stale,
-            Err(_) => match file_fingerprint(&res) {
-                Some((fp, m)) if ours(fp.as_deref(), m) => CaseFiles::Failed,
+            Err(e) => match file_fingerprint(&res) {
+                Some((fp, m)) if ours(fp.as_deref(), m) => CaseFiles::Ended(CaseFailure {
+                    status: Status::Failed,
+                    error: e.to_string(),
+                    fingerprint: fp,
+                    ..Default::default()
+                }),
                 _ => CaseFiles::Stale,
             },
         };
@@ -231,72 +236,43 @@ fn case_files(sweep: &Sweep, case: &Case, out: &Path, method: Option<Method>) ->
         None => [Method::Collocation, Method::Shooting].iter().any(|&m| expect(m).as_deref() == Some(fp)),
     };
     match CaseFailure::read(&err) {
-        Ok(f) if f.fingerprint.as_deref().is_some_and(ok) => {
-            if f.status == Status::Crashed {
-                CaseFiles::Crashed
-            } else {
-                CaseFiles::Failed
-            }
-        }
+        Ok(f) if f.fingerprint.as_deref().is_some_and(ok) => CaseFiles::Ended(f),
         _ => CaseFiles::Stale,
     }
 }
 
-fn summarize_case(case: &Case, out: &Path, source: Option<usize>, files: CaseFiles) -> Option<CaseSummary> {
-    let (_, res_path, err_path) = case_paths(out, case.index);
+/// A case's summary line from its judged files (`None`: not finished).
+fn summarize_case(case: &Case, source: Option<usize>, files: CaseFiles) -> Option<CaseSummary> {
     let mut s = CaseSummary {
         index: case.index,
         config: case.config.clone(),
         warm_start_from: source,
         ..Default::default()
     };
-    if files == CaseFiles::Done {
-        let r = match Results::read(&res_path) {
-            Ok(r) => r,
-            Err(e) => {
-                // A results file this program cannot read is a failed case,
-                // reported with the reason, never dropped.
-                s.status = Status::Failed;
-                s.error = Some(e.to_string());
-                return Some(s);
-            }
-        };
-        s.status = r.status.clone();
-        s.feasible = r.feasible;
-        // Files written before verdicts existed: feasible or undecided.
-        s.verdict = r.verdict.unwrap_or(if r.feasible { Verdict::Feasible } else { Verdict::Undecided });
-        s.violations = r.violations.clone();
-        s.objective = r.objective;
-        s.touchdown = r.touchdown.clone();
-        s.stop_distance_m = r.stop.as_ref().map(|x| x.distance_m);
-        // The main-gear height is zero at touchdown by definition: no margin
-        // (results written before it was dropped from `margins` carry it).
-        s.margins = r.margins.into_iter().filter(|(k, _)| k != "gear_height_m").collect();
-        s.binding = binding(&s.margins);
-        s.iterations = r.mesh_history.iter().map(|m| m.iterations).sum();
-        s.wall_time_s = r.total_time_s;
-        return Some(s);
-    }
-    if !matches!(files, CaseFiles::Failed | CaseFiles::Crashed) {
-        return None;
-    }
-    if res_path.exists() {
-        s.status = Status::Failed;
-        s.error = Some(
-            Results::read(&res_path).err().map_or_else(|| "unreadable results".into(), |e| e.to_string()),
-        );
-        return Some(s);
-    }
-    match CaseFailure::read(&err_path) {
-        Ok(f) => {
+    match files {
+        CaseFiles::Done(r) => {
+            let r = *r;
+            s.status = r.status.clone();
+            s.feasible = r.feasible;
+            // Files written before verdicts existed: feasible or undecided.
+            s.verdict = r.verdict.unwrap_or(if r.feasible { Verdict::Feasible } else { Verdict::Undecided });
+            s.violations = r.violations.clone();
+            s.objective = r.objective;
+            s.touchdown = r.touchdown.clone();
+            s.stop_distance_m = r.stop.as_ref().map(|x| x.distance_m);
+            // The main-gear height is zero at touchdown by definition: no
+            // margin (results written before it was dropped carry it).
+            s.margins = r.margins.into_iter().filter(|(k, _)| k != "gear_height_m").collect();
+            s.binding = binding(&s.margins);
+            s.iterations = r.mesh_history.iter().map(|m| m.iterations).sum();
+            s.wall_time_s = r.total_time_s;
+        }
+        CaseFiles::Ended(f) => {
             s.status = if f.status == Status::Unset { Status::Failed } else { f.status };
             s.error = Some(f.error);
             s.wall_time_s = f.wall_time_s;
         }
-        Err(e) => {
-            s.status = Status::Failed;
-            s.error = Some(e.to_string());
-        }
+        CaseFiles::Absent | CaseFiles::Stale => return None,
     }
     Some(s)
 }
@@ -315,7 +291,7 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64, method: Option<Meth
     for case in &sweep.cases {
         let s = dirs
             .iter()
-            .find_map(|d| summarize_case(case, d, sweep.source(case), case_files(sweep, case, d, method)));
+            .find_map(|d| summarize_case(case, sweep.source(case), case_files(sweep, case, d, method)));
         if let Some(s) = s {
             sum.finished += 1;
             sum.feasible += usize::from(s.feasible);
@@ -366,14 +342,6 @@ pub struct RunOptions {
     /// Run again the cases whose workers reported an error (crashed cases
     /// are always run again).
     pub retry_failed: bool,
-}
-
-fn create_dir(d: &Path) -> Result<(), FileError> {
-    std::fs::create_dir_all(d).map_err(|source| FileError::Io {
-        path: d.display().to_string(),
-        action: "cannot create",
-        cause: source,
-    })
 }
 
 /// Takes the output directory's lock (`.lock`, held until the returned
@@ -456,14 +424,14 @@ pub fn run(
         };
         let fp = sweep.fingerprint(case, method).map_err(bad_grid)?;
         match case_files(&sweep, case, out, Some(method)) {
-            CaseFiles::Done => continue,
-            CaseFiles::Failed if !retry_failed => continue,
+            CaseFiles::Done(_) => continue,
+            CaseFiles::Ended(f) if f.status != Status::Crashed && !retry_failed => continue,
             CaseFiles::Absent => {}
             CaseFiles::Stale => {
                 stale += 1;
                 set_aside(out, i)?;
             }
-            CaseFiles::Failed | CaseFiles::Crashed => {
+            CaseFiles::Ended(_) => {
                 retried += 1;
                 set_aside(out, i)?;
             }
@@ -578,7 +546,7 @@ pub fn run(
             }
             let case = &sweep.cases[i];
             if let Some(s) =
-                summarize_case(case, out, sweep.source(case), case_files(&sweep, case, out, Some(method)))
+                summarize_case(case, sweep.source(case), case_files(&sweep, case, out, Some(method)))
             {
                 progress(Progress::Case(&s));
             }
