@@ -95,6 +95,15 @@ pub fn default_dir(path: &Path) -> PathBuf {
     Path::new("results").join(format!("compare_{}", crate::io::file_stem(path, "compare")))
 }
 
+/// A solve's mesh passes as progress.
+struct Passes<'a>(&'a mut dyn FnMut(Progress));
+
+impl crate::solve::Observer for Passes<'_> {
+    fn pass_ends(&mut self, pass: &crate::io::results::MeshPass) {
+        (self.0)(Progress::Pass(pass));
+    }
+}
+
 /// `touchdown compare FILE`: a problem or a sweep, both methods, into
 /// `out` (default [`default_dir`]); a sweep runs `jobs` workers and reports
 /// to `progress`.
@@ -142,7 +151,11 @@ pub fn compare(
                 p.file.mode.as_str()
             ));
         }
-        let coll = crate::solve::solve_problem(&p, Default::default());
+        progress(Progress::Note(format!("{}: collocation", p.file.name)));
+        let mut passes = Passes(progress);
+        let opts = crate::solve::SolveOptions { observer: Some(&mut passes), ..Default::default() };
+        let coll = crate::solve::solve_problem(&p, opts);
+        progress(Progress::Note(format!("{}: shooting (the thesis' method; minutes)", p.file.name)));
         let shoot = crate::shooting::solve_shooting(&p);
         match coll {
             Ok(r) => {

@@ -183,10 +183,10 @@ fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
     let back: touchdown::io::results::Results = serde_json::from_str(&text).unwrap();
     // The first iterate of each solve: the warm one starts at the solution.
     let mut cold_log = FirstIterate::default();
-    let cold = solve_problem(&p, SolveOptions { sink: Some(&mut cold_log), ..opts() }).unwrap();
+    let cold = solve_problem(&p, SolveOptions { observer: Some(&mut cold_log), ..opts() }).unwrap();
     let mut warm_log = FirstIterate::default();
     let warm =
-        solve_problem(&p, SolveOptions { warm_start: Some(&back), sink: Some(&mut warm_log), ..opts() })
+        solve_problem(&p, SolveOptions { warm_start: Some(&back), observer: Some(&mut warm_log), ..opts() })
             .unwrap();
     assert!(warm.feasible && cold.feasible);
     let (a, b) = (first.objective.unwrap(), warm.objective.unwrap());
@@ -217,7 +217,7 @@ fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
 #[derive(Default)]
 struct FirstIterate(Option<(f64, f64)>, f64);
 
-impl touchdown::ipopt::IterationSink for FirstIterate {
+impl touchdown::solve::Observer for FirstIterate {
     fn iteration(&mut self, it: &touchdown::ipopt::Iteration) -> touchdown::ipopt::Flow {
         self.0.get_or_insert((it.objective, it.inf_pr));
         self.1 = it.objective;

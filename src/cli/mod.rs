@@ -2,23 +2,47 @@
 //! the library, prints, and returns an error for the exit code. Only the
 //! binary has this module; the library never prints.
 
+/// `print!` to stdout that returns its error, a closed pipe excepted:
+/// `touchdown … | head` stops the output, not the work (files are still
+/// written), and never panics.
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::write_stdout(format_args!($($t)*)) };
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    () => { out!("\n") };
+    ($($t:tt)*) => { out!("{}\n", format_args!($($t)*)) };
+}
+
 mod print;
 
 use anyhow::{bail, Context, Result};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use touchdown::io::problem::{Intervals, Mode, Problem};
-use touchdown::io::results::{Method, Results, Verdict};
+use touchdown::io::results::{MeshPass, Method, Results, Verdict};
 use touchdown::ipopt::{Flow, Iteration};
 use touchdown::sim::guess::GuessLaw;
-use touchdown::solve::{solve_problem, SolveOptions};
+use touchdown::solve::{solve_problem, Observer, PassStart, SolveOptions};
 use touchdown::sweep::Progress;
+
+/// Writes to stdout; a reader that went away (broken pipe) is not an error.
+pub fn write_stdout(args: std::fmt::Arguments) -> Result<()> {
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(anyhow::Error::new(e).context("stdout")),
+        _ => Ok(()),
+    }
+}
 
 /// `touchdown check`.
 pub fn check(path: &Path) -> Result<()> {
     let p = Problem::load(path)?;
-    println!("{}: valid ({} problem)", path.display(), p.file.mode.as_str());
-    println!("resolved vehicle:\n{}", serde_json::to_string_pretty(&p.model.vehicle)?);
+    outln!("{}: valid ({} problem)", path.display(), p.file.mode.as_str())?;
+    // In the problem file's own fields, every default filled in, so it can
+    // be pasted back into a problem file.
+    let vehicle = serde_json::json!({ "vehicle": p.model.vehicle.spec() });
+    outln!("resolved vehicle:\n{}", serde_json::to_string_pretty(&vehicle)?)?;
     Ok(())
 }
 
@@ -31,20 +55,22 @@ pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
     let flight = GuessLaw::from_problem(&p).fly_problem(&p)?;
     let res = touchdown::report::flight_results(&p, &flight);
     if let Some(td) = &res.touchdown {
-        println!(
+        outln!(
             "touchdown at t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.2} m/s, theta {:.2} deg, alpha {:.2} deg",
             td.time_s, td.x_m, td.vx_mps, td.vz_mps, td.theta_deg, td.alpha_deg
-        );
+        )?;
     }
     if let Some(s) = &res.stop {
-        println!(
+        outln!(
             "stop {:.0} m after touchdown ({:.1} s; derotation {:.1} s)",
-            s.distance_m, s.time_s, s.derotation_time_s
-        );
+            s.distance_m,
+            s.time_s,
+            s.derotation_time_s
+        )?;
     }
     if let Some(out) = out {
         res.write(out)?;
-        println!("wrote {}", out.display());
+        outln!("wrote {}", out.display())?;
     }
     Ok(())
 }
@@ -60,13 +86,13 @@ pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> R
         bail!("--altitude-m {altitude_m}: expected -500 to 30000 m (the atmosphere model)");
     }
     let [lo, hi] = p.file.limits.elevon_range_deg;
-    print!("{:>9}", "alpha_deg");
+    out!("{:>9}", "alpha_deg")?;
     for m in machs {
-        print!("  {:>12}", format!("de@M{m:.2}"));
+        out!("  {:>12}", format!("de@M{m:.2}"))?;
     }
-    println!();
+    outln!()?;
     for a in (-5..=25).step_by(5) {
-        print!("{a:>9}");
+        out!("{a:>9}")?;
         for &m in machs {
             let de = p.model.trim_elevon(
                 m,
@@ -77,13 +103,13 @@ pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> R
                 hi.to_radians(),
             );
             match de {
-                Some(d) => print!("  {:>12.2}", d.to_degrees()),
-                None => print!("  {:>12}", "no trim"),
+                Some(d) => out!("  {:>12.2}", d.to_degrees())?,
+                None => out!("  {:>12}", "no trim")?,
             }
         }
-        println!();
+        outln!()?;
     }
-    println!("(elevon deg, body flap {bodyflap_deg} deg, altitude {altitude_m} m, moments about the CG)");
+    outln!("(elevon deg, body flap {bodyflap_deg} deg, altitude {altitude_m} m, moments about the CG)")?;
     Ok(())
 }
 
@@ -115,28 +141,83 @@ pub fn solve(
         touchdown::shooting::solve_shooting(&p)
     } else {
         let warm = warm.map(Results::read).transpose()?;
-        let mut log = |it: &Iteration| {
-            println!("{}", print::iteration(it));
-            Flow::Continue
-        };
+        let mut view = SolveView::new(verbose);
         let opts = SolveOptions {
             warm_start: warm.as_ref(),
-            sink: if verbose { Some(&mut log) } else { None },
+            observer: Some(&mut view),
             no_refine,
             ..Default::default()
         };
         solve_problem(&p, opts)?
     };
-    print!("{}", print::summary(&res));
-    print!("{}", print::stages(&res));
+    out!("{}", print::summary(&res))?;
+    out!("{}", print::stages(&res))?;
     res.write(&out)?;
-    println!("wrote {}", out.display());
+    outln!("wrote {}", out.display())?;
     // The shooting baseline has no verdict stage: its answer is its
     // verification, feasible or not.
     if method != Method::Shooting && res.verdict.is_none_or(|v| v == Verdict::Undecided) {
         return Err(NoVerdict(format!("{}: undecided (see its notes)", out.display())).into());
     }
     Ok(())
+}
+
+/// Shows a solve as it goes: a line per mesh pass on stderr (under a
+/// spinner on a terminal) and, with `-v`, IPOPT's iteration log on stdout
+/// with a header per pass.
+struct SolveView {
+    verbose: bool,
+    spinner: Option<indicatif::ProgressBar>,
+}
+
+impl SolveView {
+    fn new(verbose: bool) -> Self {
+        // A spinner would tear the iteration log on the same terminal.
+        let spinner = (!verbose && std::io::stderr().is_terminal()).then(|| {
+            let s = indicatif::ProgressBar::new_spinner();
+            s.enable_steady_tick(std::time::Duration::from_millis(200));
+            s
+        });
+        SolveView { verbose, spinner }
+    }
+}
+
+impl Observer for SolveView {
+    fn iteration(&mut self, it: &Iteration) -> Flow {
+        if self.verbose {
+            let _ = outln!("{}", print::iteration(it));
+        }
+        Flow::Continue
+    }
+
+    fn pass_begins(&mut self, p: &PassStart) {
+        if self.verbose {
+            let _ = outln!("{}", print::iteration_header(p));
+        }
+        if let Some(s) = &self.spinner {
+            s.set_message(format!(
+                "solving {} pass {}",
+                print::pass_name(p.stage, p.intervals, p.elastic),
+                p.pass
+            ));
+        }
+    }
+
+    fn pass_ends(&mut self, m: &MeshPass) {
+        let line = print::pass_line(m);
+        match &self.spinner {
+            Some(s) => s.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+}
+
+impl Drop for SolveView {
+    fn drop(&mut self) {
+        if let Some(s) = self.spinner.take() {
+            s.finish_and_clear();
+        }
+    }
 }
 
 /// A run that finished and wrote its files without a verdict for every
@@ -161,7 +242,7 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
         .map(|n| PathBuf::from(format!("problems/{n}.json")))
         .collect();
     let problems = if problems.is_empty() { &defaults } else { problems };
-    println!("{}", print::bench_header());
+    outln!("{}", print::bench_header())?;
     for path in problems {
         let base = Problem::load(path)?;
         for &s in scales {
@@ -186,7 +267,7 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
                 Mode::Landing => format!("{}+{}", iv.derotation, iv.braking),
                 _ => format!("{}+{}+{}+{}", iv.glide, iv.flare, iv.derotation, iv.braking),
             };
-            println!("{}", print::bench_row(&p.file.name, &format!("x{s}"), &intervals, &res));
+            outln!("{}", print::bench_row(&p.file.name, &format!("x{s}"), &intervals, &res))?;
         }
         let res = solve_problem(&base, Default::default())?;
         let last_stage = res.mesh_history.last().map_or(0, |l| l.stage);
@@ -197,7 +278,7 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
             .find(|m| m.stage == last_stage)
             .map(|m| m.intervals.iter().map(|(k, n)| format!("{}{n}", &k[..1])).collect())
             .unwrap_or_default();
-        println!("{}", print::bench_row(&base.file.name, "refined", &last.join(" "), &res));
+        outln!("{}", print::bench_row(&base.file.name, "refined", &last.join(" "), &res))?;
     }
     Ok(())
 }
@@ -237,6 +318,13 @@ impl ProgressView {
                 Some(b) => b.println(format!("note: {n}")),
                 None => eprintln!("note: {n}"),
             },
+            Progress::Pass(m) => {
+                let line = print::pass_line(m);
+                match &self.bar {
+                    Some(b) => b.println(line),
+                    None => eprintln!("{line}"),
+                }
+            }
             Progress::Case(c) => {
                 let line = print::case_line(c);
                 match &self.bar {
@@ -294,8 +382,8 @@ pub fn sweep(
     let opts = touchdown::sweep::RunOptions { jobs: default_jobs(jobs), shard, method, retry_failed };
     let summary = touchdown::sweep::run(path, &out, opts, &mut |p| view.report(p))?;
     drop(view);
-    print!("{}", print::sweep_summary(&summary));
-    println!("wrote {}", out.join("summary.json").display());
+    out!("{}", print::sweep_summary(&summary))?;
+    outln!("wrote {}", out.join("summary.json").display())?;
     let open = summary.cases.iter().filter(|c| c.verdict == Verdict::Undecided || c.error.is_some()).count();
     if open > 0 {
         return Err(NoVerdict(format!(
@@ -315,8 +403,8 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
     let mut view = ProgressView::new();
     let c = touchdown::compare::compare(path, out, default_jobs(jobs), &mut |p| view.report(p))?;
     drop(view);
-    print!("{}", print::comparison(&c));
-    println!("wrote {}", dir.join("comparison.json").display());
+    out!("{}", print::comparison(&c))?;
+    outln!("wrote {}", dir.join("comparison.json").display())?;
     Ok(())
 }
 
@@ -327,7 +415,7 @@ pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
         touchdown::io::check_output(out, &inputs, true)?;
     }
     for w in touchdown::plot::plot_files(files, out)? {
-        println!("wrote {}", w.display());
+        outln!("wrote {}", w.display())?;
     }
     Ok(())
 }
@@ -335,9 +423,9 @@ pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
 /// `touchdown merge`.
 pub fn merge(dirs: &[PathBuf]) -> Result<()> {
     let summary = touchdown::sweep::merge(dirs)?;
-    print!("{}", print::sweep_summary(&summary));
+    out!("{}", print::sweep_summary(&summary))?;
     if let Some(d) = dirs.first() {
-        println!("wrote {}", d.join("summary.json").display());
+        outln!("wrote {}", d.join("summary.json").display())?;
     }
     Ok(())
 }

@@ -1,16 +1,37 @@
 //! The text the commands print: each function formats one kind of output
 //! and returns it, so the commands decide where it goes.
 
+use std::collections::BTreeMap;
 use std::fmt::Write;
 use touchdown::io::compare::Comparison;
-use touchdown::io::results::Results;
+use touchdown::io::results::{MeshPass, Results};
 use touchdown::io::sweep::{CaseSummary, Summary};
 use touchdown::ipopt::Iteration;
+use touchdown::solve::PassStart;
 
-/// One line of IPOPT's iteration log.
+/// The header of one pass's iteration log: which NLP, which mesh, and the
+/// columns of [`iteration`].
+pub fn iteration_header(p: &PassStart) -> String {
+    format!(
+        "{} pass {}: {} intervals\n{:>4} {:>14} {:>9} {:>9} {:>8} {:>9}",
+        pass_name(p.stage, p.intervals, p.elastic),
+        p.pass,
+        intervals(p.intervals),
+        "iter",
+        "objective",
+        "inf_pr",
+        "inf_du",
+        "mu",
+        "step"
+    )
+}
+
+/// One line of IPOPT's iteration log: the primal step size is "step" (IPOPT
+/// calls it alpha, which here is the angle of attack); `r` marks the
+/// restoration phase.
 pub fn iteration(it: &Iteration) -> String {
     format!(
-        "{:4} {:>14.7e} inf_pr {:.2e} inf_du {:.2e} mu {:.1e} alpha {:.2e}{}",
+        "{:4} {:>14.7e} {:>9.2e} {:>9.2e} {:>8.1e} {:>9.2e}{}",
         it.iter,
         it.objective,
         it.inf_pr,
@@ -18,6 +39,46 @@ pub fn iteration(it: &Iteration) -> String {
         it.mu,
         it.alpha_pr,
         if it.restoration { " r" } else { "" }
+    )
+}
+
+/// What a mesh pass solved, in words: the part of the flight (from its
+/// phases), and why the solve ran it (the `stage` of [`MeshPass`]).
+pub fn pass_name(stage: usize, intervals: &BTreeMap<String, usize>, elastic: bool) -> String {
+    let part = match intervals.len() {
+        4 => "merged",
+        _ if intervals.contains_key("glide") => "descent",
+        _ => "landing",
+    };
+    let why = match stage {
+        _ if elastic => " (minimum violation)",
+        5 | 6 => " (from the moved touchdown)",
+        7 | 8 => " (re-solved from the minimum-violation solution)",
+        _ => "",
+    };
+    format!("{part}{why}")
+}
+
+/// `glide 140, flare 40`, in flight order.
+fn intervals(iv: &BTreeMap<String, usize>) -> String {
+    let order = |k: &str| ["glide", "flare", "derotation", "braking"].iter().position(|p| *p == k);
+    let mut v: Vec<(&String, &usize)> = iv.iter().collect();
+    v.sort_by_key(|(k, _)| order(k));
+    v.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", ")
+}
+
+/// One mesh pass as solved and verified.
+pub fn pass_line(m: &MeshPass) -> String {
+    format!(
+        "{} pass {}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
+        pass_name(m.stage, &m.intervals, m.elastic),
+        m.pass,
+        intervals(&m.intervals),
+        m.max_local_error,
+        m.status,
+        m.iterations,
+        m.wall_time_s,
+        if m.feasible { ", verified" } else { "" }
     )
 }
 
@@ -80,20 +141,7 @@ pub fn summary(res: &Results) -> String {
         let _ = writeln!(s, "  note: {n}");
     }
     for m in &res.mesh_history {
-        let iv: Vec<String> = m.intervals.iter().map(|(k, n)| format!("{k} {n}")).collect();
-        let _ = writeln!(
-            s,
-            "  mesh pass {}.{}{}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
-            m.stage,
-            m.pass,
-            if m.elastic { " (minimum violation)" } else { "" },
-            iv.join(", "),
-            m.max_local_error,
-            m.status,
-            m.iterations,
-            m.wall_time_s,
-            if m.feasible { ", verified" } else { "" }
-        );
+        let _ = writeln!(s, "  mesh: {}", pass_line(m));
     }
     if let Some((k, m)) = touchdown::report::binding(&res.margins) {
         let _ = writeln!(s, "  binding margin: {k} = {}", signed(m, 3));

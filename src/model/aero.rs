@@ -498,8 +498,8 @@ fn table(tables: &Value, name: &str, axes: &[&str]) -> Result<Spline, (String, S
         for (i, x) in list.iter().enumerate() {
             let f = x
                 .as_f64()
-                .filter(|f| f.is_finite())
-                .ok_or((format!("{at}.{a}[{i}]"), "not a finite number".to_string()))?;
+                .filter(|f| f.is_finite() && f.abs() <= MAX_MAGNITUDE)
+                .ok_or((format!("{at}.{a}[{i}]"), implausible()))?;
             if i > 0 && f <= b[i - 1] {
                 return Err((
                     format!("{at}.{a}[{i}]"),
@@ -516,6 +516,17 @@ fn table(tables: &Value, name: &str, axes: &[&str]) -> Result<Spline, (String, S
     Spline::new(&refs, &flat).map_err(|e: InterpError| (at, e.to_string()))
 }
 
+/// The largest magnitude a table value or breakpoint may have: angles are
+/// in degrees, Mach and height ratios are O(1), and the coefficients and
+/// their per-radian derivatives of a winged vehicle are O(1) to O(10) (the
+/// shipped database's largest is Cmq = -6.2). A value beyond it is a typo
+/// or a unit slip, refused before it reaches the model.
+const MAX_MAGNITUDE: f64 = 1e3;
+
+fn implausible() -> String {
+    format!("expected a finite number of magnitude at most {MAX_MAGNITUDE}")
+}
+
 fn flatten(
     v: &Value,
     breaks: &[Vec<f64>],
@@ -526,8 +537,8 @@ fn flatten(
     if depth == breaks.len() {
         let f = v
             .as_f64()
-            .filter(|f| f.is_finite())
-            .ok_or((at.to_string(), "not a finite number".to_string()))?;
+            .filter(|f| f.is_finite() && f.abs() <= MAX_MAGNITUDE)
+            .ok_or((at.to_string(), implausible()))?;
         out.push(f);
         return Ok(());
     }
@@ -551,6 +562,25 @@ mod tests {
     fn load() -> Tables {
         Tables::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/aero/shuttle_subsonic.json")))
             .unwrap()
+    }
+
+    #[test]
+    fn absurd_table_values_are_refused_with_their_path() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/aero/shuttle_subsonic.json"
+        ))
+        .unwrap();
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let mut bad = v.clone();
+        bad["tables"]["CD"]["values"][0][0] = serde_json::json!(3e7);
+        let (at, reason) = Tables::from_json(&bad).err().unwrap();
+        assert_eq!(at, "$.tables.CD.values[0][0]");
+        assert!(reason.contains("magnitude"), "{reason}");
+        let mut bad = v.clone();
+        bad["tables"]["CL"]["alpha_deg"][0] = serde_json::json!(-1e9);
+        assert_eq!(Tables::from_json(&bad).err().unwrap().0, "$.tables.CL.alpha_deg[0]");
+        assert!(Tables::from_json(&v).is_ok());
     }
 
     #[test]

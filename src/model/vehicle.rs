@@ -139,9 +139,42 @@ impl VehicleSpec {
     }
 }
 
+impl Vehicle {
+    /// The vehicle in the problem file's own fields, every value explicit:
+    /// resolving it gives this vehicle back, so `check` can print it for
+    /// pasting into a problem file.
+    pub fn spec(&self) -> VehicleSpec {
+        VehicleSpec {
+            mass_kg: Some(self.mass_kg),
+            wing_area_m2: Some(self.wing_area_m2),
+            xld: Some(self.xld),
+            iy_kgm2: Some(self.iy_kgm2),
+            cbar_m: Some(self.cbar_m),
+            span_m: Some(self.span_m),
+            mrp_forward_m: Some(self.mrp_m[0]),
+            mrp_up_m: Some(self.mrp_m[1]),
+            main_gear_aft_m: Some(-self.main_gear_m[0]),
+            main_gear_below_m: Some(-self.main_gear_m[1]),
+            nose_gear_forward_m: Some(self.nose_gear_m[0]),
+            nose_gear_below_m: Some(-self.nose_gear_m[1]),
+            mu_roll: Some(self.mu_roll),
+            mu_brake: Some(self.mu_brake),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_explicit_spec_resolves_to_the_same_vehicle() {
+        let spec = VehicleSpec { mass_kg: Some(40e3), wing_area_m2: Some(120.0), ..Default::default() };
+        let v = spec.resolve().unwrap();
+        let back = v.spec();
+        assert_eq!(back.resolve().unwrap(), v);
+        assert_eq!(back.main_gear_below_m, Some(5.1308 * (120.0f64 / S0).sqrt()));
+    }
 
     #[test]
     fn baseline_resolves_to_the_thesis_values() {

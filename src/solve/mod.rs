@@ -8,7 +8,7 @@ pub mod guard;
 use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
 use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Verdict, WorstEntry};
-use crate::ipopt::{IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
+use crate::ipopt::{Flow, Iteration, IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
     build, default_mesh, sim_to_guess, uniform_mesh, Formulation, LandingStart, Mesh, OcpError, Transcribed,
@@ -53,6 +53,52 @@ pub enum CollocationError {
     Objective(#[from] crate::nlp::EvalError),
 }
 
+/// What a solve reports as it goes: IPOPT's iterations and each mesh pass
+/// (for a log header and a progress line). Each method ignores its event
+/// unless overridden.
+pub trait Observer {
+    /// One IPOPT iteration; [`Flow::Stop`] ends the solve.
+    fn iteration(&mut self, _it: &Iteration) -> Flow {
+        Flow::Continue
+    }
+    /// A mesh pass is about to be built and solved.
+    fn pass_begins(&mut self, _pass: &PassStart) {}
+    /// A mesh pass was solved and verified (as recorded in the results'
+    /// `mesh_history`).
+    fn pass_ends(&mut self, _pass: &MeshPass) {}
+}
+
+/// A closure over the iteration log observes only that.
+impl<F: FnMut(&Iteration) -> Flow> Observer for F {
+    fn iteration(&mut self, it: &Iteration) -> Flow {
+        self(it)
+    }
+}
+
+impl Observer for Quiet {}
+
+/// A mesh pass about to start.
+#[derive(Debug, Clone)]
+pub struct PassStart<'a> {
+    /// Which NLP of the solve ([`MeshPass::stage`]).
+    pub stage: usize,
+    /// Pass number from 1.
+    pub pass: usize,
+    /// Intervals per phase.
+    pub intervals: &'a BTreeMap<String, usize>,
+    /// The minimum-violation (elastic) problem.
+    pub elastic: bool,
+}
+
+/// IPOPT's side of an [`Observer`].
+struct Iterations<'a>(&'a mut dyn Observer);
+
+impl IterationSink for Iterations<'_> {
+    fn iteration(&mut self, it: &Iteration) -> Flow {
+        self.0.iteration(it)
+    }
+}
+
 /// Options of a solve beyond the problem file.
 #[derive(Default)]
 pub struct SolveOptions<'a> {
@@ -60,8 +106,8 @@ pub struct SolveOptions<'a> {
     pub warm_start: Option<&'a Results>,
     /// Mesh (interval fractions per phase) instead of the problem's uniform one.
     pub mesh: Option<Mesh>,
-    /// Receives IPOPT's iteration log.
-    pub sink: Option<&'a mut dyn IterationSink>,
+    /// Receives IPOPT's iteration log and the mesh passes.
+    pub observer: Option<&'a mut dyn Observer>,
     /// Turn the mesh refinement off (solve once on the problem's mesh).
     pub no_refine: bool,
 }
@@ -326,7 +372,7 @@ pub fn solve_refined(
     start: Option<LandingStart>,
     guesses: Vec<PhaseTrajectory>,
     params: Option<[f64; 2]>,
-    sink: &mut dyn IterationSink,
+    observer: &mut dyn Observer,
     refine: Option<&RefineSpec>,
     stage: usize,
     history: &mut Vec<MeshPass>,
@@ -342,19 +388,27 @@ pub fn solve_refined(
         let t0 = Instant::now();
         // Carry the multipliers only from a pass that converged.
         let warm = prev.as_ref().filter(|p| problem.file.solver.warm_passes && p.report.status.is_success());
+        let intervals: BTreeMap<String, usize> =
+            kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect();
+        let elastic = formulation == Formulation::Elastic;
+        observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic });
+        let mut sink = Iterations(&mut *observer);
         let solved =
-            solve_nlp(problem, kinds, &mesh, start, &guesses, params, sink, budget, formulation, warm)?;
+            solve_nlp(problem, kinds, &mesh, start, &guesses, params, &mut sink, budget, formulation, warm)?;
         history.push(MeshPass {
             stage,
             pass,
-            intervals: kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect(),
+            intervals,
             max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
             status: solved.report.status.clone(),
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
-            elastic: formulation == Formulation::Elastic,
+            elastic,
         });
+        if let Some(last) = history.last() {
+            observer.pass_ends(last);
+        }
         let Some(r) = refine else { return Ok(solved) };
         // A finer mesh cures discretisation error, not a solve that did not
         // converge: that one goes to the verdict as it is.
@@ -384,7 +438,7 @@ pub fn solve_refined(
 /// Solves the problem in its mode and returns the results file.
 pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, CollocationError> {
     let mut quiet = Quiet;
-    let sink: &mut dyn IterationSink = match opts.sink {
+    let observer: &mut dyn Observer = match opts.observer {
         Some(s) => s,
         None => &mut quiet,
     };
@@ -420,7 +474,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut history = Vec::new();
     let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
     let law = GuessLaw::from_problem(problem);
-    let mut ctx = Ctx { problem, sink, refine, history: &mut history, budget: &mut budget, law: &law };
+    let mut ctx = Ctx { problem, observer, refine, history: &mut history, budget: &mut budget, law: &law };
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
@@ -509,7 +563,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
 /// What the verdict's further solves need.
 struct Ctx<'a, 'b> {
     problem: &'a Problem,
-    sink: &'b mut dyn IterationSink,
+    observer: &'b mut dyn Observer,
     refine: Option<&'a RefineSpec>,
     history: &'b mut Vec<MeshPass>,
     budget: &'b mut Budget,
@@ -578,7 +632,7 @@ impl Ctx<'_, '_> {
             start,
             guesses,
             params,
-            self.sink,
+            self.observer,
             self.refine,
             stage,
             self.history,

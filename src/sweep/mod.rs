@@ -24,7 +24,7 @@
 //! [`Job::args`]; it calls [`run_job`].
 
 use crate::io::problem::{InputError, Problem, ProblemFile};
-use crate::io::results::{Method, Results, Status, Verdict};
+use crate::io::results::{MeshPass, Method, Results, Status, Verdict};
 use crate::io::sweep::{Case, CaseFailure, CaseSummary, Requirement, Summary, Sweep, SUMMARY_SCHEMA};
 use crate::io::{create_dir, write_json_atomic, FileError};
 use crate::report::binding;
@@ -159,8 +159,11 @@ pub enum Progress<'a> {
     },
     /// A case finished.
     Case(&'a CaseSummary),
-    /// Something the user should know before the cases run.
+    /// Something the user should know before the cases run, or a stage of
+    /// in-process work (`compare` of one problem).
     Note(String),
+    /// A mesh pass of an in-process solve finished.
+    Pass(&'a MeshPass),
 }
 
 /// Files of a case in an output directory: its problem, its results and
