@@ -70,11 +70,12 @@ fn intervals(iv: &BTreeMap<String, usize>) -> String {
 /// One mesh pass as solved and verified.
 pub fn pass_line(m: &MeshPass) -> String {
     format!(
-        "{} pass {}: {} intervals, local error {:.2e}, {} in {} iterations, {:.2} s{}",
+        "{} pass {}: {} intervals, local error {:.2e}, between nodes {:.2e}, {} in {} iterations, {:.2} s{}",
         pass_name(m.stage, &m.intervals, m.elastic),
         m.pass,
         intervals(&m.intervals),
         m.max_local_error,
+        m.dense_violation,
         m.status,
         m.iterations,
         m.wall_time_s,
@@ -135,6 +136,18 @@ pub fn summary(res: &Results) -> String {
             v.worst_local.quantity,
             v.max_constraint_violation
         );
+        let _ = writeln!(
+            s,
+            "  between the nodes: worst {:.2e}, at the events: worst {:.2e} (tol {:.0e}, in the constraints' scales)",
+            v.dense_violation, v.event_violation, v.dense_tolerance
+        );
+        for f in v.dense.iter().chain(&v.events).filter(|f| f.scaled > v.dense_tolerance) {
+            let _ = writeln!(
+                s,
+                "    {} beyond its bound by {:.3e} {} ({} interval {}, t = {:.2} s)",
+                f.constraint, f.amount, f.unit, f.phase, f.interval, f.time_s
+            );
+        }
     }
     let _ = writeln!(s, "  total wall time {:.2} s", res.total_time_s);
     for n in &res.notes {

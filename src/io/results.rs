@@ -359,6 +359,44 @@ pub struct Verification {
     /// Tolerance `outside_data` is judged by.
     #[serde(default)]
     pub outside_tolerance: f64,
+    /// Worst violation between the nodes: each interval's re-integration
+    /// sampled at 8 equal steps and at every integrator step, every path
+    /// constraint, state bound and control bound, in its scale.
+    #[serde(default)]
+    pub dense_violation: f64,
+    /// The worst dense violation of each constraint violated anywhere,
+    /// worst first (empty: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub dense: Vec<Finding>,
+    /// Worst violation of the terminal, event and linkage constraints
+    /// re-evaluated at the re-integrated ends of the phases, in their scales.
+    #[serde(default)]
+    pub event_violation: f64,
+    /// Each violated event constraint, worst first (empty: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<Finding>,
+    /// Tolerance the dense and event violations are judged by.
+    #[serde(default)]
+    pub dense_tolerance: f64,
+}
+
+/// A constraint violated on the re-integrated trajectory.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Finding {
+    /// The constraint.
+    pub constraint: String,
+    /// Phase.
+    pub phase: String,
+    /// Interval.
+    pub interval: usize,
+    /// Time from the phase's start, s.
+    pub time_s: f64,
+    /// How far beyond its bound, in `unit`.
+    pub amount: f64,
+    /// Unit of `amount`.
+    pub unit: String,
+    /// `amount` in the constraint's scale.
+    pub scaled: f64,
 }
 
 /// The typical size of a margin (or of a limit's violation) of this name,
@@ -393,6 +431,9 @@ pub struct MeshPass {
     pub intervals: BTreeMap<String, usize>,
     /// Worst scaled local error.
     pub max_local_error: f64,
+    /// Worst scaled violation between the nodes or at the re-checked events.
+    #[serde(default)]
+    pub dense_violation: f64,
     /// IPOPT status.
     pub status: Status,
     /// IPOPT iterations.

@@ -36,14 +36,24 @@ pub const VIOLATION_TOLERANCE: f64 = 1e-6;
 /// more than the constraints' tolerance allows at a limit on an edge.
 pub const OUTSIDE_TOLERANCE: f64 = 1e-5;
 
+/// Worst violation accepted between the nodes and at the re-checked events,
+/// in the constraints' scales: 1e-3 of a scale, as for the local error
+/// (e.g. 5.7e-3 deg of alpha, 1e-3 g of load factor, 1 mm of touchdown gear
+/// height, 2e-4 deg/s of nose-contact pitch rate).
+pub const DENSE_TOLERANCE: f64 = 1e-3;
+
 /// The verification rule: the solver succeeded, every constraint holds to
 /// [`VIOLATION_TOLERANCE`] of its scale, every local re-integration error is
-/// within [`LOCAL_TOLERANCE`] of its state's scale, and the solution stays
-/// inside the aerodynamic data (to [`OUTSIDE_TOLERANCE`]).
-pub fn verified(status: &Status, violation: f64, local_error: f64, outside: f64) -> bool {
+/// within [`LOCAL_TOLERANCE`] of its state's scale, the re-integrated
+/// trajectory meets every path constraint between the nodes and every event
+/// constraint at the phase ends to [`DENSE_TOLERANCE`] of its scale
+/// (`dense`: the worse of the two), and the solution stays inside the
+/// aerodynamic data (to [`OUTSIDE_TOLERANCE`]).
+pub fn verified(status: &Status, violation: f64, local_error: f64, dense: f64, outside: f64) -> bool {
     status.is_success()
         && violation <= VIOLATION_TOLERANCE
         && local_error <= LOCAL_TOLERANCE
+        && dense <= DENSE_TOLERANCE
         && outside <= OUTSIDE_TOLERANCE
 }
 

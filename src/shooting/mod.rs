@@ -334,8 +334,15 @@ fn stages_and_trajectory(
     }
     ver.max_constraint_violation = ver.resimulated_violation;
     res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
-    res.feasible =
-        report::verified(&res.status, ver.max_constraint_violation, ver.max_local_error, ver.outside_data);
+    // Shooting integrates the flight itself: its constraints were judged
+    // along that integration (the violation above), so no dense term.
+    res.feasible = report::verified(
+        &res.status,
+        ver.max_constraint_violation,
+        ver.max_local_error,
+        0.0,
+        ver.outside_data,
+    );
     // The baseline has no minimum-violation form: a result that does not
     // verify decides nothing.
     res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });

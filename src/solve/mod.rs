@@ -19,7 +19,7 @@ use crate::sim::guess::GuessLaw;
 use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::trajectory::Multipliers;
-use crate::transcription::verify::{verify_phase, PhaseCheck};
+use crate::transcription::verify::{verify_events, verify_phase, Finding, PhaseCheck};
 use crate::transcription::Scheme;
 use guard::{Budget, Guard};
 use std::collections::BTreeMap;
@@ -122,6 +122,9 @@ pub struct Solved {
     pub setup_s: f64,
     /// Verification of each phase.
     pub checks: Vec<PhaseCheck>,
+    /// Event, terminal and linkage constraints violated at the
+    /// re-integrated phase ends, worst first.
+    pub events: Vec<Finding>,
 }
 
 impl Solved {
@@ -145,7 +148,32 @@ impl Solved {
             .map(|(tr, &kind)| Samples { kind, t: &tr.t, x: &tr.x, u: &tr.u })
             .collect();
         let (outside, _) = report::outside_data(problem, &samples);
-        report::verified(&self.report.status, self.report.constraint_violation, local, outside)
+        report::verified(&self.report.status, self.report.constraint_violation, local, self.dense(), outside)
+    }
+
+    /// The worst scaled violation between the nodes or at the re-checked
+    /// events.
+    pub fn dense(&self) -> f64 {
+        let events = self.events.first().map_or(0.0, |f| f.scaled);
+        self.checks.iter().map(PhaseCheck::max_dense).fold(events, f64::max)
+    }
+
+    /// Per phase and interval, what refinement judges: the worse of the
+    /// local error and the dense violation, with each violated event
+    /// charged to the last interval of its phase.
+    pub fn interval_errors(&self) -> Vec<Vec<f64>> {
+        let mut errors: Vec<Vec<f64>> = self
+            .checks
+            .iter()
+            .map(|c| c.local_errors.iter().zip(&c.dense_errors).map(|(a, b)| a.max(*b)).collect())
+            .collect();
+        for f in &self.events {
+            let phase = self.checks.iter().position(|c| c.name == f.phase);
+            if let Some(e) = phase.and_then(|p| errors.get_mut(p)).and_then(|e| e.last_mut()) {
+                *e = e.max(f.scaled);
+            }
+        }
+        errors
     }
 
     /// The derotation's start after a descent NLP's touchdown: the flare's
@@ -328,7 +356,8 @@ pub fn solve_nlp(
         .map(|ph| verify_phase(ph.as_ref(), &report.x))
         .collect::<Result<Vec<_>, SimError>>()
         .map_err(CollocationError::Verify)?;
-    Ok(Solved { transcribed, report, setup_s, checks })
+    let events = verify_events(&transcribed.nlp, &report.x, &checks);
+    Ok(Solved { transcribed, report, setup_s, checks, events })
 }
 
 /// Splits every interval whose local error exceeds `tol` into
@@ -400,6 +429,7 @@ pub fn solve_refined(
             pass,
             intervals,
             max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
+            dense_violation: solved.dense(),
             status: solved.report.status.clone(),
             iterations: solved.report.iterations as i64,
             wall_time_s: t0.elapsed().as_secs_f64(),
@@ -419,7 +449,7 @@ pub fn solve_refined(
         {
             return Ok(solved);
         }
-        let errors: Vec<Vec<f64>> = solved.checks.iter().map(|c| c.local_errors.clone()).collect();
+        let errors = solved.interval_errors();
         let scheme = solved.transcribed.nlp.phases[0].spec().method;
         let Some(next) = split_mesh(&mesh, &errors, r.tolerance, scheme) else {
             // Every interval meets the tolerance: what is left is the NLP's own outcome.
@@ -827,6 +857,15 @@ fn why(s: &Solved, problem: &Problem) -> String {
     if local > crate::report::LOCAL_TOLERANCE {
         reasons.push(format!("local error {local:.1e}"));
     }
+    let dense = s.checks.iter().flat_map(|c| c.dense.first()).chain(s.events.first());
+    if let Some(f) = dense.max_by(|a, b| a.scaled.total_cmp(&b.scaled)) {
+        if f.scaled > crate::report::DENSE_TOLERANCE {
+            reasons.push(format!(
+                "{} exceeded by {:.3e} {} between the nodes or at its event ({} interval {}, t = {:.2} s)",
+                f.name, f.amount, f.unit, f.phase, f.interval, f.time_s
+            ));
+        }
+    }
     if reasons.is_empty() && !s.feasible(problem) {
         reasons.push("outside the aerodynamic data".into());
     }
@@ -841,6 +880,19 @@ fn why(s: &Solved, problem: &Problem) -> String {
 /// only to IPOPT's acceptable tolerances.
 fn converged(status: &Status) -> bool {
     status.is_success() || *status == Status::SolvedToAcceptableLevel
+}
+
+/// A verification finding as results record it.
+fn finding(f: &Finding) -> crate::io::results::Finding {
+    crate::io::results::Finding {
+        constraint: f.name.clone(),
+        phase: f.phase.clone(),
+        interval: f.interval,
+        time_s: f.time_s,
+        amount: f.amount,
+        unit: f.unit.to_string(),
+        scaled: f.scaled,
+    }
 }
 
 fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {
@@ -897,12 +949,19 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
         }
         ver.drift.insert(c.name.clone(), c.drift);
+        ver.dense.extend(c.dense.iter().map(finding));
         if c.resimulated_violation >= ver.resimulated_violation {
             ver.resimulated_violation = c.resimulated_violation;
             ver.worst_resimulated =
                 worst(&c.name, c.worst_resimulated.0, &c.worst_resimulated.1, c.resimulated_violation);
         }
     }
+    ver.events = solved.iter().flat_map(|s| s.events.iter().map(finding)).collect();
+    ver.dense.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
+    ver.events.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
+    ver.dense_violation = ver.dense.first().map_or(0.0, |f| f.scaled);
+    ver.event_violation = ver.events.first().map_or(0.0, |f| f.scaled);
+    ver.dense_tolerance = report::DENSE_TOLERANCE;
     ver.max_constraint_violation = stats.constraint_violation;
     stats.objective = objective;
     stats.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);

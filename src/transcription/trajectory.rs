@@ -137,6 +137,26 @@ impl TrajectoryNlp {
         Ok(nlp)
     }
 
+    /// Every constraint output of the endpoint blocks at the point `x`:
+    /// name, value and bounds (physical), scale, and the phase whose
+    /// variables it reads first (the earlier phase of a linkage).
+    pub fn event_rows(&self, x: &[f64]) -> Vec<(String, f64, (f64, f64), f64, Option<usize>)> {
+        let mut rows = Vec::new();
+        for b in &self.blocks {
+            let BlockKind::Constraint { lower, upper, scale } = &b.kind else { continue };
+            let first = b.vars.iter().min().copied().unwrap_or(0);
+            let phase = self.phases.iter().position(|ph| {
+                let (v0, n) = ph.vars();
+                (v0..v0 + n).contains(&first)
+            });
+            for (o, out) in b.eval(x).iter().enumerate() {
+                let name = if lower.len() == 1 { b.name.clone() } else { format!("{}[{o}]", b.name) };
+                rows.push((name, out.v, (lower[o], upper[o]), scale[o], phase));
+            }
+        }
+        rows
+    }
+
     /// Global variable of parameter `k`.
     pub fn param_index(&self, k: usize) -> usize {
         self.n - self.params.len() + k

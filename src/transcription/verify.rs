@@ -10,11 +10,25 @@
 //!   all intervals; the worst scaled deviation from the nodes. The vehicle
 //!   is close to neutrally stable in pitch, so this grows with the horizon
 //!   and is reported, not judged.
+//!   It is information, not a criterion: an open-loop replay of an
+//!   unstable pitch mode diverges whatever the transcription.
+//! - **Dense checks**: along each interval's re-integration (the same one
+//!   that gives the local error), every path constraint, state bound and
+//!   control bound is evaluated at [`DENSE_SAMPLES`] equally spaced points
+//!   and at every step of the integrator; the worst violation per
+//!   constraint is kept with its time and interval, in the constraint's
+//!   unit and in its scale. This is what a verdict claims between the nodes.
+//! - **Events** ([`verify_events`]): each terminal bound, event and linkage
+//!   constraint evaluated with every phase's last node replaced by the
+//!   re-integrated end of its last interval.
 //! - **Re-simulated violation**: the path constraints and state bounds
-//!   evaluated along that open-loop trajectory at the nodes, in their scales.
+//!   evaluated along the open-loop trajectory at the nodes, in their scales
+//!   (information, like the drift).
 
 use super::phase::{PhaseNlp, PhaseTrajectory};
-use super::Scheme;
+use super::trajectory::TrajectoryNlp;
+use super::{Range, Scheme};
+use crate::model::DEG_PER_RAD;
 use crate::sim::integrate::{dopri45, Tolerances};
 use crate::sim::SimError;
 use rayon::prelude::*;
@@ -38,6 +52,96 @@ pub struct PhaseCheck {
     pub resimulated_violation: f64,
     /// Node and constraint of that violation.
     pub worst_resimulated: (usize, String),
+    /// Worst scaled dense violation per interval (0 where every sample
+    /// meets every bound).
+    pub dense_errors: Vec<f64>,
+    /// The worst dense violation of each constraint that is violated
+    /// anywhere, worst first.
+    pub dense: Vec<Finding>,
+    /// The re-integrated end of the last interval (physical states): where
+    /// the events are re-checked.
+    pub end_state: Vec<f64>,
+}
+
+impl PhaseCheck {
+    /// The worst scaled dense violation of the phase.
+    pub fn max_dense(&self) -> f64 {
+        self.dense.first().map_or(0.0, |f| f.scaled)
+    }
+}
+
+/// Samples per interval of the dense checks, besides the integrator's own
+/// steps.
+pub const DENSE_SAMPLES: usize = 8;
+
+/// The worst violation of one constraint found by a dense or event check.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Finding {
+    /// The constraint (a path output, a state or control bound, or an
+    /// event block).
+    pub name: String,
+    /// Phase.
+    pub phase: String,
+    /// Interval.
+    pub interval: usize,
+    /// Time from the phase's start, s.
+    pub time_s: f64,
+    /// How far beyond its bound, in `unit`.
+    pub amount: f64,
+    /// The constraint's unit.
+    pub unit: &'static str,
+    /// `amount` in the constraint's scale: what the tolerance judges.
+    pub scaled: f64,
+}
+
+/// The unit a constraint's name implies and the factor from SI to it: the
+/// state and control names carry theirs (`theta_deg`, `q_degps`, `vx_mps`,
+/// `x_m`); the path outputs and event blocks are named by quantity.
+pub fn unit_of(name: &str) -> (&'static str, f64) {
+    let base = name.trim_end_matches(".min").trim_end_matches(".max");
+    let last = base.rsplit('.').next().unwrap_or(base);
+    if last.ends_with("_degps") {
+        ("deg/s", DEG_PER_RAD)
+    } else if last.ends_with("_deg") {
+        ("deg", DEG_PER_RAD)
+    } else if last.ends_with("_mps") {
+        ("m/s", 1.0)
+    } else if last.ends_with("_m")
+        || last.contains("height")
+        || last.contains("altitude")
+        || last.contains("clearance")
+    {
+        ("m", 1.0)
+    } else if last.starts_with("alpha") {
+        ("deg", DEG_PER_RAD)
+    } else if last == "q" || last.starts_with("q_") {
+        ("deg/s", DEG_PER_RAD)
+    } else if last.contains("normal_load") {
+        ("N", 1.0)
+    } else {
+        ("", 1.0)
+    }
+}
+
+/// How far `v` lies outside `[lo, hi]` (0 inside).
+fn beyond(v: f64, (lo, hi): Range) -> f64 {
+    (lo - v).max(v - hi).max(0.0)
+}
+
+/// Smallest scaled violation reported: below it is the NLP's own
+/// feasibility tolerance (1e-6 of a scale), not a finding.
+const FLOOR: f64 = 1e-6;
+
+/// Keeps the worst finding per constraint name.
+fn keep(found: &mut Vec<Finding>, f: Finding) {
+    if f.scaled <= FLOOR {
+        return;
+    }
+    match found.iter_mut().find(|g| g.name == f.name) {
+        Some(g) if g.scaled >= f.scaled => {}
+        Some(g) => *g = f,
+        None => found.push(f),
+    }
 }
 
 const TOL: Tolerances =
@@ -58,14 +162,17 @@ fn control(method: Scheme, us: &[Vec<f64>], k: usize, s: f64) -> Vec<f64> {
     }
 }
 
-/// Integrates interval `k` from `x0`; returns the end state.
+/// Integrates interval `k` from `x0` in `segments` equal pieces; returns
+/// every accepted step `(t from the interval's start, state)`, the start
+/// and each piece's end included.
 fn integrate_interval(
     ph: &dyn PhaseNlp,
     sol: &PhaseTrajectory,
     nlp_x: &[f64],
     k: usize,
     x0: &[f64],
-) -> Result<Vec<f64>, SimError> {
+    segments: usize,
+) -> Result<Vec<(f64, Vec<f64>)>, SimError> {
     let spec = ph.spec();
     let h = sol.duration * spec.fractions[k];
     let method = spec.method;
@@ -80,8 +187,59 @@ fn integrate_interval(
         }
     };
     let tol = Tolerances { h0: h / 20.0, h_max: h, ..TOL };
-    let tr = dopri45(&mut rhs, 0.0, x0, h, &tol, &spec.state_scale, &[])?;
-    Ok(tr.last().to_vec())
+    let mut points = vec![(0.0, x0.to_vec())];
+    for j in 0..segments {
+        let (a, b) = (h * j as f64 / segments as f64, h * (j + 1) as f64 / segments as f64);
+        let start = points.last().map(|p| p.1.clone()).unwrap_or_default();
+        let tr = dopri45(&mut rhs, a, &start, b, &tol, &spec.state_scale, &[])?;
+        points.extend(tr.t.iter().zip(&tr.y).skip(1).map(|(t, y)| (*t, y.clone())));
+    }
+    Ok(points)
+}
+
+/// The dense checks of interval `k` along its re-integrated `points`: the
+/// worst violation of each path output, state bound and control bound.
+fn dense_interval(
+    ph: &dyn PhaseNlp,
+    sol: &PhaseTrajectory,
+    nlp_x: &[f64],
+    k: usize,
+    points: &[(f64, Vec<f64>)],
+) -> Vec<Finding> {
+    let spec = ph.spec();
+    let h = sol.duration * spec.fractions[k];
+    let t0 = sol.duration * sol.t[ph.node_point(k)];
+    let mut found = Vec::new();
+    let mut judge = |name: &str, v: f64, range: Range, scale: f64, t: f64| {
+        let d = beyond(v, range);
+        if d > 0.0 {
+            let (unit, factor) = unit_of(name);
+            let f = Finding {
+                name: name.to_string(),
+                phase: spec.name.clone(),
+                interval: k,
+                time_s: t0 + t,
+                amount: d * factor,
+                unit,
+                scaled: d / scale,
+            };
+            keep(&mut found, f);
+        }
+    };
+    for (t, x) in points {
+        let u = control(spec.method, &sol.u, k, (t / h).clamp(0.0, 1.0));
+        let (_, path) = ph.point_eval(nlp_x, x, &u);
+        for (j, g) in path.iter().enumerate() {
+            judge(&spec.path_names[j], *g, spec.path_bounds[j], spec.path_scale[j], *t);
+        }
+        for (i, xi) in x.iter().enumerate() {
+            judge(&spec.state_names[i], *xi, spec.state_bounds[i], spec.state_scale[i], *t);
+        }
+        for (j, uj) in u.iter().enumerate() {
+            judge(&spec.control_names[j], *uj, spec.control_bounds[j], spec.control_scale[j], *t);
+        }
+    }
+    found
 }
 
 fn scaled_error(a: &[f64], b: &[f64], scale: &[f64]) -> (f64, usize) {
@@ -103,13 +261,24 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
     let sol = ph.extract(nlp_x);
     let n = spec.intervals();
     let node = |k: usize| ph.node_point(k);
-    let local: Vec<(f64, usize)> = (0..n)
+    let per_interval: Vec<((f64, usize), Vec<Finding>, Vec<f64>)> = (0..n)
         .into_par_iter()
         .map(|k| {
-            let end = integrate_interval(ph, &sol, nlp_x, k, &sol.x[node(k)])?;
-            Ok(scaled_error(&end, &sol.x[node(k + 1)], &spec.state_scale))
+            let points = integrate_interval(ph, &sol, nlp_x, k, &sol.x[node(k)], DENSE_SAMPLES)?;
+            let end = points.last().map(|p| p.1.clone()).unwrap_or_default();
+            let dense = dense_interval(ph, &sol, nlp_x, k, &points);
+            Ok((scaled_error(&end, &sol.x[node(k + 1)], &spec.state_scale), dense, end))
         })
         .collect::<Result<_, SimError>>()?;
+    let local: Vec<(f64, usize)> = per_interval.iter().map(|p| p.0).collect();
+    let mut dense = Vec::new();
+    for f in per_interval.iter().flat_map(|p| p.1.iter()) {
+        keep(&mut dense, f.clone());
+    }
+    dense.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
+    let dense_errors =
+        per_interval.iter().map(|p| p.1.iter().map(|f| f.scaled).fold(0.0, f64::max)).collect();
+    let end_state = per_interval.last().map(|p| p.2.clone()).unwrap_or_else(|| sol.x[node(0)].clone());
     let (worst_interval, &(max_local_error, worst_i)) =
         local.iter().enumerate().max_by(|a, b| a.1 .0.total_cmp(&b.1 .0)).unwrap_or((0, &(0.0, 0)));
     let mut check = PhaseCheck {
@@ -118,6 +287,9 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
         worst_interval,
         worst_state: spec.state_names.get(worst_i).cloned().unwrap_or_default(),
         local_errors: local.iter().map(|e| e.0).collect(),
+        dense_errors,
+        dense,
+        end_state,
         ..Default::default()
     };
     // Open loop through the whole phase.
@@ -143,8 +315,8 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
     };
     viol(0, &x, &mut check);
     for k in 0..n {
-        match integrate_interval(ph, &sol, nlp_x, k, &x) {
-            Ok(end) => x = end,
+        match integrate_interval(ph, &sol, nlp_x, k, &x, 1) {
+            Ok(points) => x = points.last().map(|p| p.1.clone()).unwrap_or_default(),
             Err(_) => {
                 // The open-loop trajectory left the model's domain.
                 check.drift = f64::INFINITY;
@@ -156,4 +328,59 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
         viol(node(k + 1), &x, &mut check);
     }
     Ok(check)
+}
+
+/// Re-checks every terminal bound and every event and linkage constraint
+/// of `nlp` at the re-integrated ends of the phases (`checks`, from
+/// [`verify_phase`] of the same point `x`): each phase's last node is
+/// replaced by the end of its last interval integrated from the node
+/// before, and each violated constraint is reported in its unit and scale,
+/// worst first. Constraints on a phase's first node need no check: the
+/// re-integration starts there.
+pub fn verify_events(nlp: &TrajectoryNlp, x: &[f64], checks: &[PhaseCheck]) -> Vec<Finding> {
+    let mut moved = x.to_vec();
+    let mut found = Vec::new();
+    for (ph, c) in nlp.phases.iter().zip(checks) {
+        let spec = ph.spec();
+        let n = spec.intervals();
+        let last = ph.node_point(n);
+        let duration = ph.extract(x).duration;
+        for (i, v) in c.end_state.iter().enumerate() {
+            moved[ph.state_var(last, i)] = v / spec.state_scale[i];
+            let d = beyond(*v, spec.final_bounds[i]);
+            if d > 0.0 {
+                let name = format!("{}.final.{}", spec.name, spec.state_names[i]);
+                let (unit, factor) = unit_of(&spec.state_names[i]);
+                let f = Finding {
+                    name,
+                    phase: spec.name.clone(),
+                    interval: n.saturating_sub(1),
+                    time_s: duration,
+                    amount: d * factor,
+                    unit,
+                    scaled: d / spec.state_scale[i],
+                };
+                keep(&mut found, f);
+            }
+        }
+    }
+    for (name, value, range, scale, phase) in nlp.event_rows(&moved) {
+        let d = beyond(value, range);
+        if d > 0.0 {
+            let (unit, factor) = unit_of(&name);
+            let ph = phase.and_then(|p| nlp.phases.get(p));
+            let f = Finding {
+                name,
+                phase: ph.map(|p| p.spec().name.clone()).unwrap_or_default(),
+                interval: ph.map_or(0, |p| p.spec().intervals().saturating_sub(1)),
+                time_s: ph.map_or(0.0, |p| p.extract(x).duration),
+                amount: d * factor,
+                unit,
+                scaled: d / scale,
+            };
+            keep(&mut found, f);
+        }
+    }
+    found.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
+    found
 }
