@@ -105,20 +105,32 @@ fn merged_nlp_derivatives_hold_across_every_table_edge() {
     assert!(report.passed(), "{report}");
 }
 
+/// The baseline descent at a fine uniform mesh (glide 800, flare 240
+/// intervals, `--no-refine`; local error 6.0e-5, between the nodes 1.2e-4,
+/// 46 iterations), recorded 2026-12-16: objective, touchdown vx, vz (m/s)
+/// and theta (deg).
+const FINE_DESCENT: (f64, f64, f64, f64) =
+    (1.1824199814172116, 99.99955027484653, -0.5854552850368917, 13.121671476140815);
+
 #[test]
-fn baseline_descent_solves_and_verifies_on_the_spec_mesh() {
+fn baseline_descent_refines_to_the_fine_mesh_answer() {
     let p = problem("shuttle_descent.json");
-    let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
     assert_eq!(res.status, Status::SolveSucceeded);
     assert!(res.feasible, "not verified: {:?}", res.verification);
     let v = res.verification.as_ref().unwrap();
     assert!(v.max_local_error <= 1e-3 && v.max_constraint_violation <= 1e-6);
-    // SPEC §3.4: touchdown on the 100 m/s limit, sink near the flare law's
-    // 0.6 m/s, about 13 deg of pitch; the flare starts 600 m up.
+    assert!(v.dense_violation <= 1e-3 && v.event_violation <= 1e-3);
+    let (j, vx, vz, theta) = FINE_DESCENT;
     let td = res.touchdown.as_ref().unwrap();
-    assert!((td.vx_mps - 100.0).abs() < 0.5, "vx {}", td.vx_mps);
-    assert!(td.vz_mps < 0.0 && td.vz_mps > -1.5, "vz {}", td.vz_mps);
-    assert!(td.theta_deg > 9.0 && td.theta_deg <= 15.0, "theta {}", td.theta_deg);
+    let obj = res.objective.unwrap();
+    assert!((obj - j).abs() <= 1e-4 * j, "objective {obj} vs {j}");
+    assert!((td.vx_mps - vx).abs() <= 0.01, "vx {}", td.vx_mps);
+    assert!((td.vz_mps - vz).abs() <= 0.01, "vz {}", td.vz_mps);
+    // Measured 0.015 deg from the fine mesh: the refined mesh resolves the
+    // flare's theta to its tolerance, 1e-3 of the 0.2 rad scale (0.011 deg),
+    // and the touchdown pitch sits on a flat optimum.
+    assert!((td.theta_deg - theta).abs() <= 0.02, "theta {}", td.theta_deg);
     let glide = &res.phases[0];
     let z_end = glide.states["z_m"].last().unwrap();
     assert!((z_end - 694.0).abs() < 1e-3, "glide ends at {z_end}");
@@ -175,7 +187,10 @@ fn schemes_agree_and_converge_as_the_mesh_doubles() {
 
 #[test]
 fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
-    let p = problem("shuttle_landing.json");
+    let mut p = problem("shuttle_landing.json");
+    // On the default 40 intervals the derotation's first intervals dip
+    // below N = 0 between the nodes (3 kN) and do not verify; on 60 they do.
+    p.file.transcription.intervals.derotation = 60;
     let opts = || SolveOptions { no_refine: true, ..Default::default() };
     let first = solve_problem(&p, opts()).unwrap();
     // Through the file format, as `--warm-start` reads it.

@@ -440,6 +440,10 @@ pub struct LandingSpec {
     pub touchdown: TouchdownState,
     /// Further objective terms of the landing.
     pub extra_terms: Vec<LandingTerm>,
+    /// The landing gear's drag increment in derotation and braking (the
+    /// database's `dCD_gear_down`). Physically it is there; `false` leaves
+    /// it out, as the thesis and tools without it do.
+    pub gear_drag: bool,
 }
 
 /// Extra objective terms of the landing (weights in the cost's SI units).
@@ -462,6 +466,7 @@ impl Default for LandingSpec {
             merged_weight: 1.0,
             touchdown: TouchdownState::default(),
             extra_terms: Vec::new(),
+            gear_drag: true,
         }
     }
 }
@@ -964,13 +969,13 @@ impl ProblemFile {
 
 impl Problem {
     /// Landing gear down in phase `kind` (its drag increment applies): never
-    /// in the glide, in the flare when `descent.gear_down_in_flare`, always
-    /// on the runway.
+    /// in the glide, in the flare when `descent.gear_down_in_flare`, on the
+    /// runway unless `landing.gear_drag` is false.
     pub fn gear_down(&self, kind: PhaseKind) -> bool {
         match kind {
             PhaseKind::Glide => false,
             PhaseKind::Flare => self.file.descent.gear_down_in_flare,
-            PhaseKind::Derotation | PhaseKind::Braking => true,
+            PhaseKind::Derotation | PhaseKind::Braking => self.model.gear_drag,
         }
     }
 
@@ -1019,6 +1024,10 @@ impl Problem {
             at: format!("$.vehicle.{f}"),
             reason: r,
         })?;
-        Ok(Problem { model: Model { vehicle, aero, env: file.environment }, file, path: path.to_path_buf() })
+        Ok(Problem {
+            model: Model { vehicle, aero, env: file.environment, gear_drag: file.landing.gear_drag },
+            file,
+            path: path.to_path_buf(),
+        })
     }
 }

@@ -119,6 +119,10 @@ pub struct Model {
     pub aero: Aero,
     /// The environment.
     pub env: Environment,
+    /// The landing gear's drag increment (the database's `dCD_gear_down`)
+    /// in derotation and braking, where the gear is down (the problem's
+    /// `landing.gear_drag`; see docs/model.md).
+    pub gear_drag: bool,
 }
 
 /// The four phases and their equations.
@@ -405,7 +409,7 @@ impl Model {
         let z = rz + self.env.runway_elevation_m;
         let one = Jet::constant(1.0);
         let zero = Jet::constant(0.0);
-        let a = self.aero_forces(z, vx, one, zero, theta, theta, q, db, de, zero, true);
+        let a = self.aero_forces(z, vx, one, zero, theta, theta, q, db, de, zero, self.gear_drag);
         let g = gravity(z);
         let m = veh.mass_kg;
         let weight = g * m;
@@ -423,7 +427,8 @@ impl Model {
         let zero = Jet::constant(0.0);
         let (_, rz) = self.gear_arm(zero);
         let z = rz + self.env.runway_elevation_m;
-        let a = self.aero_forces(z, vx, Jet::constant(1.0), zero, zero, zero, zero, db, de, zero, true);
+        let a =
+            self.aero_forces(z, vx, Jet::constant(1.0), zero, zero, zero, zero, db, de, zero, self.gear_drag);
         let g = gravity(z);
         let m = veh.mass_kg;
         let weight = g * m;
@@ -519,6 +524,7 @@ pub(crate) mod tests {
             vehicle: Vehicle::default(),
             aero: Aero::Tables(Box::new(tables)),
             env: Environment::default(),
+            gear_drag: true,
         }
     }
 

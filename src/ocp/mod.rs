@@ -336,10 +336,49 @@ impl PointOf {
     }
 }
 
+/// Hermite-Simpson's control on an interval is the quadratic through its
+/// node, midpoint and node values `a, m, b`; bounds on those three points
+/// leave it free to overshoot between them (by up to `|a - b| / 8` when
+/// `a = m` sits on a rate limit, whatever the mesh). In Bernstein form its
+/// coefficients are `a`, `c = 2m - (a + b) / 2` and `b`, and the quadratic
+/// lies in their convex hull: bounding `c` as well (one linear row per
+/// interval and control) keeps the whole interpolant, the control the
+/// verification flies, within the control's bounds. Trapezoidal controls
+/// are linear and need no row.
+fn interpolant_bounds(ph: &dyn PhaseNlp) -> Vec<Block> {
+    let spec = ph.spec();
+    if spec.method != crate::transcription::Scheme::HermiteSimpson
+        || std::env::var_os("TD_NO_INTERP").is_some()
+    {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (j, &(lo, hi)) in spec.control_bounds.iter().enumerate() {
+        if lo <= -INF && hi >= INF {
+            continue;
+        }
+        let sc = spec.control_scale[j];
+        for k in 0..spec.intervals() {
+            let vars =
+                vec![ph.control_var(2 * k, j), ph.control_var(2 * k + 1, j), ph.control_var(2 * k + 2, j)];
+            out.push(Block {
+                name: format!("{}.{}.interpolant", spec.name, spec.control_names[j]),
+                per_interval: true,
+                vars,
+                scales: vec![sc; 3],
+                kind: BlockKind::Constraint { lower: vec![lo], upper: vec![hi], scale: vec![sc] },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[1] * 2.0 - (z[0] + z[2]) * 0.5]),
+            });
+        }
+    }
+    out
+}
+
 /// A linear block `a - b = 0` between two variables (continuity).
 fn continuity(name: String, a: (usize, f64), b: (usize, f64), scale: f64) -> Block {
     Block {
         name,
+        per_interval: false,
         vars: vec![a.0, b.0],
         scales: vec![a.1, b.1],
         kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![scale] },
@@ -483,6 +522,7 @@ pub fn build(
                 let z = sv(a, pa, air_ix::Z);
                 blocks.push(Block {
                     name: "glide_end_altitude".into(),
+                    per_interval: false,
                     vars: vec![z.0, param_var(H_FLARE).0],
                     scales: vec![z.1, param_var(H_FLARE).1],
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![100.0] },
@@ -510,6 +550,7 @@ pub fn build(
                 ];
                 blocks.push(Block {
                     name: "impact.q".into(),
+                    per_interval: false,
                     vars: ins.iter().map(|v| v.0).collect(),
                     scales: ins.iter().map(|v| v.1).collect(),
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![0.02] },
@@ -537,6 +578,7 @@ pub fn build(
         let (z, th) = (sv(fl, p, air_ix::Z), sv(fl, p, air_ix::THETA));
         blocks.push(Block {
             name: "touchdown.gear_height".into(),
+            per_interval: false,
             vars: vec![z.0, th.0],
             scales: vec![z.1, th.1],
             kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![1.0] },
@@ -547,6 +589,7 @@ pub fn build(
         match slack_of(Limit::TouchdownAlphaMin) {
             None => blocks.push(Block {
                 name: "touchdown.alpha".into(),
+                per_interval: false,
                 vars: vec![vx.0, vz.0, th.0],
                 scales: vec![vx.1, vz.1, th.1],
                 kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
@@ -554,6 +597,7 @@ pub fn build(
             }),
             Some(s) => blocks.push(Block {
                 name: "touchdown.alpha".into(),
+                per_interval: false,
                 vars: vec![vx.0, vz.0, th.0, s.0],
                 scales: vec![vx.1, vz.1, th.1, s.1],
                 kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
@@ -621,6 +665,7 @@ pub fn build(
                 };
             blocks.push(Block {
                 name: format!("objective.{term:?}"),
+                per_interval: false,
                 vars: vars.iter().map(|v| v.0).collect(),
                 scales: vars.iter().map(|v| v.1).collect(),
                 kind: BlockKind::Objective { weight },
@@ -655,6 +700,7 @@ pub fn build(
             let v = param_var(k);
             blocks.push(Block {
                 name: format!("objective.{}", l.param_name()),
+                per_interval: false,
                 vars: vec![v.0],
                 scales: vec![v.1],
                 kind: BlockKind::Objective { weight: 1.0 / l.scale_si() },
@@ -677,6 +723,7 @@ pub fn build(
             let weight = if is_elastic { weight * elastic::COST_WEIGHT } else { weight };
             blocks.push(Block {
                 name: "objective.stop_distance".into(),
+                per_interval: false,
                 vars: vec![x.0],
                 scales: vec![x.1],
                 kind: BlockKind::Objective { weight },
@@ -685,6 +732,11 @@ pub fn build(
         }
     }
     let objective_scale = if has_glide { 1.0 } else { f.landing.objective_scale };
+    // Last: their count follows the mesh, and multipliers carried between
+    // meshes match the blocks before them by position.
+    for ph in &phases {
+        blocks.extend(interpolant_bounds(&**ph));
+    }
     let mut nlp = TrajectoryNlp::new(phases, params, blocks, objective_scale)?;
     let mut x0 = nlp.x0.clone();
     for (ph, g) in nlp.phases.iter().zip(guesses) {
@@ -715,6 +767,7 @@ fn elastic_box(
         if let Some(s) = slack {
             out.push(Block {
                 name: format!("{name}.{side}"),
+                per_interval: false,
                 vars: vec![v.0, s.0],
                 scales: vec![v.1, s.1],
                 kind: BlockKind::Constraint { lower: vec![l], upper: vec![u], scale: vec![scale] },

@@ -47,6 +47,9 @@ pub struct Block {
     pub kind: BlockKind,
     /// The function (of physical values).
     pub f: BlockFn,
+    /// One of a family with one block per mesh interval (after every other
+    /// block of the NLP): their multipliers are not carried between meshes.
+    pub per_interval: bool,
 }
 
 impl Block {
@@ -68,6 +71,21 @@ impl Block {
             .collect();
         (self.f)(&inputs)
     }
+}
+
+/// One constraint output of an endpoint block at a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventRow {
+    /// The block's name (with the output's index when it has several).
+    pub name: String,
+    /// Value, physical.
+    pub value: f64,
+    /// Bounds, physical.
+    pub range: (f64, f64),
+    /// Row scale.
+    pub scale: f64,
+    /// The phase whose variables the block reads first.
+    pub phase: Option<usize>,
 }
 
 /// A static parameter (e.g. the glide-slope target or the flare altitude).
@@ -137,13 +155,19 @@ impl TrajectoryNlp {
         Ok(nlp)
     }
 
-    /// Every constraint output of the endpoint blocks at the point `x`:
+    /// Every constraint output of the endpoint blocks (not the per-interval
+    /// ones) at the point `x`:
     /// name, value and bounds (physical), scale, and the phase whose
     /// variables it reads first (the earlier phase of a linkage).
-    pub fn event_rows(&self, x: &[f64]) -> Vec<(String, f64, (f64, f64), f64, Option<usize>)> {
+    pub fn event_rows(&self, x: &[f64]) -> Vec<EventRow> {
         let mut rows = Vec::new();
         for b in &self.blocks {
             let BlockKind::Constraint { lower, upper, scale } = &b.kind else { continue };
+            if b.per_interval {
+                // Mesh rows on the controls: not events, and the phase ends
+                // do not move them.
+                continue;
+            }
             let first = b.vars.iter().min().copied().unwrap_or(0);
             let phase = self.phases.iter().position(|ph| {
                 let (v0, n) = ph.vars();
@@ -151,7 +175,13 @@ impl TrajectoryNlp {
             });
             for (o, out) in b.eval(x).iter().enumerate() {
                 let name = if lower.len() == 1 { b.name.clone() } else { format!("{}[{o}]", b.name) };
-                rows.push((name, out.v, (lower[o], upper[o]), scale[o], phase));
+                rows.push(EventRow {
+                    name,
+                    value: out.v,
+                    range: (lower[o], upper[o]),
+                    scale: scale[o],
+                    phase,
+                });
             }
         }
         rows
@@ -488,7 +518,11 @@ impl TrajectoryNlp {
             out.z_lower[np_new + k] = old.z_lower[np_old + k];
             out.z_upper[np_new + k] = old.z_upper[np_old + k];
         }
-        for ((b, &r_new), &r_old) in self.blocks.iter().zip(&self.block_row0).zip(&from.block_row0) {
+        // The blocks of the mesh (one per interval, last) start from zero.
+        let fixed = |b: &&Block| !b.per_interval;
+        let pairs = self.blocks.iter().take_while(fixed).zip(from.blocks.iter().take_while(fixed));
+        for (k, (b, _)) in pairs.enumerate() {
+            let (r_new, r_old) = (self.block_row0[k], from.block_row0[k]);
             for o in 0..b.n_rows() {
                 out.lambda[r_new + o] = old.lambda[r_old + o];
             }

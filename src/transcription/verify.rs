@@ -261,7 +261,9 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
     let sol = ph.extract(nlp_x);
     let n = spec.intervals();
     let node = |k: usize| ph.node_point(k);
-    let per_interval: Vec<((f64, usize), Vec<Finding>, Vec<f64>)> = (0..n)
+    // Per interval: (local error, its state), the dense findings, the end.
+    type Interval = ((f64, usize), Vec<Finding>, Vec<f64>);
+    let per_interval: Vec<Interval> = (0..n)
         .into_par_iter()
         .map(|k| {
             let points = integrate_interval(ph, &sol, nlp_x, k, &sol.x[node(k)], DENSE_SAMPLES)?;
@@ -364,7 +366,7 @@ pub fn verify_events(nlp: &TrajectoryNlp, x: &[f64], checks: &[PhaseCheck]) -> V
             }
         }
     }
-    for (name, value, range, scale, phase) in nlp.event_rows(&moved) {
+    for super::trajectory::EventRow { name, value, range, scale, phase } in nlp.event_rows(&moved) {
         let d = beyond(value, range);
         if d > 0.0 {
             let (unit, factor) = unit_of(&name);

@@ -1,0 +1,108 @@
+//! Physics pinned by routes independent of the code under test: the impact
+//! map by conservation of angular momentum about the main-gear contact,
+//! written here in world-frame vectors; the braking roll by the closed-form
+//! stopping distance of a constant-coefficient vehicle under friction and
+//! drag; and the gear-drag switch by its effect on both.
+
+use std::path::PathBuf;
+use touchdown::io::problem::Problem;
+use touchdown::io::results::{Results, Verdict};
+use touchdown::model::aero::Condition;
+use touchdown::model::jet::Jet;
+use touchdown::solve::{solve_problem, SolveOptions};
+
+fn landing() -> Problem {
+    Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_landing.json")).unwrap()
+}
+
+#[test]
+fn the_impact_map_conserves_angular_momentum_about_the_gear_contact() {
+    let p = landing();
+    let v = &p.model.vehicle;
+    let (m, iy) = (v.mass_kg, v.iy_kgm2);
+    for (theta_deg, q_degps, vx, vz) in
+        [(13.12, 0.3, 100.0, -0.587), (8.0, -1.0, 90.0, -2.5), (2.0, 2.0, 80.0, -1.0)]
+    {
+        let theta = f64::to_radians(theta_deg);
+        let q = f64::to_radians(q_degps);
+        // The gear contact in world axes (x forward along the runway, z up)
+        // relative to the CG: the body-axis point rotated nose-up by theta.
+        let [gx, gz] = v.main_gear_m;
+        let contact = [gx * theta.cos() - gz * theta.sin(), gx * theta.sin() + gz * theta.cos()];
+        let r = [-contact[0], -contact[1]]; // CG relative to the contact
+                                            // Planar angular momentum about the contact, counter-clockwise (nose
+                                            // up) positive: I w + m (r x v).
+        let h = |w: f64, vcg: [f64; 2]| iy * w + m * (r[0] * vcg[1] - r[1] * vcg[0]);
+        let (qp, vzp) = p.model.impact(Jet::<0>::constant(theta), Jet::constant(q), Jet::constant(vz));
+        let (qp, vzp) = (qp.v, vzp.v);
+        // The impulse acts at the contact: no moment about it. Horizontal
+        // velocity is unchanged (no friction impulse).
+        let before = h(q, [vx, vz]);
+        let after = h(qp, [vx, vzp]);
+        assert!((before - after).abs() <= 1e-9 * before.abs().max(1.0), "{before} vs {after}");
+        // After the impact the contact does not move vertically: v_P = v_CG + w x (P - CG).
+        let contact_vz = vzp + qp * contact[0];
+        assert!(contact_vz.abs() < 1e-12, "contact sinks at {contact_vz} m/s after impact");
+        // A sink rate makes the nose pitch down (the CG is ahead of the gear).
+        assert!(qp < q);
+    }
+}
+
+/// Braking distance of a vehicle with constant CL and CD on the runway:
+/// `m dv/dt = -(mu m g + (rho S / 2) (CD - mu CL) v^2)` integrates to
+/// `s = m / (2 B) ln((A + B v0^2) / (A + B v1^2))` with `A = mu m g` and
+/// `B = rho S (CD - mu CL) / 2`.
+fn hand_braking_distance(p: &Problem, res: &Results) -> f64 {
+    let braking = res.phases.iter().find(|ph| ph.name == "braking").unwrap();
+    let (v0, v1) = (braking.states["vx_mps"][0], *braking.states["vx_mps"].last().unwrap());
+    let de = braking.states["elevon_deg"][0].to_radians();
+    let db = braking.states["bodyflap_deg"][0].to_radians();
+    let c = p.model.aero.coefficients::<0>(&Condition {
+        // Below the database's lowest Mach (0.25) the coefficients are held.
+        mach: 0.1.into(),
+        alpha: 0.0.into(),
+        elevon: de.into(),
+        bodyflap: db.into(),
+        h_over_b: None,
+        gear_down: p.file.landing.gear_drag,
+    });
+    let v = &p.model.vehicle;
+    // ISA troposphere at the runway (geometric = geopotential to 1.5e-5 here).
+    let h = p.model.env.runway_elevation_m;
+    let rho = 101_325.0 / (287.05287 * 288.15)
+        * (1.0 - 0.0065 * h / 288.15).powf(9.80665 / (287.05287 * 0.0065) - 1.0);
+    let mu = v.mu_brake;
+    let a = mu * v.mass_kg * 9.80665;
+    let b = 0.5 * rho * v.wing_area_m2 * (c.cd.v - mu * c.cl.v);
+    v.mass_kg / (2.0 * b) * ((a + b * v0 * v0) / (a + b * v1 * v1)).ln()
+}
+
+#[test]
+fn without_the_gear_drag_the_landing_stops_further_as_the_hand_formula_says() {
+    let with = landing();
+    let mut without = landing();
+    without.file.landing.gear_drag = false;
+    without.model.gear_drag = false;
+    let r_with = solve_problem(&with, SolveOptions::default()).unwrap();
+    let r_without = solve_problem(&without, SolveOptions::default()).unwrap();
+    assert_eq!((r_with.verdict, r_without.verdict), (Some(Verdict::Feasible), Some(Verdict::Feasible)));
+    let (s_with, s_without) = (r_with.stop.clone().unwrap(), r_without.stop.clone().unwrap());
+    assert!(
+        s_without.distance_m > s_with.distance_m + 50.0,
+        "{} vs {}",
+        s_without.distance_m,
+        s_with.distance_m
+    );
+    assert!(s_without.derotation_time_s > s_with.derotation_time_s, "{s_without:?} vs {s_with:?}");
+    for (p, r, s) in [(&with, &r_with, &s_with), (&without, &r_without, &s_without)] {
+        let solved = s.distance_m - s.derotation_distance_m;
+        let hand = hand_braking_distance(p, r);
+        assert!(
+            (solved - hand).abs() <= 0.02 * hand,
+            "gear drag {}: braking {solved} m, hand {hand} m",
+            p.model.gear_drag
+        );
+    }
+    // The switch is echoed in the results' problem.
+    assert_eq!(r_without.problem["landing"]["gear_drag"], serde_json::json!(false));
+}
