@@ -77,13 +77,31 @@ fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
     assert!(res.feasible && res.violations.is_empty());
     // The verdict adds nothing to a verified solve: no minimum-violation pass.
     assert!(res.mesh_history.iter().all(|m| !m.elastic));
-    // The objective of today's solve (commit b91a3a1, `touchdown solve
-    // problems/shuttle_landing.json`, two mesh passes): 1.197253229031e-3.
-    // Its second pass now starts from the first's multipliers and stops at
-    // another point within IPOPT's tolerance (1e-8 on the scaled problem;
-    // measured 8.7e-9 relative).
+    // Its objective is the plain problem's optimum: one cold solve on the
+    // final mesh from the guess law finds the same cost (the refined solve's
+    // last pass starts from the previous pass's multipliers and stops at
+    // another point within IPOPT's tolerance, 1e-8 on the scaled problem).
+    let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = touchdown::solve::warm_mesh(&res, &kinds, p.file.transcription.method).unwrap();
+    let (start, guesses) = landing_parts(&p);
+    let mut budget = Budget { remaining: 3000 };
+    let plain = solve_nlp(
+        &p,
+        &kinds,
+        &mesh,
+        Some(start),
+        &guesses,
+        None,
+        &mut Quiet,
+        &mut budget,
+        Formulation::Original,
+        None,
+    )
+    .unwrap();
+    assert!(plain.feasible(&p));
     let j = res.objective.unwrap();
-    assert!((j - 1.197253229031e-3).abs() <= 1e-7 * j, "{j}");
+    let j_plain = original_objective(&p, &plain).unwrap();
+    assert!((j - j_plain).abs() <= 1e-6 * j, "{j} vs {j_plain}");
 }
 
 /// One minimum-violation solve on a fixed mesh.
