@@ -106,3 +106,53 @@ fn without_the_gear_drag_the_landing_stops_further_as_the_hand_formula_says() {
     // The switch is echoed in the results' problem.
     assert_eq!(r_without.problem["landing"]["gear_drag"], serde_json::json!(false));
 }
+
+#[test]
+fn a_derotation_step_matches_newton_euler_about_the_centre_of_mass() {
+    use touchdown::model::dynamics::PhaseKind;
+    let p = landing();
+    let v = &p.model.vehicle;
+    let (m, iy, mu) = (v.mass_kg, v.iy_kgm2, v.mu_roll);
+    let [gx, gz] = v.main_gear_m;
+    for (theta_deg, q_degps, vx, db_deg, de_deg) in
+        [(13.0, 0.3, 99.0, 0.0, 0.0), (8.0, -2.0, 92.0, -5.0, -10.0), (3.0, -4.0, 85.0, 10.0, 5.0)]
+    {
+        let (theta, q) = (f64::to_radians(theta_deg), f64::to_radians(q_degps));
+        let (db, de) = (f64::to_radians(db_deg), f64::to_radians(de_deg));
+        // CG relative to the gear contact P, world axes: the body-axis gear
+        // point rotated nose-up by theta, negated.
+        let (rx, rz) = (-(gx * theta.cos() - gz * theta.sin()), -(gx * theta.sin() + gz * theta.cos()));
+        // The aerodynamic force and moment at the CG: the airborne equations
+        // of the same vehicle at the same attitude, speed and height, flying
+        // level (gamma = 0, so alpha = theta), give Fx / m, Fz / m - g and
+        // M_cg / Iy.
+        let z_cg = rz + p.model.env.runway_elevation_m;
+        let g = 9.80665 * (6_356_766.0 / (6_356_766.0 + z_cg)).powi(2);
+        let (fa, _) =
+            p.model.rhs(PhaseKind::Flare, &[0.0, z_cg, vx, 0.0, theta, q, db, de], &[0.0, 0.0], true);
+        let (fx, fz, m_cg) = (m * fa[2], m * (fa[3] + g), iy * fa[5]);
+        // Newton-Euler of the rigid body with P on the runway (the gear
+        // force at P: N up, rolling friction -mu N), unknowns q', N and P's
+        // acceleration a:
+        //   m (a - rz q' - rx q^2) = Fx - mu N          (x)
+        //   m (rx q' - rz q^2)     = Fz - m g + N       (z)
+        //   Iy q'                  = M_cg - rx N - mu rz N   (about the CG)
+        // Eliminating N with (z) gives q' directly.
+        let k = rx + mu * rz;
+        let qd = (m_cg - k * (m * g - fz - m * rz * q * q)) / (iy + k * m * rx);
+        let n = m * (rx * qd - rz * q * q) - fz + m * g;
+        let ax_cg = (fx - mu * n) / m;
+        // The model's derotation step: quasi-static N = m g - Fz, i.e. the
+        // CG's vertical acceleration m (rx q' - rz q^2) left out of N.
+        let (fd, d) = p.model.rhs(PhaseKind::Derotation, &[0.0, vx, theta, q, db, de], &[0.0, 0.0], true);
+        let z_acc = rx * qd - rz * q * q;
+        assert!((d.normal_load.v - (n - m * z_acc)).abs() <= 1e-6 * m * g, "N {} vs {n}", d.normal_load.v);
+        // What that leaves out moves vx' by mu z_acc and q' by the pivot's
+        // share of it: bounded by those terms, both tiny.
+        assert!((fd[1] - ax_cg).abs() <= 1.01 * mu * z_acc.abs() + 1e-9, "vx' {} vs {ax_cg}", fd[1]);
+        let dq_bound =
+            m * rz.abs() * mu * z_acc.abs() / (iy + m * rx * rx) + 1.01 * (k * m * z_acc).abs() / iy;
+        assert!((fd[3] - qd).abs() <= dq_bound + 1e-9, "q' {} vs {qd} (bound {dq_bound})", fd[3]);
+        assert!((fd[3] - qd).abs() <= 1e-2 * qd.abs().max(1e-3), "q' {} vs {qd}", fd[3]);
+    }
+}
