@@ -88,3 +88,51 @@ fn continuation_starts_from_the_warm_files_refined_mesh() {
     assert!(again.feasible);
     assert_eq!(again.mesh_history.len(), 1, "the warm mesh already meets the tolerance");
 }
+
+#[test]
+fn the_interpolant_rows_multipliers_follow_their_intervals_onto_a_split_mesh() {
+    use touchdown::model::dynamics::PhaseKind;
+    use touchdown::nlp::Nlp;
+    use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, LandingStart};
+    use touchdown::transcription::trajectory::Multipliers;
+    let p = landing();
+    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
+    let guess: Vec<_> = touchdown::sim::guess::GuessLaw::from_problem(&p)
+        .fly_landing(&p.model, 0.0, &x_d)
+        .unwrap()
+        .iter()
+        .map(sim_to_guess)
+        .collect();
+    let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+    let coarse = uniform_mesh(&Intervals { derotation: 10, braking: 10, ..Default::default() }, &kinds);
+    // Every interval split in two.
+    let fine: Vec<Vec<f64>> =
+        coarse.iter().map(|m| m.iter().flat_map(|f| [f / 2.0, f / 2.0]).collect()).collect();
+    let start = Some(LandingStart::Fixed(x_d));
+    let a = build(&p, &kinds, &coarse, start, &guess, None, Formulation::Original).unwrap().nlp;
+    let b = build(&p, &kinds, &fine, start, &guess, None, Formulation::Original).unwrap().nlp;
+    let rows = |nlp: &touchdown::transcription::trajectory::TrajectoryNlp| -> Vec<usize> {
+        (0..nlp.num_constraints())
+            .filter(|&i| {
+                nlp.constraint_name(i)
+                    .is_some_and(|n| n.starts_with("derotation.elevon_rate_degps.interpolant"))
+            })
+            .collect()
+    };
+    let (ra, rb) = (rows(&a), rows(&b));
+    assert_eq!((ra.len(), rb.len()), (10, 20));
+    let mut old = Multipliers {
+        lambda: vec![0.0; a.num_constraints()],
+        z_lower: vec![0.0; a.num_variables()],
+        z_upper: vec![0.0; a.num_variables()],
+    };
+    for (k, &r) in ra.iter().enumerate() {
+        old.lambda[r] = (k + 1) as f64;
+    }
+    let carried = b.carry_multipliers(&a, &old);
+    for (k, &r) in rb.iter().enumerate() {
+        // Each half takes its parent's multiplier times the length ratio.
+        let want = (k / 2 + 1) as f64 * 0.5;
+        assert!((carried.lambda[r] - want).abs() < 1e-12, "interval {k}: {} vs {want}", carried.lambda[r]);
+    }
+}

@@ -345,11 +345,9 @@ impl PointOf {
 /// interval and control) keeps the whole interpolant, the control the
 /// verification flies, within the control's bounds. Trapezoidal controls
 /// are linear and need no row.
-fn interpolant_bounds(ph: &dyn PhaseNlp) -> Vec<Block> {
+fn interpolant_bounds(phase: usize, ph: &dyn PhaseNlp) -> Vec<Block> {
     let spec = ph.spec();
-    if spec.method != crate::transcription::Scheme::HermiteSimpson
-        || std::env::var_os("TD_NO_INTERP").is_some()
-    {
+    if spec.method != crate::transcription::Scheme::HermiteSimpson {
         return Vec::new();
     }
     let mut out = Vec::new();
@@ -363,7 +361,7 @@ fn interpolant_bounds(ph: &dyn PhaseNlp) -> Vec<Block> {
                 vec![ph.control_var(2 * k, j), ph.control_var(2 * k + 1, j), ph.control_var(2 * k + 2, j)];
             out.push(Block {
                 name: format!("{}.{}.interpolant", spec.name, spec.control_names[j]),
-                per_interval: true,
+                interval: Some((phase, k)),
                 vars,
                 scales: vec![sc; 3],
                 kind: BlockKind::Constraint { lower: vec![lo], upper: vec![hi], scale: vec![sc] },
@@ -378,7 +376,7 @@ fn interpolant_bounds(ph: &dyn PhaseNlp) -> Vec<Block> {
 fn continuity(name: String, a: (usize, f64), b: (usize, f64), scale: f64) -> Block {
     Block {
         name,
-        per_interval: false,
+        interval: None,
         vars: vec![a.0, b.0],
         scales: vec![a.1, b.1],
         kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![scale] },
@@ -522,7 +520,7 @@ pub fn build(
                 let z = sv(a, pa, air_ix::Z);
                 blocks.push(Block {
                     name: "glide_end_altitude".into(),
-                    per_interval: false,
+                    interval: None,
                     vars: vec![z.0, param_var(H_FLARE).0],
                     scales: vec![z.1, param_var(H_FLARE).1],
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![100.0] },
@@ -550,7 +548,7 @@ pub fn build(
                 ];
                 blocks.push(Block {
                     name: "impact.q".into(),
-                    per_interval: false,
+                    interval: None,
                     vars: ins.iter().map(|v| v.0).collect(),
                     scales: ins.iter().map(|v| v.1).collect(),
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![0.02] },
@@ -578,7 +576,7 @@ pub fn build(
         let (z, th) = (sv(fl, p, air_ix::Z), sv(fl, p, air_ix::THETA));
         blocks.push(Block {
             name: "touchdown.gear_height".into(),
-            per_interval: false,
+            interval: None,
             vars: vec![z.0, th.0],
             scales: vec![z.1, th.1],
             kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![1.0] },
@@ -589,7 +587,7 @@ pub fn build(
         match slack_of(Limit::TouchdownAlphaMin) {
             None => blocks.push(Block {
                 name: "touchdown.alpha".into(),
-                per_interval: false,
+                interval: None,
                 vars: vec![vx.0, vz.0, th.0],
                 scales: vec![vx.1, vz.1, th.1],
                 kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
@@ -597,7 +595,7 @@ pub fn build(
             }),
             Some(s) => blocks.push(Block {
                 name: "touchdown.alpha".into(),
-                per_interval: false,
+                interval: None,
                 vars: vec![vx.0, vz.0, th.0, s.0],
                 scales: vec![vx.1, vz.1, th.1, s.1],
                 kind: BlockKind::Constraint { lower: vec![alpha_min], upper: vec![INF], scale: vec![0.1] },
@@ -665,7 +663,7 @@ pub fn build(
                 };
             blocks.push(Block {
                 name: format!("objective.{term:?}"),
-                per_interval: false,
+                interval: None,
                 vars: vars.iter().map(|v| v.0).collect(),
                 scales: vars.iter().map(|v| v.1).collect(),
                 kind: BlockKind::Objective { weight },
@@ -700,7 +698,7 @@ pub fn build(
             let v = param_var(k);
             blocks.push(Block {
                 name: format!("objective.{}", l.param_name()),
-                per_interval: false,
+                interval: None,
                 vars: vec![v.0],
                 scales: vec![v.1],
                 kind: BlockKind::Objective { weight: 1.0 / l.scale_si() },
@@ -723,7 +721,7 @@ pub fn build(
             let weight = if is_elastic { weight * elastic::COST_WEIGHT } else { weight };
             blocks.push(Block {
                 name: "objective.stop_distance".into(),
-                per_interval: false,
+                interval: None,
                 vars: vec![x.0],
                 scales: vec![x.1],
                 kind: BlockKind::Objective { weight },
@@ -734,8 +732,8 @@ pub fn build(
     let objective_scale = if has_glide { 1.0 } else { f.landing.objective_scale };
     // Last: their count follows the mesh, and multipliers carried between
     // meshes match the blocks before them by position.
-    for ph in &phases {
-        blocks.extend(interpolant_bounds(&**ph));
+    for (i, ph) in phases.iter().enumerate() {
+        blocks.extend(interpolant_bounds(i, &**ph));
     }
     let mut nlp = TrajectoryNlp::new(phases, params, blocks, objective_scale)?;
     let mut x0 = nlp.x0.clone();
@@ -767,7 +765,7 @@ fn elastic_box(
         if let Some(s) = slack {
             out.push(Block {
                 name: format!("{name}.{side}"),
-                per_interval: false,
+                interval: None,
                 vars: vec![v.0, s.0],
                 scales: vec![v.1, s.1],
                 kind: BlockKind::Constraint { lower: vec![l], upper: vec![u], scale: vec![scale] },

@@ -47,9 +47,10 @@ pub struct Block {
     pub kind: BlockKind,
     /// The function (of physical values).
     pub f: BlockFn,
-    /// One of a family with one block per mesh interval (after every other
-    /// block of the NLP): their multipliers are not carried between meshes.
-    pub per_interval: bool,
+    /// `(phase, interval)` for one of a family of blocks with one block per
+    /// mesh interval (placed after every other block of the NLP); `None`
+    /// for a block of the phases' ends.
+    pub interval: Option<(usize, usize)>,
 }
 
 impl Block {
@@ -163,7 +164,7 @@ impl TrajectoryNlp {
         let mut rows = Vec::new();
         for b in &self.blocks {
             let BlockKind::Constraint { lower, upper, scale } = &b.kind else { continue };
-            if b.per_interval {
+            if b.interval.is_some() {
                 // Mesh rows on the controls: not events, and the phase ends
                 // do not move them.
                 continue;
@@ -518,13 +519,33 @@ impl TrajectoryNlp {
             out.z_lower[np_new + k] = old.z_lower[np_old + k];
             out.z_upper[np_new + k] = old.z_upper[np_old + k];
         }
-        // The blocks of the mesh (one per interval, last) start from zero.
-        let fixed = |b: &&Block| !b.per_interval;
+        let fixed = |b: &&Block| b.interval.is_none();
         let pairs = self.blocks.iter().take_while(fixed).zip(from.blocks.iter().take_while(fixed));
         for (k, (b, _)) in pairs.enumerate() {
             let (r_new, r_old) = (self.block_row0[k], from.block_row0[k]);
             for o in 0..b.n_rows() {
                 out.lambda[r_new + o] = old.lambda[r_old + o];
+            }
+        }
+        // The blocks of the mesh (one per interval, last): from the old
+        // interval at each new interval's middle, scaled by the ratio of
+        // the lengths, as the path rows.
+        let mut old_rows: std::collections::HashMap<(&str, usize, usize), usize> = Default::default();
+        for (b, &r) in from.blocks.iter().zip(&from.block_row0) {
+            if let Some((p, k)) = b.interval {
+                old_rows.insert((b.name.as_str(), p, k), r);
+            }
+        }
+        for (b, &r_new) in self.blocks.iter().zip(&self.block_row0) {
+            let Some((p, k)) = b.interval else { continue };
+            let (Some(new), Some(prev)) = (self.phases.get(p), from.phases.get(p)) else { continue };
+            let (fn_, fo_) = (&new.spec().fractions, &prev.spec().fractions);
+            let mid = fn_[..k].iter().sum::<f64>() + 0.5 * fn_[k];
+            let (ko, fo) = interval_at(fo_, mid);
+            if let Some(&r_old) = old_rows.get(&(b.name.as_str(), p, ko)) {
+                for o in 0..b.n_rows() {
+                    out.lambda[r_new + o] = old.lambda[r_old + o] * fn_[k] / fo;
+                }
             }
         }
         out
