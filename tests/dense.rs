@@ -2,16 +2,16 @@
 //! nodes meet every bound but whose control interpolant does not is not
 //! verified, and refinement then meshes it until it is.
 
+mod common;
+
+use common::{landing_parts, solve_once};
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
 use touchdown::io::results::Verdict;
-use touchdown::ipopt::Quiet;
 use touchdown::model::dynamics::PhaseKind;
-use touchdown::ocp::{sim_to_guess, uniform_mesh, Formulation, LandingStart};
+use touchdown::ocp::{uniform_mesh, Formulation};
 use touchdown::report::{DENSE_TOLERANCE, LOCAL_TOLERANCE};
-use touchdown::sim::guess::GuessLaw;
-use touchdown::solve::guard::Budget;
-use touchdown::solve::{solve_nlp, solve_problem, SolveOptions};
+use touchdown::solve::{solve_problem, SolveOptions};
 
 fn landing() -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/shuttle_landing.json")).unwrap()
@@ -19,29 +19,10 @@ fn landing() -> Problem {
 
 /// The baseline landing solved once on a uniform mesh.
 fn landing_on(p: &Problem, derotation: usize, braking: usize) -> touchdown::solve::Solved {
-    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
-    let guess: Vec<_> = GuessLaw::from_problem(p)
-        .fly_landing(&p.model, 0.0, &x_d)
-        .unwrap()
-        .iter()
-        .map(sim_to_guess)
-        .collect();
+    let (start, guess) = landing_parts(p);
     let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
     let mesh = uniform_mesh(&Intervals { derotation, braking, ..Default::default() }, &kinds);
-    let mut budget = Budget { remaining: 3000 };
-    let s = solve_nlp(
-        p,
-        &kinds,
-        &mesh,
-        Some(LandingStart::Fixed(x_d)),
-        &guess,
-        None,
-        &mut Quiet,
-        &mut budget,
-        Formulation::Original,
-        None,
-    )
-    .unwrap();
+    let s = solve_once(p, &kinds, &mesh, Some(start), &guess, Formulation::Original);
     assert!(s.report.status.is_success() && s.report.constraint_violation <= 1e-6);
     s
 }
@@ -63,7 +44,10 @@ fn a_lift_off_between_the_nodes_fails_verification_though_every_node_meets_its_b
     assert!(s.dense() > DENSE_TOLERANCE, "dense {}", s.dense());
     assert!(!s.feasible(&p), "a violation between the nodes must fail the verdict");
     let f = &s.checks[0].dense[0];
-    assert_eq!((f.name.as_str(), f.phase.as_str(), f.unit), ("normal_load", "derotation", "N"));
+    assert_eq!(
+        (f.constraint.as_str(), f.phase.as_str(), f.unit.as_str()),
+        ("normal_load", "derotation", "N")
+    );
 
     // The same finding by another route: the interval flown here by fixed
     // RK4 steps (4000 per interval) from its start node with the quadratic
@@ -125,7 +109,7 @@ fn the_hermite_simpson_control_stays_within_its_rate_limits_between_the_nodes() 
             }
         }
     }
-    assert!(s.checks.iter().all(|c| c.dense.iter().all(|f| !f.name.ends_with("_rate_degps"))));
+    assert!(s.checks.iter().all(|c| c.dense.iter().all(|f| !f.constraint.ends_with("_rate_degps"))));
 }
 
 #[test]

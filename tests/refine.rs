@@ -1,5 +1,7 @@
 //! Error-driven mesh refinement.
 
+mod common;
+
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
 use touchdown::solve::{solve_problem, split_mesh, SolveOptions};
@@ -93,22 +95,16 @@ fn continuation_starts_from_the_warm_files_refined_mesh() {
 fn the_interpolant_rows_multipliers_follow_their_intervals_onto_a_split_mesh() {
     use touchdown::model::dynamics::PhaseKind;
     use touchdown::nlp::Nlp;
-    use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, LandingStart};
+    use touchdown::ocp::{build, uniform_mesh, Formulation};
     use touchdown::transcription::trajectory::Multipliers;
     let p = landing();
-    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
-    let guess: Vec<_> = touchdown::sim::guess::GuessLaw::from_problem(&p)
-        .fly_landing(&p.model, 0.0, &x_d)
-        .unwrap()
-        .iter()
-        .map(sim_to_guess)
-        .collect();
+    let (start, guess) = common::landing_parts(&p);
     let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
     let coarse = uniform_mesh(&Intervals { derotation: 10, braking: 10, ..Default::default() }, &kinds);
     // Every interval split in two.
     let fine: Vec<Vec<f64>> =
         coarse.iter().map(|m| m.iter().flat_map(|f| [f / 2.0, f / 2.0]).collect()).collect();
-    let start = Some(LandingStart::Fixed(x_d));
+    let start = Some(start);
     let a = build(&p, &kinds, &coarse, start, &guess, None, Formulation::Original).unwrap().nlp;
     let b = build(&p, &kinds, &fine, start, &guess, None, Formulation::Original).unwrap().nlp;
     let rows = |nlp: &touchdown::transcription::trajectory::TrajectoryNlp| -> Vec<usize> {

@@ -4,27 +4,19 @@
 
 mod common;
 
+use common::{landing_parts, solve_once};
 use std::path::PathBuf;
 use touchdown::io::problem::{LandingTerm, Problem};
 use touchdown::io::results::{Results, Verdict};
-use touchdown::ipopt::Quiet;
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::ocp::elastic::Limit;
-use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, LandingStart};
+use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation};
 use touchdown::sim::guess::GuessLaw;
-use touchdown::solve::guard::Budget;
-use touchdown::solve::{original_objective, solve_nlp, solve_problem, SolveOptions};
+use touchdown::solve::{original_objective, solve_problem, SolveOptions};
 
 fn problem(name: &str) -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
-}
-
-/// The baseline landing's start and guess.
-fn landing_parts(p: &Problem) -> (LandingStart, Vec<touchdown::transcription::phase::PhaseTrajectory>) {
-    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
-    let phases = GuessLaw::from_problem(p).fly_landing(&p.model, 0.0, &x_d).unwrap();
-    (LandingStart::Fixed(x_d), phases.iter().map(sim_to_guess).collect())
 }
 
 #[test]
@@ -84,37 +76,11 @@ fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
     let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
     let mesh = touchdown::solve::warm_mesh(&res, &kinds, p.file.transcription.method).unwrap();
     let (start, guesses) = landing_parts(&p);
-    let mut budget = Budget { remaining: 3000 };
-    let plain = solve_nlp(
-        &p,
-        &kinds,
-        &mesh,
-        Some(start),
-        &guesses,
-        None,
-        &mut Quiet,
-        &mut budget,
-        Formulation::Original,
-        None,
-    )
-    .unwrap();
+    let plain = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Original);
     assert!(plain.feasible(&p));
     let j = res.objective.unwrap();
     let j_plain = original_objective(&p, &plain).unwrap();
     assert!((j - j_plain).abs() <= 1e-6 * j, "{j} vs {j_plain}");
-}
-
-/// One minimum-violation solve on a fixed mesh.
-fn elastic_solve(
-    p: &Problem,
-    kinds: &[PhaseKind],
-    mesh: &touchdown::ocp::Mesh,
-    start: Option<LandingStart>,
-    guesses: &[touchdown::transcription::phase::PhaseTrajectory],
-) -> touchdown::solve::Solved {
-    let mut budget = Budget { remaining: 3000 };
-    solve_nlp(p, kinds, mesh, start, guesses, None, &mut Quiet, &mut budget, Formulation::Elastic, None)
-        .unwrap()
 }
 
 #[test]
@@ -126,7 +92,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
         &touchdown::io::problem::Intervals { derotation: 40, braking: 20, ..Default::default() },
         &kinds,
     );
-    let s = elastic_solve(&p, &kinds, &mesh, Some(start), &guesses);
+    let s = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Elastic);
     assert!(s.report.status.is_success(), "{}", s.report.status);
     let slacks = s.transcribed.slack_values(&s.report.x);
     assert_eq!(slacks.iter().map(|s| s.0).collect::<Vec<_>>(), [Limit::NoseContactQ, Limit::StopDistance]);
@@ -138,20 +104,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
     // optimum on the same mesh, and near it (the cost weighs 1e-4 in the
     // minimum-violation objective, so IPOPT's tolerance leaves it ~0.3 %
     // above).
-    let mut budget = Budget { remaining: 3000 };
-    let plain = solve_nlp(
-        &p,
-        &kinds,
-        &mesh,
-        Some(start),
-        &guesses,
-        None,
-        &mut Quiet,
-        &mut budget,
-        Formulation::Original,
-        None,
-    )
-    .unwrap();
+    let plain = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Original);
     assert!(plain.report.status.is_success());
     let j_plain = plain.report.objective / plain.transcribed.nlp.objective_scale;
     let j_elastic = original_objective(&p, &s).unwrap();
@@ -169,7 +122,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
         &touchdown::io::problem::Intervals { glide: 80, flare: 30, ..Default::default() },
         &kinds,
     );
-    let s = elastic_solve(&p, &kinds, &mesh, None, &guesses);
+    let s = solve_once(&p, &kinds, &mesh, None, &guesses, Formulation::Elastic);
     assert!(s.report.status.is_success(), "{}", s.report.status);
     let slacks = s.transcribed.slack_values(&s.report.x);
     assert_eq!(slacks.len(), 12);

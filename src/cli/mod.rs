@@ -204,11 +204,7 @@ impl Observer for SolveView {
     }
 
     fn pass_ends(&mut self, m: &MeshPass) {
-        let line = print::pass_line(m);
-        match &self.spinner {
-            Some(s) => s.println(line),
-            None => eprintln!("{line}"),
-        }
+        progress_line(self.spinner.as_ref(), print::pass_line(m));
     }
 }
 
@@ -217,6 +213,15 @@ impl Drop for SolveView {
         if let Some(s) = self.spinner.take() {
             s.finish_and_clear();
         }
+    }
+}
+
+/// A progress line on stderr: above the bar or spinner when there is one
+/// (so it is not overdrawn), plain otherwise.
+fn progress_line(bar: Option<&indicatif::ProgressBar>, line: String) {
+    match bar {
+        Some(b) => b.println(line),
+        None => eprintln!("{line}"),
     }
 }
 
@@ -314,26 +319,13 @@ impl ProgressView {
                     eprintln!("sweep {label}: {total} cases, {done} already finished");
                 }
             }
-            Progress::Note(n) => match &self.bar {
-                Some(b) => b.println(format!("note: {n}")),
-                None => eprintln!("note: {n}"),
-            },
-            Progress::Pass(m) => {
-                let line = print::pass_line(m);
-                match &self.bar {
-                    Some(b) => b.println(line),
-                    None => eprintln!("{line}"),
-                }
-            }
+            Progress::Note(n) => progress_line(self.bar.as_ref(), format!("note: {n}")),
+            Progress::Pass(m) => progress_line(self.bar.as_ref(), print::pass_line(m)),
             Progress::Case(c) => {
-                let line = print::case_line(c);
-                match &self.bar {
-                    Some(b) => {
-                        b.inc(1);
-                        b.println(line);
-                    }
-                    None => eprintln!("{line}"),
+                if let Some(b) = &self.bar {
+                    b.inc(1);
                 }
+                progress_line(self.bar.as_ref(), print::case_line(c));
             }
         }
     }

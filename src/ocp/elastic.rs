@@ -95,18 +95,7 @@ impl Limit {
 
     /// The unit the limit is written in.
     pub fn unit(self) -> &'static str {
-        let n = self.name();
-        if n.ends_with("_degps") {
-            "deg/s"
-        } else if n.ends_with("_deg") {
-            "deg"
-        } else if n.ends_with("_mps") {
-            "m/s"
-        } else if n.ends_with("_m") {
-            "m"
-        } else {
-            ""
-        }
+        crate::model::unit_of(self.name()).0
     }
 
     /// SI (rad, rad/s) per unit of the file.

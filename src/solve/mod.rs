@@ -7,7 +7,7 @@ pub mod guard;
 
 use crate::io::problem::RefineSpec;
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{MeshPass, Method, PhaseResult, Results, SolverStats, Verdict, WorstEntry};
+use crate::io::results::{Finding, MeshPass, Method, PhaseResult, Results, SolverStats, Verdict, WorstEntry};
 use crate::ipopt::{Flow, Iteration, IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
@@ -19,7 +19,7 @@ use crate::sim::guess::GuessLaw;
 use crate::sim::SimError;
 use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::trajectory::Multipliers;
-use crate::transcription::verify::{verify_events, verify_phase, Finding, PhaseCheck};
+use crate::transcription::verify::{verify_events, verify_phase, PhaseCheck};
 use crate::transcription::Scheme;
 use guard::{Budget, Guard};
 use std::collections::BTreeMap;
@@ -862,7 +862,7 @@ fn why(s: &Solved, problem: &Problem) -> String {
         if f.scaled > crate::report::DENSE_TOLERANCE {
             reasons.push(format!(
                 "{} exceeded by {:.3e} {} between the nodes or at its event ({} interval {}, t = {:.2} s)",
-                f.name, f.amount, f.unit, f.phase, f.interval, f.time_s
+                f.constraint, f.amount, f.unit, f.phase, f.interval, f.time_s
             ));
         }
     }
@@ -880,19 +880,6 @@ fn why(s: &Solved, problem: &Problem) -> String {
 /// only to IPOPT's acceptable tolerances.
 fn converged(status: &Status) -> bool {
     status.is_success() || *status == Status::SolvedToAcceptableLevel
-}
-
-/// A verification finding as results record it.
-fn finding(f: &Finding) -> crate::io::results::Finding {
-    crate::io::results::Finding {
-        constraint: f.name.clone(),
-        phase: f.phase.clone(),
-        interval: f.interval,
-        time_s: f.time_s,
-        amount: f.amount,
-        unit: f.unit.to_string(),
-        scaled: f.scaled,
-    }
 }
 
 fn worst(name: &str, index: usize, quantity: &str, value: f64) -> WorstEntry {
@@ -949,14 +936,14 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
         }
         ver.drift.insert(c.name.clone(), c.drift);
-        ver.dense.extend(c.dense.iter().map(finding));
+        ver.dense.extend(c.dense.iter().cloned());
         if c.resimulated_violation >= ver.resimulated_violation {
             ver.resimulated_violation = c.resimulated_violation;
             ver.worst_resimulated =
                 worst(&c.name, c.worst_resimulated.0, &c.worst_resimulated.1, c.resimulated_violation);
         }
     }
-    ver.events = solved.iter().flat_map(|s| s.events.iter().map(finding)).collect();
+    ver.events = solved.iter().flat_map(|s| s.events.iter().cloned()).collect();
     ver.dense.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
     ver.events.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
     ver.dense_violation = ver.dense.first().map_or(0.0, |f| f.scaled);

@@ -28,7 +28,8 @@
 use super::phase::{PhaseNlp, PhaseTrajectory};
 use super::trajectory::TrajectoryNlp;
 use super::{Range, Scheme};
-use crate::model::DEG_PER_RAD;
+use crate::io::results::Finding;
+use crate::model::unit_of;
 use crate::sim::integrate::{dopri45, Tolerances};
 use crate::sim::SimError;
 use rayon::prelude::*;
@@ -61,6 +62,8 @@ pub struct PhaseCheck {
     /// The re-integrated end of the last interval (physical states): where
     /// the events are re-checked.
     pub end_state: Vec<f64>,
+    /// The phase's duration, s.
+    pub duration: f64,
 }
 
 impl PhaseCheck {
@@ -74,55 +77,6 @@ impl PhaseCheck {
 /// steps.
 pub const DENSE_SAMPLES: usize = 8;
 
-/// The worst violation of one constraint found by a dense or event check.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Finding {
-    /// The constraint (a path output, a state or control bound, or an
-    /// event block).
-    pub name: String,
-    /// Phase.
-    pub phase: String,
-    /// Interval.
-    pub interval: usize,
-    /// Time from the phase's start, s.
-    pub time_s: f64,
-    /// How far beyond its bound, in `unit`.
-    pub amount: f64,
-    /// The constraint's unit.
-    pub unit: &'static str,
-    /// `amount` in the constraint's scale: what the tolerance judges.
-    pub scaled: f64,
-}
-
-/// The unit a constraint's name implies and the factor from SI to it: the
-/// state and control names carry theirs (`theta_deg`, `q_degps`, `vx_mps`,
-/// `x_m`); the path outputs and event blocks are named by quantity.
-pub fn unit_of(name: &str) -> (&'static str, f64) {
-    let base = name.trim_end_matches(".min").trim_end_matches(".max");
-    let last = base.rsplit('.').next().unwrap_or(base);
-    if last.ends_with("_degps") {
-        ("deg/s", DEG_PER_RAD)
-    } else if last.ends_with("_deg") {
-        ("deg", DEG_PER_RAD)
-    } else if last.ends_with("_mps") {
-        ("m/s", 1.0)
-    } else if last.ends_with("_m")
-        || last.contains("height")
-        || last.contains("altitude")
-        || last.contains("clearance")
-    {
-        ("m", 1.0)
-    } else if last.starts_with("alpha") {
-        ("deg", DEG_PER_RAD)
-    } else if last == "q" || last.starts_with("q_") {
-        ("deg/s", DEG_PER_RAD)
-    } else if last.contains("normal_load") {
-        ("N", 1.0)
-    } else {
-        ("", 1.0)
-    }
-}
-
 /// How far `v` lies outside `[lo, hi]` (0 inside).
 fn beyond(v: f64, (lo, hi): Range) -> f64 {
     (lo - v).max(v - hi).max(0.0)
@@ -132,12 +86,36 @@ fn beyond(v: f64, (lo, hi): Range) -> f64 {
 /// feasibility tolerance (1e-6 of a scale), not a finding.
 const FLOOR: f64 = 1e-6;
 
-/// Keeps the worst finding per constraint name.
-fn keep(found: &mut Vec<Finding>, f: Finding) {
-    if f.scaled <= FLOOR {
-        return;
-    }
-    match found.iter_mut().find(|g| g.name == f.name) {
+/// Where a constraint is checked: phase, interval and time from the
+/// phase's start.
+struct At<'a> {
+    phase: &'a str,
+    interval: usize,
+    time_s: f64,
+}
+
+/// The finding of `value` against `range` (`scale` its size), if it lies
+/// beyond by more than [`FLOOR`] of the scale.
+fn finding(name: &str, at: &At, value: f64, range: Range, scale: f64) -> Option<Finding> {
+    let d = beyond(value, range);
+    (d / scale > FLOOR).then(|| {
+        let (unit, factor) = unit_of(name);
+        Finding {
+            constraint: name.to_string(),
+            phase: at.phase.to_string(),
+            interval: at.interval,
+            time_s: at.time_s,
+            amount: d * factor,
+            unit: unit.to_string(),
+            scaled: d / scale,
+        }
+    })
+}
+
+/// Keeps the worst finding per constraint.
+fn keep(found: &mut Vec<Finding>, f: Option<Finding>) {
+    let Some(f) = f else { return };
+    match found.iter_mut().find(|g| g.constraint == f.constraint) {
         Some(g) if g.scaled >= f.scaled => {}
         Some(g) => *g = f,
         None => found.push(f),
@@ -210,33 +188,23 @@ fn dense_interval(
     let h = sol.duration * spec.fractions[k];
     let t0 = sol.duration * sol.t[ph.node_point(k)];
     let mut found = Vec::new();
-    let mut judge = |name: &str, v: f64, range: Range, scale: f64, t: f64| {
-        let d = beyond(v, range);
-        if d > 0.0 {
-            let (unit, factor) = unit_of(name);
-            let f = Finding {
-                name: name.to_string(),
-                phase: spec.name.clone(),
-                interval: k,
-                time_s: t0 + t,
-                amount: d * factor,
-                unit,
-                scaled: d / scale,
-            };
-            keep(&mut found, f);
-        }
-    };
     for (t, x) in points {
+        let at = At { phase: &spec.name, interval: k, time_s: t0 + t };
         let u = control(spec.method, &sol.u, k, (t / h).clamp(0.0, 1.0));
         let (_, path) = ph.point_eval(nlp_x, x, &u);
         for (j, g) in path.iter().enumerate() {
-            judge(&spec.path_names[j], *g, spec.path_bounds[j], spec.path_scale[j], *t);
+            keep(&mut found, finding(&spec.path_names[j], &at, *g, spec.path_bounds[j], spec.path_scale[j]));
         }
         for (i, xi) in x.iter().enumerate() {
-            judge(&spec.state_names[i], *xi, spec.state_bounds[i], spec.state_scale[i], *t);
+            keep(
+                &mut found,
+                finding(&spec.state_names[i], &at, *xi, spec.state_bounds[i], spec.state_scale[i]),
+            );
         }
         for (j, uj) in u.iter().enumerate() {
-            judge(&spec.control_names[j], *uj, spec.control_bounds[j], spec.control_scale[j], *t);
+            let (name, range, scale) =
+                (&spec.control_names[j], spec.control_bounds[j], spec.control_scale[j]);
+            keep(&mut found, finding(name, &at, *uj, range, scale));
         }
     }
     found
@@ -275,7 +243,7 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
     let local: Vec<(f64, usize)> = per_interval.iter().map(|p| p.0).collect();
     let mut dense = Vec::new();
     for f in per_interval.iter().flat_map(|p| p.1.iter()) {
-        keep(&mut dense, f.clone());
+        keep(&mut dense, Some(f.clone()));
     }
     dense.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
     let dense_errors =
@@ -292,6 +260,7 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
         dense_errors,
         dense,
         end_state,
+        duration: sol.duration,
         ..Default::default()
     };
     // Open loop through the whole phase.
@@ -342,46 +311,22 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
 pub fn verify_events(nlp: &TrajectoryNlp, x: &[f64], checks: &[PhaseCheck]) -> Vec<Finding> {
     let mut moved = x.to_vec();
     let mut found = Vec::new();
+    // Events sit at the end of a phase's last interval.
+    fn end_of(c: &PhaseCheck) -> At<'_> {
+        At { phase: &c.name, interval: c.local_errors.len().saturating_sub(1), time_s: c.duration }
+    }
     for (ph, c) in nlp.phases.iter().zip(checks) {
         let spec = ph.spec();
-        let n = spec.intervals();
-        let last = ph.node_point(n);
-        let duration = ph.extract(x).duration;
+        let last = ph.node_point(spec.intervals());
         for (i, v) in c.end_state.iter().enumerate() {
             moved[ph.state_var(last, i)] = v / spec.state_scale[i];
-            let d = beyond(*v, spec.final_bounds[i]);
-            if d > 0.0 {
-                let name = format!("{}.final.{}", spec.name, spec.state_names[i]);
-                let (unit, factor) = unit_of(&spec.state_names[i]);
-                let f = Finding {
-                    name,
-                    phase: spec.name.clone(),
-                    interval: n.saturating_sub(1),
-                    time_s: duration,
-                    amount: d * factor,
-                    unit,
-                    scaled: d / spec.state_scale[i],
-                };
-                keep(&mut found, f);
-            }
+            let name = format!("{}.final.{}", spec.name, spec.state_names[i]);
+            keep(&mut found, finding(&name, &end_of(c), *v, spec.final_bounds[i], spec.state_scale[i]));
         }
     }
     for super::trajectory::EventRow { name, value, range, scale, phase } in nlp.event_rows(&moved) {
-        let d = beyond(value, range);
-        if d > 0.0 {
-            let (unit, factor) = unit_of(&name);
-            let ph = phase.and_then(|p| nlp.phases.get(p));
-            let f = Finding {
-                name,
-                phase: ph.map(|p| p.spec().name.clone()).unwrap_or_default(),
-                interval: ph.map_or(0, |p| p.spec().intervals().saturating_sub(1)),
-                time_s: ph.map_or(0.0, |p| p.extract(x).duration),
-                amount: d * factor,
-                unit,
-                scaled: d / scale,
-            };
-            keep(&mut found, f);
-        }
+        let at = phase.and_then(|p| checks.get(p)).map_or(At { phase: "", interval: 0, time_s: 0.0 }, end_of);
+        keep(&mut found, finding(&name, &at, value, range, scale));
     }
     found.sort_by(|a, b| b.scaled.total_cmp(&a.scaled));
     found

@@ -197,3 +197,40 @@ pub fn small_merged_nlp(formulation: touchdown::ocp::Formulation) -> touchdown::
     let start = Some(touchdown::ocp::LandingStart::Linked);
     touchdown::ocp::build(&p, &kinds, &mesh, start, &guesses, None, formulation).unwrap()
 }
+
+/// The baseline landing's start (its touchdown through the impact map) and
+/// the guess law's flight from it.
+pub fn landing_parts(
+    p: &touchdown::io::problem::Problem,
+) -> (touchdown::ocp::LandingStart, Vec<touchdown::transcription::phase::PhaseTrajectory>) {
+    let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
+    let phases = touchdown::sim::guess::GuessLaw::from_problem(p).fly_landing(&p.model, 0.0, &x_d).unwrap();
+    (touchdown::ocp::LandingStart::Fixed(x_d), phases.iter().map(touchdown::ocp::sim_to_guess).collect())
+}
+
+/// One solve of `kinds` on a fixed mesh, no refinement, a 3000-iteration
+/// budget.
+pub fn solve_once(
+    p: &touchdown::io::problem::Problem,
+    kinds: &[touchdown::model::dynamics::PhaseKind],
+    mesh: &touchdown::ocp::Mesh,
+    start: Option<touchdown::ocp::LandingStart>,
+    guesses: &[touchdown::transcription::phase::PhaseTrajectory],
+    formulation: touchdown::ocp::Formulation,
+) -> touchdown::solve::Solved {
+    let mut budget = touchdown::solve::guard::Budget { remaining: 3000 };
+    let mut quiet = touchdown::ipopt::Quiet;
+    touchdown::solve::solve_nlp(
+        p,
+        kinds,
+        mesh,
+        start,
+        guesses,
+        None,
+        &mut quiet,
+        &mut budget,
+        formulation,
+        None,
+    )
+    .unwrap()
+}
