@@ -70,7 +70,7 @@ fn intervals(iv: &BTreeMap<String, usize>) -> String {
 /// One mesh pass as solved and verified.
 pub fn pass_line(m: &MeshPass) -> String {
     format!(
-        "{} pass {}: {} intervals, local error {:.2e}, between nodes {:.2e}, {} in {} iterations, {:.2} s{}",
+        "{} pass {}: {} intervals, local error {:.2e}, between nodes {:.2e}, {} in {} iterations, {:.2} s{}{}",
         pass_name(m.stage, &m.intervals, m.elastic),
         m.pass,
         intervals(&m.intervals),
@@ -79,7 +79,8 @@ pub fn pass_line(m: &MeshPass) -> String {
         m.status,
         m.iterations,
         m.wall_time_s,
-        if m.feasible { ", verified" } else { "" }
+        if m.feasible { ", verified" } else { "" },
+        m.worst.as_ref().filter(|_| !m.feasible).map_or(String::new(), |w| format!("; worst {w}"))
     )
 }
 

@@ -445,6 +445,10 @@ pub struct MeshPass {
     /// A pass of the minimum-violation (elastic) problem.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub elastic: bool,
+    /// Where the pass missed verification worst, e.g. `flare interval 7
+    /// (t 3.10 s): pitch between the nodes`: what the next pass refines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst: Option<String>,
 }
 
 /// A results file.

@@ -345,20 +345,35 @@ impl PointOf {
 /// interval and control) keeps the whole interpolant, the control the
 /// verification flies, within the control's bounds. Trapezoidal controls
 /// are linear and need no row.
-fn interpolant_bounds(phase: usize, ph: &dyn PhaseNlp) -> Vec<Block> {
+///
+/// With `a`, `b` and `c` bounded, the midpoint `m = (a + 2c + b) / 4` is
+/// within the bounds at every feasible point, so its own box bound goes
+/// (loosened to half the range beyond each side, which only keeps iterates
+/// finite). Kept, it is active together with the row and the node bounds
+/// wherever the control rides its limit (`a = m = b = c` on the bound):
+/// four active constraints on three variables, dependent gradients, and
+/// IPOPT took 320 iterations on the baseline descent's first mesh instead of
+/// 109. Returns the rows and the loosened `(variable, lower, upper)`
+/// (scaled).
+fn interpolant_bounds(phase: usize, ph: &dyn PhaseNlp) -> (Vec<Block>, Vec<(usize, f64, f64)>) {
     let spec = ph.spec();
     if spec.method != crate::transcription::Scheme::HermiteSimpson {
-        return Vec::new();
+        return (Vec::new(), Vec::new());
     }
     let mut out = Vec::new();
+    let mut loosened = Vec::new();
     for (j, &(lo, hi)) in spec.control_bounds.iter().enumerate() {
         if lo <= -INF && hi >= INF {
             continue;
         }
         let sc = spec.control_scale[j];
+        let w = 0.5 * (hi - lo);
         for k in 0..spec.intervals() {
             let vars =
                 vec![ph.control_var(2 * k, j), ph.control_var(2 * k + 1, j), ph.control_var(2 * k + 2, j)];
+            if lo > -INF && hi < INF {
+                loosened.push((vars[1], (lo - w) / sc, (hi + w) / sc));
+            }
             out.push(Block {
                 name: format!("{}.{}.interpolant", spec.name, spec.control_names[j]),
                 interval: Some((phase, k)),
@@ -369,7 +384,7 @@ fn interpolant_bounds(phase: usize, ph: &dyn PhaseNlp) -> Vec<Block> {
             });
         }
     }
-    out
+    (out, loosened)
 }
 
 /// A linear block `a - b = 0` between two variables (continuity).
@@ -732,10 +747,14 @@ pub fn build(
     let objective_scale = if has_glide { 1.0 } else { f.landing.objective_scale };
     // Last: their count follows the mesh, and multipliers carried between
     // meshes match the blocks before them by position.
+    let mut loosened = Vec::new();
     for (i, ph) in phases.iter().enumerate() {
-        blocks.extend(interpolant_bounds(i, &**ph));
+        let (rows, loose) = interpolant_bounds(i, &**ph);
+        blocks.extend(rows);
+        loosened.extend(loose);
     }
     let mut nlp = TrajectoryNlp::new(phases, params, blocks, objective_scale)?;
+    nlp.loosened = loosened;
     let mut x0 = nlp.x0.clone();
     for (ph, g) in nlp.phases.iter().zip(guesses) {
         ph.set_guess(&mut x0, g);

@@ -176,6 +176,37 @@ impl Solved {
         errors
     }
 
+    /// Where refinement's measure ([`Solved::interval_errors`]) is worst,
+    /// in words, if anywhere above the floor of the findings.
+    pub fn worst_place(&self) -> Option<String> {
+        let errors = self.interval_errors();
+        let (p, k, e) = errors
+            .iter()
+            .enumerate()
+            .flat_map(|(p, es)| es.iter().enumerate().map(move |(k, &e)| (p, k, e)))
+            .max_by(|a, b| a.2.total_cmp(&b.2))?;
+        let c = self.checks.get(p)?;
+        if e <= 1e-6 {
+            return None;
+        }
+        // The start of interval k; max(0) keeps a rounding -0 out of the text.
+        let t = (self.transcribed.nlp.phases.get(p)?.spec().fractions.iter().take(k).sum::<f64>() * c.duration).max(0.0);
+        let what = if c.local_errors.get(k).is_some_and(|&l| l >= e) {
+            if k == c.worst_interval {
+                format!("local error of {}", c.worst_state)
+            } else {
+                "local error".to_string()
+            }
+        } else if let Some(f) = c.dense.iter().find(|f| f.interval == k) {
+            format!("{} between the nodes", f.constraint)
+        } else if let Some(f) = self.events.iter().find(|f| f.phase == c.name) {
+            format!("{} at the phase's end", f.constraint)
+        } else {
+            "between the nodes".to_string()
+        };
+        Some(format!("{} interval {k} (t {t:.2} s): {what}, {e:.2e}", c.name))
+    }
+
     /// The derotation's start after a descent NLP's touchdown: the flare's
     /// last state through the impact map.
     pub fn after_touchdown(&self, problem: &Problem) -> [f64; crate::model::dynamics::DEROT_NX] {
@@ -435,6 +466,7 @@ pub fn solve_refined(
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
             elastic,
+            worst: solved.worst_place(),
         });
         if let Some(last) = history.last() {
             observer.pass_ends(last);

@@ -114,6 +114,9 @@ pub struct TrajectoryNlp {
     pub objective_scale: f64,
     /// The initial point.
     pub x0: Vec<f64>,
+    /// Variables whose phase bound a constraint block supersedes, with the
+    /// looser scaled bounds `(variable, lower, upper)` that replace it.
+    pub loosened: Vec<(usize, f64, f64)>,
     n: usize,
     m: usize,
     block_row0: Vec<usize>,
@@ -149,7 +152,17 @@ impl TrajectoryNlp {
             nr += b.n_rows();
         }
         let mut nlp =
-            TrajectoryNlp { phases, params, blocks, objective_scale, x0: vec![0.0; n], n, m: nr, block_row0 };
+            TrajectoryNlp {
+            phases,
+            params,
+            blocks,
+            objective_scale,
+            x0: vec![0.0; n],
+            loosened: Vec::new(),
+            n,
+            m: nr,
+            block_row0,
+        };
         for (k, p) in nlp.params.iter().enumerate() {
             nlp.x0[nv + k] = p.value / p.scale;
         }
@@ -280,6 +293,10 @@ impl Nlp for TrajectoryNlp {
             let v = self.param_index(k);
             b.x_lower[v] = p.bounds.0 / p.scale;
             b.x_upper[v] = p.bounds.1 / p.scale;
+        }
+        for &(v, lo, hi) in &self.loosened {
+            b.x_lower[v] = lo;
+            b.x_upper[v] = hi;
         }
         for (blk, &r0) in self.blocks.iter().zip(&self.block_row0) {
             if let BlockKind::Constraint { lower, upper, scale } = &blk.kind {
