@@ -422,6 +422,10 @@ pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, scheme: Scheme) ->
     changed.then_some(out)
 }
 
+/// Passes in a row that may fail to improve on the best pass's worst
+/// interval before refinement gives up.
+pub const STALLED_PASSES: usize = 2;
+
 /// Solves one NLP, refining its mesh until every interval meets the
 /// tolerance (or a cap is reached); records every pass in `history`.
 #[allow(clippy::too_many_arguments)]
@@ -443,6 +447,9 @@ pub fn solve_refined(
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
     let mut prev: Option<Solved> = None;
+    // Refinement's measure of the best pass so far, and how many passes in
+    // a row have not improved on it.
+    let (mut best, mut worse) = (f64::INFINITY, 0);
     loop {
         pass += 1;
         let t0 = Instant::now();
@@ -482,6 +489,20 @@ pub fn solve_refined(
             return Ok(solved);
         }
         let errors = solved.interval_errors();
+        // A finer mesh that twice in a row leaves the worst interval no
+        // better than the best pass so far is chasing a solution that moves
+        // with the mesh (on the baseline's merged NLP the worst interval
+        // wandered over the whole glide for seven passes); more passes of
+        // the same only cost time.
+        let measure = errors.iter().flatten().fold(0.0, |a: f64, &e| a.max(e));
+        if measure < best {
+            (best, worse) = (measure, 0);
+        } else {
+            worse += 1;
+            if worse >= STALLED_PASSES {
+                return Ok(solved);
+            }
+        }
         let scheme = solved.transcribed.nlp.phases[0].spec().method;
         let Some(next) = split_mesh(&mesh, &errors, r.tolerance, scheme) else {
             // Every interval meets the tolerance: what is left is the NLP's own outcome.
