@@ -208,10 +208,14 @@ fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
     assert!((a - b).abs() < 1e-6 * a, "{a} vs {b}");
     let (w, c) = (warm_log.0.unwrap(), cold_log.0.unwrap());
     // IPOPT moves a start that sits on a bound inside by `bound_push`
-    // (1e-2, relative), which is all the warm start's first infeasibility
-    // is: why a primal-only start saves few iterations (refinement passes
-    // also carry the multipliers, with pushes of 1e-9).
-    assert!(w.1 <= 1.1e-2 && w.1 < 0.05 * c.1, "first primal infeasibility: warm {} vs cold {}", w.1, c.1);
+    // (1e-2; the controls are scaled by their rate limits): node controls
+    // on a limit move inside, which moves the interpolant row
+    // `2m - (a + b) / 2` beyond it by 1e-2, while the row's own slack is
+    // pushed 1e-2 inside (`slack_bound_push`): at most 2e-2 is all the warm
+    // start's first infeasibility is, and why a primal-only start saves few
+    // iterations (refinement passes also carry the multipliers, with
+    // pushes of 1e-9).
+    assert!(w.1 <= 2.1e-2 && w.1 < 0.05 * c.1, "first primal infeasibility: warm {} vs cold {}", w.1, c.1);
     // Objectives as IPOPT sees them (scaled): the cold solve's last one is
     // the optimum.
     let optimum = cold_log.1;
