@@ -48,6 +48,13 @@ fn a_lift_off_between_the_nodes_fails_verification_though_every_node_meets_its_b
         (f.constraint.as_str(), f.phase.as_str(), f.unit.as_str()),
         ("normal_load", "derotation", "N")
     );
+    // The pass record names the same place.
+    let worst = s.worst_place().unwrap();
+    assert!(
+        worst.starts_with(&format!("derotation interval {} ", f.interval))
+            && worst.contains("normal_load between the nodes"),
+        "{worst}"
+    );
 
     // The same finding by another route: the interval flown here by fixed
     // RK4 steps (4000 per interval) from its start node with the quadratic

@@ -4,7 +4,7 @@ mod common;
 
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
-use touchdown::solve::{solve_problem, split_mesh, SolveOptions};
+use touchdown::solve::{solve_problem, split_mesh, Progress, SolveOptions};
 use touchdown::transcription::Scheme;
 
 fn landing() -> Problem {
@@ -131,4 +131,17 @@ fn the_interpolant_rows_multipliers_follow_their_intervals_onto_a_split_mesh() {
         let want = (k / 2 + 1) as f64 * 0.5;
         assert!((carried.lambda[r] - want).abs() < 1e-12, "interval {k}: {} vs {want}", carried.lambda[r]);
     }
+}
+
+#[test]
+fn refinement_gives_up_after_two_passes_that_do_not_beat_the_best() {
+    // The baseline merged NLP's worst intervals, pass by pass (measured):
+    // the fourth and fifth passes do not beat the third.
+    let mut p = Progress::default();
+    let stops: Vec<bool> = [1.58e-1, 1.98e-2, 2.72e-3, 3.13e-3, 5.09e-3].iter().map(|&e| p.stalled(e)).collect();
+    assert_eq!(stops, [false, false, false, false, true]);
+    // An improvement in between resets the count.
+    let mut p = Progress::default();
+    let stops: Vec<bool> = [1e-2, 2e-2, 5e-3, 6e-3, 4e-3, 7e-3].iter().map(|&e| p.stalled(e)).collect();
+    assert_eq!(stops, [false, false, false, false, false, false]);
 }

@@ -422,9 +422,39 @@ pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, scheme: Scheme) ->
     changed.then_some(out)
 }
 
+/// The stage of the merged NLP started from the sequential solution.
+const MERGED_STAGE: usize = 2;
+
 /// Passes in a row that may fail to improve on the best pass's worst
 /// interval before refinement gives up.
 pub const STALLED_PASSES: usize = 2;
+
+/// Refinement's record: the best pass's worst interval so far, and how
+/// many passes in a row have not improved on it.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    best: f64,
+    worse: usize,
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Progress { best: f64::INFINITY, worse: 0 }
+    }
+}
+
+impl Progress {
+    /// Records a pass's worst interval; true once [`STALLED_PASSES`]
+    /// passes in a row have not improved on the best.
+    pub fn stalled(&mut self, measure: f64) -> bool {
+        if measure < self.best {
+            (self.best, self.worse) = (measure, 0);
+        } else {
+            self.worse += 1;
+        }
+        self.worse >= STALLED_PASSES
+    }
+}
 
 /// Solves one NLP, refining its mesh until every interval meets the
 /// tolerance (or a cap is reached); records every pass in `history`.
@@ -442,14 +472,13 @@ pub fn solve_refined(
     history: &mut Vec<MeshPass>,
     budget: &mut Budget,
     formulation: Formulation,
+    give_up_stalled: bool,
 ) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
     let mut prev: Option<Solved> = None;
-    // Refinement's measure of the best pass so far, and how many passes in
-    // a row have not improved on it.
-    let (mut best, mut worse) = (f64::INFINITY, 0);
+    let mut progress = Progress::default();
     loop {
         pass += 1;
         let t0 = Instant::now();
@@ -492,16 +521,12 @@ pub fn solve_refined(
         // A finer mesh that twice in a row leaves the worst interval no
         // better than the best pass so far is chasing a solution that moves
         // with the mesh (on the baseline's merged NLP the worst interval
-        // wandered over the whole glide for seven passes); more passes of
-        // the same only cost time.
-        let measure = errors.iter().flatten().fold(0.0, |a: f64, &e| a.max(e));
-        if measure < best {
-            (best, worse) = (measure, 0);
-        } else {
-            worse += 1;
-            if worse >= STALLED_PASSES {
-                return Ok(solved);
-            }
+        // wandered over the whole glide for seven passes). Where a verified
+        // answer already exists, more passes of the same only cost time;
+        // elsewhere they go on: on the thesis grid such passes did verify
+        // later (55 t / 100 m² / XLD 1 at the 16th pass).
+        if progress.stalled(errors.iter().flatten().fold(0.0, |a: f64, &e| a.max(e))) && give_up_stalled {
+            return Ok(solved);
         }
         let scheme = solved.transcribed.nlp.phases[0].spec().method;
         let Some(next) = split_mesh(&mesh, &errors, r.tolerance, scheme) else {
@@ -557,7 +582,15 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut history = Vec::new();
     let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
     let law = GuessLaw::from_problem(problem);
-    let mut ctx = Ctx { problem, observer, refine, history: &mut history, budget: &mut budget, law: &law };
+    let mut ctx = Ctx {
+        problem,
+        observer,
+        refine,
+        history: &mut history,
+        budget: &mut budget,
+        law: &law,
+        give_up_stalled: false,
+    };
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
@@ -612,19 +645,22 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
         let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
         let params = solved[0].params();
+        let sequential_verified = solved.iter().all(|s| s.feasible(problem));
+        ctx.give_up_stalled = sequential_verified;
         let merged = ctx.refined(
             &MERGED,
             mesh,
             Some(LandingStart::Linked),
             guesses,
             params,
-            2,
+            MERGED_STAGE,
             Formulation::Original,
         )?;
+        ctx.give_up_stalled = false;
         // The sequential solution satisfies every constraint of the merged
         // problem; when the joint NLP does not verify, it is the answer to
         // "can it land?", reported with a note.
-        if merged.feasible(problem) || !solved.iter().all(|s| s.feasible(problem)) {
+        if merged.feasible(problem) || !sequential_verified {
             solved = vec![merged];
         } else {
             fallback = Some(merged.report.status.clone());
@@ -651,6 +687,10 @@ struct Ctx<'a, 'b> {
     history: &'b mut Vec<MeshPass>,
     budget: &'b mut Budget,
     law: &'a GuessLaw,
+    /// Refinement gives up after stalled passes: only while a verified
+    /// answer exists to fall back on (the merged NLP started from a
+    /// verified sequential solution).
+    give_up_stalled: bool,
 }
 
 impl Ctx<'_, '_> {
@@ -708,6 +748,7 @@ impl Ctx<'_, '_> {
         stage: usize,
         formulation: Formulation,
     ) -> Result<Solved, CollocationError> {
+        let give_up_stalled = self.give_up_stalled;
         solve_refined(
             self.problem,
             kinds,
@@ -721,6 +762,7 @@ impl Ctx<'_, '_> {
             self.history,
             self.budget,
             formulation,
+            give_up_stalled,
         )
     }
 
