@@ -138,7 +138,8 @@ fn refinement_gives_up_after_two_passes_that_do_not_beat_the_best() {
     // The baseline merged NLP's worst intervals, pass by pass (measured):
     // the fourth and fifth passes do not beat the third.
     let mut p = Progress::default();
-    let stops: Vec<bool> = [1.58e-1, 1.98e-2, 2.72e-3, 3.13e-3, 5.09e-3].iter().map(|&e| p.stalled(e)).collect();
+    let stops: Vec<bool> =
+        [1.58e-1, 1.98e-2, 2.72e-3, 3.13e-3, 5.09e-3].iter().map(|&e| p.stalled(e)).collect();
     assert_eq!(stops, [false, false, false, false, true]);
     // An improvement in between resets the count.
     let mut p = Progress::default();

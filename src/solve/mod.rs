@@ -190,7 +190,9 @@ impl Solved {
             return None;
         }
         // The start of interval k; max(0) keeps a rounding -0 out of the text.
-        let t = (self.transcribed.nlp.phases.get(p)?.spec().fractions.iter().take(k).sum::<f64>() * c.duration).max(0.0);
+        let t = (self.transcribed.nlp.phases.get(p)?.spec().fractions.iter().take(k).sum::<f64>()
+            * c.duration)
+            .max(0.0);
         let what = if c.local_errors.get(k).is_some_and(|&l| l >= e) {
             if k == c.worst_interval {
                 format!("local error of {}", c.worst_state)

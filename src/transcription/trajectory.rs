@@ -151,8 +151,7 @@ impl TrajectoryNlp {
             block_row0.push(nr);
             nr += b.n_rows();
         }
-        let mut nlp =
-            TrajectoryNlp {
+        let mut nlp = TrajectoryNlp {
             phases,
             params,
             blocks,
