@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the example results and their figures:
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
-# QUICK=1 skips the long runs (the thesis sweep, about 30 min on 2 cores,
+# QUICK=1 skips the long runs (the thesis sweep, about 1.5 h on 2 cores,
 # and the shooting comparison, a few minutes) and keeps the rest.
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
 set -euo pipefail
