@@ -49,7 +49,7 @@ fn a_lift_off_between_the_nodes_fails_verification_though_every_node_meets_its_b
         ("normal_load", "derotation", "N")
     );
     // The pass record names the same place.
-    let worst = s.worst_place().unwrap();
+    let worst = s.worst_place(&s.interval_errors()).unwrap();
     assert!(
         worst.starts_with(&format!("derotation interval {} ", f.interval))
             && worst.contains("normal_load between the nodes"),

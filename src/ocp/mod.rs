@@ -367,11 +367,12 @@ fn interpolant_bounds(phase: usize, ph: &dyn PhaseNlp) -> (Vec<Block>, Vec<(usiz
             continue;
         }
         let sc = spec.control_scale[j];
+        let two_sided = lo > -INF && hi < INF;
         let w = 0.5 * (hi - lo);
         for k in 0..spec.intervals() {
             let vars =
                 vec![ph.control_var(2 * k, j), ph.control_var(2 * k + 1, j), ph.control_var(2 * k + 2, j)];
-            if lo > -INF && hi < INF {
+            if two_sided {
                 loosened.push((vars[1], (lo - w) / sc, (hi + w) / sc));
             }
             out.push(Block {

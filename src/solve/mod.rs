@@ -176,10 +176,10 @@ impl Solved {
         errors
     }
 
-    /// Where refinement's measure ([`Solved::interval_errors`]) is worst,
-    /// in words, if anywhere above the floor of the findings.
-    pub fn worst_place(&self) -> Option<String> {
-        let errors = self.interval_errors();
+    /// Where refinement's measure (`errors`, from
+    /// [`Solved::interval_errors`]) is worst, in words, if anywhere above
+    /// the floor of the findings.
+    pub fn worst_place(&self, errors: &[Vec<f64>]) -> Option<String> {
         let (p, k, e) = errors
             .iter()
             .enumerate()
@@ -493,6 +493,7 @@ pub fn solve_refined(
         let mut sink = Iterations(&mut *observer);
         let solved =
             solve_nlp(problem, kinds, &mesh, start, &guesses, params, &mut sink, budget, formulation, warm)?;
+        let errors = solved.interval_errors();
         history.push(MeshPass {
             stage,
             pass,
@@ -504,7 +505,7 @@ pub fn solve_refined(
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
             elastic,
-            worst: solved.worst_place(),
+            worst: solved.worst_place(&errors),
         });
         if let Some(last) = history.last() {
             observer.pass_ends(last);
@@ -519,7 +520,6 @@ pub fn solve_refined(
         {
             return Ok(solved);
         }
-        let errors = solved.interval_errors();
         // A finer mesh that twice in a row leaves the worst interval no
         // better than the best pass so far is chasing a solution that moves
         // with the mesh (on the baseline's merged NLP the worst interval
@@ -584,15 +584,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut history = Vec::new();
     let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
     let law = GuessLaw::from_problem(problem);
-    let mut ctx = Ctx {
-        problem,
-        observer,
-        refine,
-        history: &mut history,
-        budget: &mut budget,
-        law: &law,
-        give_up_stalled: false,
-    };
+    let mut ctx = Ctx { problem, observer, refine, history: &mut history, budget: &mut budget, law: &law };
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
@@ -647,9 +639,10 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
         let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
         let params = solved[0].params();
+        // Refinement may give up on stalled passes only while a verified
+        // answer exists to fall back on.
         let sequential_verified = solved.iter().all(|s| s.feasible(problem));
-        ctx.give_up_stalled = sequential_verified;
-        let merged = ctx.refined(
+        let merged = ctx.refined_with(
             &MERGED,
             mesh,
             Some(LandingStart::Linked),
@@ -657,8 +650,8 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             params,
             MERGED_STAGE,
             Formulation::Original,
+            sequential_verified,
         )?;
-        ctx.give_up_stalled = false;
         // The sequential solution satisfies every constraint of the merged
         // problem; when the joint NLP does not verify, it is the answer to
         // "can it land?", reported with a note.
@@ -689,10 +682,6 @@ struct Ctx<'a, 'b> {
     history: &'b mut Vec<MeshPass>,
     budget: &'b mut Budget,
     law: &'a GuessLaw,
-    /// Refinement gives up after stalled passes: only while a verified
-    /// answer exists to fall back on (the merged NLP started from a
-    /// verified sequential solution).
-    give_up_stalled: bool,
 }
 
 impl Ctx<'_, '_> {
@@ -750,7 +739,22 @@ impl Ctx<'_, '_> {
         stage: usize,
         formulation: Formulation,
     ) -> Result<Solved, CollocationError> {
-        let give_up_stalled = self.give_up_stalled;
+        self.refined_with(kinds, mesh, start, guesses, params, stage, formulation, false)
+    }
+
+    /// [`Ctx::refined`], giving up on stalled passes when `give_up_stalled`.
+    #[allow(clippy::too_many_arguments)]
+    fn refined_with(
+        &mut self,
+        kinds: &[PhaseKind],
+        mesh: Mesh,
+        start: Option<LandingStart>,
+        guesses: Vec<PhaseTrajectory>,
+        params: Option<[f64; 2]>,
+        stage: usize,
+        formulation: Formulation,
+        give_up_stalled: bool,
+    ) -> Result<Solved, CollocationError> {
         solve_refined(
             self.problem,
             kinds,
