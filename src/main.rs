@@ -80,6 +80,9 @@ enum Command {
         /// Mesh multiples.
         #[arg(long, value_delimiter = ',', default_value = "0.5,1,2")]
         scales: Vec<f64>,
+        /// Also write the rows as JSON to this file (e.g. results/bench.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Solve a grid of configurations in worker processes; resume a stopped run.
     Sweep {
@@ -171,7 +174,7 @@ fn main() -> ExitCode {
         Command::Solve { problem, out, warm_start, verbose, no_refine, method } => {
             cli::solve(&problem, out.as_deref(), warm_start.as_deref(), verbose, no_refine, method.into())
         }
-        Command::Bench { problems, scales } => cli::bench(&problems, &scales),
+        Command::Bench { problems, scales, out } => cli::bench(&problems, &scales, out.as_deref()),
         Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
             cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into(), retry_failed)
         }

@@ -155,3 +155,39 @@ fn wall_time_limit_is_its_own_status() {
     let report = Solver::new(options).solve(&mut Hs071::default(), &mut Quiet).unwrap();
     assert_eq!(report.status, Status::MaximumWallTimeExceeded);
 }
+
+#[test]
+fn linear_stats_count_the_factorisations_and_leave_no_journal_behind() {
+    let mut regularized = 0;
+    let mut sink = |it: &Iteration| {
+        if it.regularization > 0.0 {
+            regularized += 1;
+        }
+        Flow::Continue
+    };
+    let options = Options { linear_stats: true, ..Options::default() };
+    let report = Solver::new(options).solve(&mut Hs071::default(), &mut sink).unwrap();
+    assert_hs071(&report);
+    assert_eq!(report.regularized_iterations, regularized);
+    let linear = report.linear.expect("asked for");
+    // Every iteration solves one KKT system, and an inertia correction
+    // factorises it again.
+    assert!(
+        linear.factorizations >= report.iterations as u64,
+        "{} factorisations in {} iterations",
+        linear.factorizations,
+        report.iterations
+    );
+    // HS071's KKT matrix is 4 variables and 2 constraints: its factor is a
+    // few dozen reals, never none.
+    assert!((1..=1000).contains(&linear.factor_reals), "factor of {} reals", linear.factor_reals);
+    let prefix = format!("touchdown-ipopt-{}-", std::process::id());
+    let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "journals left behind: {left:?}");
+    let plain = Solver::default().solve(&mut Hs071::default(), &mut Quiet).unwrap();
+    assert_eq!(plain.linear, None);
+}

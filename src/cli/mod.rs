@@ -238,18 +238,83 @@ pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
     Ok(())
 }
 
-/// `touchdown bench`: wall time (set-up and solve), iterations and the
-/// share of the solve spent in our callbacks, for each problem at the given
-/// multiples of its mesh. One process, one solve at a time.
-pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
+/// One row of `touchdown bench`: a problem solved once on a scaled mesh,
+/// or refined from its own.
+#[derive(Debug, serde::Serialize)]
+struct BenchRow {
+    problem: String,
+    /// `x0.5`, `x1`, … or `refined`.
+    mesh: String,
+    /// Intervals per phase (of the last pass when refined).
+    intervals: String,
+    variables: usize,
+    setup_s: f64,
+    solve_s: f64,
+    total_s: f64,
+    iterations: i64,
+    /// Iterations whose step needed an inertia correction.
+    regularized_iterations: i64,
+    /// Numerical factorisations of the KKT matrix.
+    factorizations: u64,
+    /// Largest MUMPS factor, in reals.
+    factor_reals: u64,
+    /// Share of IPOPT's wall time spent in our callbacks.
+    callback_share: f64,
+    /// Iterations of each mesh pass (`stage.pass`), the warm passes after
+    /// the first of a stage included.
+    passes: Vec<(String, i64)>,
+    objective: Option<f64>,
+    verified: bool,
+}
+
+impl BenchRow {
+    fn new(name: &str, mesh: &str, intervals: String, res: &Results) -> BenchRow {
+        let st = res.solver.clone().unwrap_or_default();
+        let h = &res.mesh_history;
+        BenchRow {
+            problem: name.into(),
+            mesh: mesh.into(),
+            intervals,
+            variables: st.variables,
+            setup_s: st.setup_time_s,
+            solve_s: st.wall_time_s,
+            total_s: res.total_time_s,
+            iterations: h.iter().map(|m| m.iterations).sum(),
+            regularized_iterations: h.iter().map(|m| m.regularized_iterations).sum(),
+            factorizations: h.iter().filter_map(|m| m.factorizations).sum(),
+            factor_reals: h.iter().filter_map(|m| m.factor_reals).max().unwrap_or(0),
+            callback_share: st.eval_time_s / st.wall_time_s.max(1e-12),
+            passes: h.iter().map(|m| (format!("{}.{}", m.stage, m.pass), m.iterations)).collect(),
+            objective: res.objective,
+            verified: res.feasible,
+        }
+    }
+}
+
+/// `touchdown bench`: wall time (set-up and solve), iterations,
+/// inertia corrections, factorisations and factor size, and the share of
+/// the solve spent in our callbacks, for each problem at the given
+/// multiples of its mesh and refined from its own. One process, one solve
+/// at a time. `out` also gets the rows as JSON.
+pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result<()> {
     let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
         .iter()
         .map(|n| PathBuf::from(format!("problems/{n}.json")))
         .collect();
     let problems = if problems.is_empty() { &defaults } else { problems };
+    if let Some(out) = out {
+        touchdown::io::check_output(out, &problems.iter().map(PathBuf::as_path).collect::<Vec<_>>(), false)?;
+    }
     outln!("{}", print::bench_header())?;
+    let mut rows = Vec::new();
+    let mut row = |r: BenchRow| -> Result<()> {
+        outln!("{}", print::bench_row(&r))?;
+        rows.push(r);
+        Ok(())
+    };
     for path in problems {
-        let base = Problem::load(path)?;
+        let mut base = Problem::load(path)?;
+        base.file.solver.linear_stats = true;
         for &s in scales {
             let mut p = base.clone();
             let iv = p.file.transcription.intervals;
@@ -266,13 +331,15 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
             p.file.validate().map_err(|(at, reason)| {
                 anyhow::anyhow!("{} at --scales {s}: {at}: {reason}", path.display())
             })?;
-            let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() })?;
+            // One NLP on this mesh: what it costs, and whether it verifies.
+            let res =
+                solve_problem(&p, SolveOptions { no_refine: true, no_verdict: true, ..Default::default() })?;
             let intervals = match p.file.mode {
                 Mode::Descent => format!("{}+{}", iv.glide, iv.flare),
                 Mode::Landing => format!("{}+{}", iv.derotation, iv.braking),
                 _ => format!("{}+{}+{}+{}", iv.glide, iv.flare, iv.derotation, iv.braking),
             };
-            outln!("{}", print::bench_row(&p.file.name, &format!("x{s}"), &intervals, &res))?;
+            row(BenchRow::new(&p.file.name, &format!("x{s}"), intervals, &res))?;
         }
         let res = solve_problem(&base, Default::default())?;
         let last_stage = res.mesh_history.last().map_or(0, |l| l.stage);
@@ -283,7 +350,18 @@ pub fn bench(problems: &[PathBuf], scales: &[f64]) -> Result<()> {
             .find(|m| m.stage == last_stage)
             .map(|m| m.intervals.iter().map(|(k, n)| format!("{}{n}", &k[..1])).collect())
             .unwrap_or_default();
-        outln!("{}", print::bench_row(&base.file.name, "refined", &last.join(" "), &res))?;
+        row(BenchRow::new(&base.file.name, "refined", last.join(" "), &res))?;
+    }
+    if let Some(out) = out {
+        let file = serde_json::json!({
+            "schema": "touchdown.bench/1",
+            // The command as anyone would type it, whatever the binary's path.
+            "command": std::iter::once("touchdown".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" "),
+            "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
+            "rows": rows,
+        });
+        touchdown::io::write_json_atomic(out, &file)?;
+        outln!("wrote {}", out.display())?;
     }
     Ok(())
 }

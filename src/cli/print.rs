@@ -200,7 +200,7 @@ pub fn stages(res: &Results) -> String {
 /// The header of the benchmark table.
 pub fn bench_header() -> String {
     format!(
-        "{:<22} {:>8} {:>24} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9}",
+        "{:<22} {:>8} {:>24} {:>7} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>9} {:>8} {:>8}",
         "problem",
         "mesh",
         "intervals",
@@ -209,26 +209,31 @@ pub fn bench_header() -> String {
         "solve_s",
         "total_s",
         "iter",
+        "regul",
+        "factor",
+        "factor_MB",
         "callback",
-        "feasible"
+        "verified"
     )
 }
 
 /// One row of the benchmark table.
-pub fn bench_row(name: &str, mesh: &str, intervals: &str, res: &Results) -> String {
-    let st = res.solver.clone().unwrap_or_default();
+pub(super) fn bench_row(r: &super::BenchRow) -> String {
     format!(
-        "{:<22} {:>8} {:>24} {:>8} {:>9.3} {:>9.3} {:>9.3} {:>6} {:>8.1}% {:>9}",
-        name,
-        mesh,
-        intervals,
-        st.variables,
-        st.setup_time_s,
-        st.wall_time_s,
-        res.total_time_s,
-        res.mesh_history.iter().map(|m| m.iterations).sum::<i64>(),
-        100.0 * st.eval_time_s / st.wall_time_s.max(1e-12),
-        res.feasible
+        "{:<22} {:>8} {:>24} {:>7} {:>7.3} {:>7.3} {:>7.3} {:>5} {:>5} {:>6} {:>9.1} {:>7.1}% {:>8}",
+        r.problem,
+        r.mesh,
+        r.intervals,
+        r.variables,
+        r.setup_s,
+        r.solve_s,
+        r.total_s,
+        r.iterations,
+        r.regularized_iterations,
+        r.factorizations,
+        r.factor_reals as f64 * 8.0 / 1e6,
+        100.0 * r.callback_share,
+        r.verified
     )
 }
 

@@ -101,6 +101,10 @@ pub struct SolverSpec {
     pub max_wall_time_s: Option<f64>,
     /// Any other IPOPT option, by IPOPT's own name.
     pub raw: BTreeMap<String, OptionValue>,
+    /// Count the linear solver's factorisations and read its factor size
+    /// from IPOPT's detailed journal (`touchdown bench`; not a file field).
+    #[serde(skip)]
+    pub linear_stats: bool,
 }
 
 impl Default for SolverSpec {
@@ -117,6 +121,7 @@ impl Default for SolverSpec {
             iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),
+            linear_stats: false,
         }
     }
 }

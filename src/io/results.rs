@@ -438,6 +438,16 @@ pub struct MeshPass {
     pub status: Status,
     /// IPOPT iterations.
     pub iterations: i64,
+    /// Iterations whose step needed a Hessian regularisation (inertia
+    /// correction).
+    #[serde(default)]
+    pub regularized_iterations: i64,
+    /// Numerical factorisations of the KKT matrix (`touchdown bench` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factorizations: Option<u64>,
+    /// Largest MUMPS factor of the pass, in reals (`touchdown bench` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor_reals: Option<u64>,
     /// Wall time of the pass (set-up, solve, verification), s.
     pub wall_time_s: f64,
     /// Verified feasible after this pass.

@@ -175,6 +175,65 @@ pub struct SolveReport {
     pub counts: EvalCounts,
     /// The last message of a failed evaluation, if any.
     pub last_eval_error: Option<String>,
+    /// Iterations whose step needed a Hessian regularisation (IPOPT's
+    /// inertia correction: the KKT matrix was factorised again).
+    pub regularized_iterations: i32,
+    /// With [`Options::linear_stats`]: the linear solver's work.
+    pub linear: Option<LinearStats>,
+}
+
+impl SolveReport {
+    /// Counts the work of another attempt at the same NLP in this one:
+    /// iterations, regularisations, factorisations and time (the largest
+    /// factor is the larger of the two).
+    pub fn add_work(&mut self, other: &SolveReport) {
+        self.iterations += other.iterations;
+        self.regularized_iterations += other.regularized_iterations;
+        self.wall_time_s += other.wall_time_s;
+        self.eval_time_s += other.eval_time_s;
+        self.linear = match (self.linear, other.linear) {
+            (Some(a), Some(b)) => Some(LinearStats {
+                factorizations: a.factorizations + b.factorizations,
+                factor_reals: a.factor_reals.max(b.factor_reals),
+            }),
+            (a, b) => a.or(b),
+        };
+    }
+}
+
+/// What MUMPS did during one solve, as IPOPT's detailed journal reports it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinearStats {
+    /// Numerical factorisations of the KKT matrix.
+    pub factorizations: u64,
+    /// Largest number of reals MUMPS held for a factor (its INFO(9)).
+    pub factor_reals: u64,
+}
+
+impl LinearStats {
+    /// Reads IPOPT's journal at `file_print_level` 6: MUMPS prints its
+    /// factor size once per numerical factorisation.
+    fn read(path: &std::path::Path) -> std::io::Result<LinearStats> {
+        use std::io::BufRead;
+        const KEY: &str = "Number of doubles for MUMPS to hold factorization";
+        let mut stats = LinearStats::default();
+        for line in std::io::BufReader::new(std::fs::File::open(path)?).lines() {
+            let line = line?;
+            if line.starts_with(KEY) {
+                stats.factorizations += 1;
+                let reals = line.rsplit('=').next().and_then(|v| v.trim().parse().ok()).unwrap_or(0);
+                stats.factor_reals = stats.factor_reals.max(reals);
+            }
+        }
+        Ok(stats)
+    }
+}
+
+/// A journal file of its own for each solve of this process.
+fn journal_path() -> std::path::PathBuf {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    std::env::temp_dir().join(format!("touchdown-ipopt-{}-{k}.log", std::process::id()))
 }
 
 /// Why a solve could not be run (outcomes of a run are [`Status`]es).
@@ -212,6 +271,7 @@ struct Context<'a, P: Nlp> {
     counts: EvalCounts,
     eval_time: Duration,
     iterations: i32,
+    regularized: i32,
     last_error: Option<String>,
     started: Instant,
     max_wall: Option<f64>,
@@ -444,6 +504,9 @@ extern "C" fn intermediate<P: Nlp>(
         return 0;
     }
     ctx.iterations = iter_count;
+    if regularization_size > 0.0 {
+        ctx.regularized += 1;
+    }
     let it = Iteration {
         iter: iter_count,
         restoration: alg_mod == 1,
@@ -659,6 +722,11 @@ impl Solver {
         for (name, value) in &o.raw {
             problem.set(name, value)?;
         }
+        let journal = o.linear_stats.then(journal_path);
+        if let Some(path) = &journal {
+            problem.set("output_file", &OptionValue::Str(path.display().to_string()))?;
+            problem.set("file_print_level", &OptionValue::Int(6))?;
+        }
         // SAFETY: problem is live; the callback matches Intermediate_CB.
         unsafe { sys::SetIntermediateCallback(problem.0, Some(intermediate::<P>)) };
 
@@ -671,6 +739,7 @@ impl Solver {
             counts: EvalCounts::default(),
             eval_time: Duration::ZERO,
             iterations: 0,
+            regularized: 0,
             last_error: None,
             started: Instant::now(),
             max_wall: o.max_wall_time_s,
@@ -695,7 +764,13 @@ impl Solver {
             )
         };
         let wall = t0.elapsed();
+        // Dropping the problem closes its journal.
         drop(problem);
+        let linear = journal.and_then(|path| {
+            let stats = LinearStats::read(&path).ok();
+            let _ = std::fs::remove_file(&path);
+            stats
+        });
         if let Some(message) = ctx.panic {
             return Err(SolveError::Panic { message });
         }
@@ -718,6 +793,8 @@ impl Solver {
             eval_time_s: ctx.eval_time.as_secs_f64(),
             counts: ctx.counts,
             last_eval_error: ctx.last_error,
+            regularized_iterations: ctx.regularized,
+            linear,
         })
     }
 }

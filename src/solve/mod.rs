@@ -110,6 +110,9 @@ pub struct SolveOptions<'a> {
     pub observer: Option<&'a mut dyn Observer>,
     /// Turn the mesh refinement off (solve once on the problem's mesh).
     pub no_refine: bool,
+    /// Report the solved NLPs as they are, without the further solves a
+    /// verdict may need (benchmarks of one NLP on a given mesh).
+    pub no_verdict: bool,
 }
 
 /// One solved NLP with its verification.
@@ -371,15 +374,10 @@ pub fn solve_nlp(
             || (first_stopped && second.status != Status::Diverged)
             || second.constraint_violation < report.constraint_violation
         {
-            let iterations = report.iterations + second.iterations;
-            let (wall, eval) =
-                (report.wall_time_s + second.wall_time_s, report.eval_time_s + second.eval_time_s);
-            report = second;
-            report.iterations = iterations;
-            report.wall_time_s = wall;
-            report.eval_time_s = eval;
+            let first = std::mem::replace(&mut report, second);
+            report.add_work(&first);
         } else {
-            report.iterations += second.iterations;
+            report.add_work(&second);
         }
     }
     let checks = transcribed
@@ -502,6 +500,9 @@ pub fn solve_refined(
             dense_violation: solved.dense(),
             status: solved.report.status.clone(),
             iterations: solved.report.iterations as i64,
+            regularized_iterations: solved.report.regularized_iterations as i64,
+            factorizations: solved.report.linear.map(|l| l.factorizations),
+            factor_reals: solved.report.linear.map(|l| l.factor_reals),
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
             elastic,
@@ -667,7 +668,13 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
              (descent, then landing from its touchdown), which satisfies every constraint of the merged problem"
         )
     });
-    let mut res = decide(&mut ctx, solved, mode)?;
+    let mut res = if opts.no_verdict {
+        let mut res = results(problem, &solved);
+        res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
+        res
+    } else {
+        decide(&mut ctx, solved, mode)?
+    };
     res.notes.extend(merged_note);
     res.mesh_history = history;
     res.total_time_s = t_setup.elapsed().as_secs_f64();
