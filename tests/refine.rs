@@ -4,7 +4,8 @@ mod common;
 
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
-use touchdown::solve::{solve_problem, split_mesh, Progress, SolveOptions};
+use touchdown::io::results::Status;
+use touchdown::solve::{solve_again, solve_problem, split_mesh, Progress, SolveOptions};
 use touchdown::transcription::Scheme;
 
 fn landing() -> Problem {
@@ -145,4 +146,18 @@ fn refinement_gives_up_after_two_passes_that_do_not_beat_the_best() {
     let mut p = Progress::default();
     let stops: Vec<bool> = [1e-2, 2e-2, 5e-3, 6e-3, 4e-3, 7e-3].iter().map(|&e| p.stalled(e)).collect();
     assert_eq!(stops, [false, false, false, false, false, false]);
+}
+
+#[test]
+fn a_pass_short_of_ipopts_tolerance_on_a_fine_enough_mesh_is_solved_again() {
+    let fine = vec![vec![2e-4, 7.2e-4], vec![3.4e-4]];
+    let coarse = vec![vec![2e-4, 1.2e-3], vec![3.4e-4]];
+    assert!(solve_again(&Status::SolvedToAcceptableLevel, &fine, 1e-3));
+    assert!(solve_again(&Status::Stalled, &fine, 1e-3));
+    // A coarse mesh is refined instead; a converged or a hopeless solve is
+    // not repeated.
+    assert!(!solve_again(&Status::SolvedToAcceptableLevel, &coarse, 1e-3));
+    assert!(!solve_again(&Status::SolveSucceeded, &fine, 1e-3));
+    assert!(!solve_again(&Status::InfeasibleProblemDetected, &fine, 1e-3));
+    assert!(!solve_again(&Status::IterationBudgetExhausted, &fine, 1e-3));
 }

@@ -456,6 +456,18 @@ impl Progress {
     }
 }
 
+/// Whether a pass is solved once more on its own mesh, from its point and
+/// multipliers: it stopped short of IPOPT's tolerance (acceptable, or
+/// stalled) on a mesh where every interval already meets `tol`, so a finer
+/// mesh would not help and the point is close. On the thesis grid such
+/// elastic passes were all that stood between a case and its verdict
+/// (100 t / 100 m² / XLD 2: local error 7.2e-4, between the nodes 3.4e-4,
+/// IPOPT acceptable).
+pub fn solve_again(status: &Status, errors: &[Vec<f64>], tol: f64) -> bool {
+    matches!(status, Status::SolvedToAcceptableLevel | Status::Stalled)
+        && errors.iter().flatten().all(|&e| e <= tol)
+}
+
 /// Solves one NLP, refining its mesh until every interval meets the
 /// tolerance (or a cap is reached); records every pass in `history`.
 #[allow(clippy::too_many_arguments)]
@@ -479,11 +491,16 @@ pub fn solve_refined(
     let mut pass = 0;
     let mut prev: Option<Solved> = None;
     let mut progress = Progress::default();
+    // Set when the next pass solves the last one's mesh again.
+    let mut again = false;
     loop {
         pass += 1;
         let t0 = Instant::now();
-        // Carry the multipliers only from a pass that converged.
-        let warm = prev.as_ref().filter(|p| problem.file.solver.warm_passes && p.report.status.is_success());
+        // Carry the multipliers only from a pass that converged, or into a
+        // second solve of the same mesh (they are the best estimate there).
+        let warm = prev
+            .as_ref()
+            .filter(|p| problem.file.solver.warm_passes && (again || p.report.status.is_success()));
         let intervals: BTreeMap<String, usize> =
             kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect();
         let elastic = formulation == Formulation::Elastic;
@@ -512,13 +529,20 @@ pub fn solve_refined(
             observer.pass_ends(last);
         }
         let Some(r) = refine else { return Ok(solved) };
+        if solved.feasible(problem) || pass >= passes || budget.remaining == 0 {
+            return Ok(solved);
+        }
+        if !again && solve_again(&solved.report.status, &errors, r.tolerance) {
+            again = true;
+            guesses = solved.trajectories();
+            params = solved.params();
+            prev = Some(solved);
+            continue;
+        }
+        again = false;
         // A finer mesh cures discretisation error, not a solve that did not
         // converge: that one goes to the verdict as it is.
-        if solved.feasible(problem)
-            || !converged(&solved.report.status)
-            || pass >= passes
-            || budget.remaining == 0
-        {
+        if !converged(&solved.report.status) {
             return Ok(solved);
         }
         // A finer mesh that twice in a row leaves the worst interval no
