@@ -4,6 +4,8 @@
 # QUICK=1 skips the long runs (the thesis sweep, about 1.5 h on 2 cores,
 # and the shooting comparison, a few minutes) and keeps the rest.
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
+# BENCH=1 first runs the benchmark into results/bench.json (a few minutes;
+# its times mean something only on an otherwise idle machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-results}"
@@ -12,6 +14,9 @@ if [[ -z "${TOUCHDOWN:-}" ]]; then
   TOUCHDOWN=./target/release/touchdown
 fi
 mkdir -p "$out/figures"
+if [[ -n "${BENCH:-}" ]]; then
+  "$TOUCHDOWN" bench --out "$out/bench.json"
+fi
 for p in descent landing sequential merged; do
   "$TOUCHDOWN" solve "problems/shuttle_$p.json" --out "$out/shuttle_$p.json"
   "$TOUCHDOWN" plot "$out/shuttle_$p.json" --out "$out/figures"
