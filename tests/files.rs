@@ -83,6 +83,7 @@ fn every_shipped_output_reads_with_its_reader() {
                 Some("touchdown.results/1") => drop(Results::read(&path).unwrap()),
                 Some("touchdown.sweep-summary/1") => drop(Summary::read(&path).unwrap()),
                 Some("touchdown.comparison/1") => drop(Comparison::read(&path).unwrap()),
+                Some("touchdown.bench/1") => drop(touchdown::io::bench::Bench::read(&path).unwrap()),
                 Some("touchdown.sweep/1") => {
                     let base = v["base"].as_str().unwrap();
                     assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());

@@ -20,6 +20,7 @@ mod print;
 use anyhow::{bail, Context, Result};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use touchdown::io::bench::{Bench, BenchRow, BENCH_SCHEMA};
 use touchdown::io::problem::{Intervals, Mode, Problem};
 use touchdown::io::results::{MeshPass, Method, Results, Verdict};
 use touchdown::ipopt::{Flow, Iteration};
@@ -238,59 +239,6 @@ pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
     Ok(())
 }
 
-/// One row of `touchdown bench`: a problem solved once on a scaled mesh,
-/// or refined from its own.
-#[derive(Debug, serde::Serialize)]
-struct BenchRow {
-    problem: String,
-    /// `x0.5`, `x1`, … or `refined`.
-    mesh: String,
-    /// Intervals per phase (of the last pass when refined).
-    intervals: String,
-    variables: usize,
-    setup_s: f64,
-    solve_s: f64,
-    total_s: f64,
-    iterations: i64,
-    /// Iterations whose step needed an inertia correction.
-    regularized_iterations: i64,
-    /// Numerical factorisations of the KKT matrix.
-    factorizations: u64,
-    /// Largest MUMPS factor, in reals.
-    factor_reals: u64,
-    /// Share of IPOPT's wall time spent in our callbacks.
-    callback_share: f64,
-    /// Iterations of each mesh pass (`stage.pass`), the warm passes after
-    /// the first of a stage included.
-    passes: Vec<(String, i64)>,
-    objective: Option<f64>,
-    verified: bool,
-}
-
-impl BenchRow {
-    fn new(name: &str, mesh: &str, intervals: String, res: &Results) -> BenchRow {
-        let st = res.solver.clone().unwrap_or_default();
-        let h = &res.mesh_history;
-        BenchRow {
-            problem: name.into(),
-            mesh: mesh.into(),
-            intervals,
-            variables: st.variables,
-            setup_s: st.setup_time_s,
-            solve_s: st.wall_time_s,
-            total_s: res.total_time_s,
-            iterations: h.iter().map(|m| m.iterations).sum(),
-            regularized_iterations: h.iter().map(|m| m.regularized_iterations).sum(),
-            factorizations: h.iter().filter_map(|m| m.factorizations).sum(),
-            factor_reals: h.iter().filter_map(|m| m.factor_reals).max().unwrap_or(0),
-            callback_share: st.eval_time_s / st.wall_time_s.max(1e-12),
-            passes: h.iter().map(|m| (format!("{}.{}", m.stage, m.pass), m.iterations)).collect(),
-            objective: res.objective,
-            verified: res.feasible,
-        }
-    }
-}
-
 /// `touchdown bench`: wall time (set-up and solve), iterations,
 /// inertia corrections, factorisations and factor size, and the share of
 /// the solve spent in our callbacks, for each problem at the given
@@ -353,13 +301,16 @@ pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result
         row(BenchRow::new(&base.file.name, "refined", last.join(" "), &res))?;
     }
     if let Some(out) = out {
-        let file = serde_json::json!({
-            "schema": "touchdown.bench/1",
+        let file = Bench {
+            schema: BENCH_SCHEMA.into(),
             // The command as anyone would type it, whatever the binary's path.
-            "command": std::iter::once("touchdown".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" "),
-            "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
-            "rows": rows,
-        });
+            command: std::iter::once("touchdown".to_string())
+                .chain(std::env::args().skip(1))
+                .collect::<Vec<_>>()
+                .join(" "),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            rows,
+        };
         touchdown::io::write_json_atomic(out, &file)?;
         outln!("wrote {}", out.display())?;
     }

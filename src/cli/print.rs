@@ -218,7 +218,7 @@ pub fn bench_header() -> String {
 }
 
 /// One row of the benchmark table.
-pub(super) fn bench_row(r: &super::BenchRow) -> String {
+pub fn bench_row(r: &touchdown::io::bench::BenchRow) -> String {
     format!(
         "{:<22} {:>8} {:>24} {:>7} {:>7.3} {:>7.3} {:>7.3} {:>5} {:>5} {:>6} {:>9.1} {:>7.1}% {:>8}",
         r.problem,

@@ -1,7 +1,7 @@
 //! Every file format of the program, at the bottom of the crate: problem
 //! files in ([`problem`]), results ([`results`], the shooting report
-//! included), sweep files and summaries ([`sweep`]) and comparisons
-//! ([`compare`]) out. Degrees and named units live here; everything inside
+//! included), sweep files and summaries ([`sweep`]), comparisons
+//! ([`compare`]) and benchmarks ([`bench`]) out. Degrees and named units live here; everything inside
 //! the program is SI and radians.
 //!
 //! This module depends on nothing above the model types. Files are written
@@ -9,6 +9,7 @@
 //! target) and read through one reader per format that checks the schema
 //! tag and names the file, the JSON path and the reason of every error.
 
+pub mod bench;
 pub mod compare;
 pub mod problem;
 pub mod results;

@@ -1,0 +1,93 @@
+//! The benchmark file (`touchdown bench --out`, `touchdown.bench/1`): one
+//! row per problem and mesh, built from a results file's solver record and
+//! mesh history.
+
+use super::results::Results;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Schema tag of benchmark files.
+pub const BENCH_SCHEMA: &str = "touchdown.bench/1";
+
+/// A benchmark run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bench {
+    /// `touchdown.bench/1`.
+    pub schema: String,
+    /// The command as typed, with `touchdown` for the program.
+    pub command: String,
+    /// Cores of the machine.
+    pub cores: usize,
+    /// One row per problem and mesh.
+    pub rows: Vec<BenchRow>,
+}
+
+/// A problem solved once on a scaled mesh, or refined from its own.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchRow {
+    /// Problem name.
+    pub problem: String,
+    /// `x0.5`, `x1`, … or `refined`.
+    pub mesh: String,
+    /// Intervals per phase (of the last pass when refined).
+    pub intervals: String,
+    /// NLP variables (of the NLPs that make the answer).
+    pub variables: usize,
+    /// Set-up (transcription, guess), s.
+    pub setup_s: f64,
+    /// IPOPT's wall time of the NLPs that make the answer, s.
+    pub solve_s: f64,
+    /// Everything: every pass and its verification, s.
+    pub total_s: f64,
+    /// Iterations of all passes.
+    pub iterations: i64,
+    /// Iterations whose step needed an inertia correction.
+    pub regularized_iterations: i64,
+    /// Numerical factorisations of the KKT matrix.
+    pub factorizations: u64,
+    /// Largest MUMPS factor, in reals.
+    pub factor_reals: u64,
+    /// Share of IPOPT's wall time spent in our callbacks.
+    pub callback_share: f64,
+    /// Iterations of each mesh pass (`stage.pass`), the warm passes after
+    /// the first of a stage included.
+    pub passes: Vec<(String, i64)>,
+    /// Objective.
+    pub objective: Option<f64>,
+    /// Verified feasible.
+    pub verified: bool,
+}
+
+impl BenchRow {
+    /// The row of a solved problem.
+    pub fn new(name: &str, mesh: &str, intervals: String, res: &Results) -> BenchRow {
+        let st = res.solver.clone().unwrap_or_default();
+        let h = &res.mesh_history;
+        BenchRow {
+            problem: name.into(),
+            mesh: mesh.into(),
+            intervals,
+            variables: st.variables,
+            setup_s: st.setup_time_s,
+            solve_s: st.wall_time_s,
+            total_s: res.total_time_s,
+            iterations: h.iter().map(|m| m.iterations).sum(),
+            regularized_iterations: h.iter().map(|m| m.regularized_iterations).sum(),
+            factorizations: h.iter().filter_map(|m| m.factorizations).sum(),
+            factor_reals: h.iter().filter_map(|m| m.factor_reals).max().unwrap_or(0),
+            callback_share: st.eval_time_s / st.wall_time_s.max(1e-12),
+            passes: h.iter().map(|m| (format!("{}.{}", m.stage, m.pass), m.iterations)).collect(),
+            objective: res.objective,
+            verified: res.feasible,
+        }
+    }
+}
+
+impl Bench {
+    /// Reads a benchmark file (schema checked, errors with their JSON path).
+    pub fn read(path: &Path) -> Result<Bench, super::FileError> {
+        super::read_schema(path, BENCH_SCHEMA)
+    }
+}
