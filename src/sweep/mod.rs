@@ -481,12 +481,6 @@ pub fn run(
     };
     let mut running: Vec<(usize, Child, Instant)> = Vec::new();
     let jobs = jobs.max(1);
-    // Each worker evaluates the model on its own rayon pool; `jobs` workers
-    // with a pool of every core each would oversubscribe the machine (two
-    // workers, two threads each, on this 2-core one). A pool size the user
-    // set is left alone.
-    let share = (std::thread::available_parallelism().map_or(1, |n| n.get()) / jobs).max(1);
-    let pool = std::env::var_os("RAYON_NUM_THREADS").unwrap_or_else(|| share.to_string().into());
     while !pending.is_empty() || !running.is_empty() {
         // Launch every ready case while a worker is free.
         let mut k = 0;
@@ -509,9 +503,12 @@ pub fn run(
                 method,
                 fingerprint: fingerprints.get(&i).cloned(),
             };
+            // Each worker keeps rayon's default pool of every core. Tried:
+            // one thread per worker (cores / jobs) ran a 4-case sweep 1.11x
+            // slower in wall time on 2 cores, because a worker left alone at
+            // the end of a sweep then leaves a core idle.
             let child = Command::new(&exe)
                 .args(job.args())
-                .env("RAYON_NUM_THREADS", &pool)
                 .stdout(Stdio::null())
                 .stderr(Stdio::piped())
                 .spawn()
