@@ -642,6 +642,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         params_warm,
         0,
         Formulation::Original,
+        false,
     )?;
     first.setup_s += guess_s;
     let mut solved = vec![first];
@@ -656,7 +657,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         };
         let start = Some(LandingStart::Fixed(x_d));
         let second =
-            ctx.refined(&LANDING, mesh_for(&LANDING), start, guesses, None, 1, Formulation::Original)?;
+            ctx.refined(&LANDING, mesh_for(&LANDING), start, guesses, None, 1, Formulation::Original, false)?;
         solved.push(second);
     }
     let mut fallback = None;
@@ -667,7 +668,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         // Refinement may give up on stalled passes only while a verified
         // answer exists to fall back on.
         let sequential_verified = solved.iter().all(|s| s.feasible(problem));
-        let merged = ctx.refined_with(
+        let merged = ctx.refined(
             &MERGED,
             mesh,
             Some(LandingStart::Linked),
@@ -754,28 +755,14 @@ impl Ctx<'_, '_> {
         use_iterate: bool,
     ) -> Result<Solved, CollocationError> {
         let (guesses, mesh, params) = self.start_from(from, start, use_iterate)?;
-        self.refined(&from.transcribed.kinds, mesh, start, guesses, params, stage, formulation)
+        self.refined(&from.transcribed.kinds, mesh, start, guesses, params, stage, formulation, false)
     }
 
     /// [`solve_refined`] with this solve's problem, log, refinement,
-    /// history and budget.
+    /// history and budget, giving up on stalled passes when
+    /// `give_up_stalled`.
     #[allow(clippy::too_many_arguments)]
     fn refined(
-        &mut self,
-        kinds: &[PhaseKind],
-        mesh: Mesh,
-        start: Option<LandingStart>,
-        guesses: Vec<PhaseTrajectory>,
-        params: Option<[f64; 2]>,
-        stage: usize,
-        formulation: Formulation,
-    ) -> Result<Solved, CollocationError> {
-        self.refined_with(kinds, mesh, start, guesses, params, stage, formulation, false)
-    }
-
-    /// [`Ctx::refined`], giving up on stalled passes when `give_up_stalled`.
-    #[allow(clippy::too_many_arguments)]
-    fn refined_with(
         &mut self,
         kinds: &[PhaseKind],
         mesh: Mesh,
