@@ -5,7 +5,9 @@ mod common;
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
 use touchdown::io::results::Status;
-use touchdown::solve::{solve_again, solve_problem, split_mesh, Progress, SolveOptions};
+use touchdown::solve::{
+    refine_from, solve_again, solve_problem, split_mesh, Progress, SolveOptions, NEAR_FEASIBLE_STALL,
+};
 use touchdown::transcription::Scheme;
 
 fn landing() -> Problem {
@@ -160,4 +162,23 @@ fn a_pass_short_of_ipopts_tolerance_on_a_fine_enough_mesh_is_solved_again() {
     assert!(!solve_again(&Status::SolveSucceeded, &fine, 1e-3));
     assert!(!solve_again(&Status::InfeasibleProblemDetected, &fine, 1e-3));
     assert!(!solve_again(&Status::IterationBudgetExhausted, &fine, 1e-3));
+}
+
+#[test]
+fn a_minimum_violation_pass_that_stalls_nearly_feasible_is_refined_and_no_other_stall_is() {
+    use touchdown::ocp::Formulation::{Elastic, Original};
+    // The elastic NLP has a feasible point, so a stall close to it is slow
+    // progress on a coarse mesh: refining is the way on.
+    assert!(refine_from(Elastic, &Status::Stalled, 1.3e-4));
+    assert!(refine_from(Elastic, &Status::Stalled, NEAR_FEASIBLE_STALL));
+    assert!(!refine_from(Elastic, &Status::Stalled, 2.0 * NEAR_FEASIBLE_STALL));
+    // The original NLP may have no feasible point at all: its stall goes to
+    // the minimum-violation solve instead.
+    assert!(!refine_from(Original, &Status::Stalled, 1.3e-4));
+    for f in [Elastic, Original] {
+        assert!(refine_from(f, &Status::SolveSucceeded, 0.0));
+        assert!(refine_from(f, &Status::SolvedToAcceptableLevel, 1e-6));
+        assert!(!refine_from(f, &Status::IterationBudgetExhausted, 1e-6));
+        assert!(!refine_from(f, &Status::RestorationFailed, 1e-6));
+    }
 }

@@ -468,6 +468,25 @@ pub fn solve_again(status: &Status, errors: &[Vec<f64>], tol: f64) -> bool {
         && errors.iter().flatten().all(|&e| e <= tol)
 }
 
+/// Largest constraint violation of a stalled minimum-violation pass that is
+/// still refined like a converged one.
+pub const NEAR_FEASIBLE_STALL: f64 = 1e-2;
+
+/// Whether a pass's solution is worth refining: IPOPT converged (to its
+/// tolerance or the acceptable one), or a minimum-violation pass stalled
+/// nearly feasible. The elastic NLP always has a feasible point, so its
+/// stall is slow progress, not a missing answer; on a coarse mesh that is
+/// what discretisation error does (77.5 t / 100 m² / XLD 1.5 stalled on its
+/// first mesh from both starts with constraint violation 1.3e-4 and local
+/// error 8.9e-2, and converged on the refined one). The verdict still rests
+/// on the last pass's verification, so this only chooses where to look.
+pub fn refine_from(formulation: Formulation, status: &Status, constraint_violation: f64) -> bool {
+    converged(status)
+        || (formulation == Formulation::Elastic
+            && *status == Status::Stalled
+            && constraint_violation <= NEAR_FEASIBLE_STALL)
+}
+
 /// Solves one NLP, refining its mesh until every interval meets the
 /// tolerance (or a cap is reached); records every pass in `history`.
 #[allow(clippy::too_many_arguments)]
@@ -542,7 +561,7 @@ pub fn solve_refined(
         again = false;
         // A finer mesh cures discretisation error, not a solve that did not
         // converge: that one goes to the verdict as it is.
-        if !converged(&solved.report.status) {
+        if !refine_from(formulation, &solved.report.status, solved.report.constraint_violation) {
             return Ok(solved);
         }
         // A finer mesh that twice in a row leaves the worst interval no
