@@ -181,6 +181,15 @@ fn linear_stats_count_the_factorisations_and_leave_no_journal_behind() {
     // HS071's KKT matrix is 4 variables and 2 constraints: its factor is a
     // few dozen reals, never none.
     assert!((1..=1000).contains(&linear.factor_reals), "factor of {} reals", linear.factor_reals);
+    // IPOPT's timers (1 ms resolution) split its CPU time: neither part
+    // exceeds the whole, and the whole is no more than the solve's wall
+    // time on one thread.
+    let cpu = linear.cpu;
+    assert!(
+        cpu.search_direction_s <= cpu.total_s + 1e-3 && cpu.evaluations_s <= cpu.total_s + 1e-3,
+        "{cpu:?}"
+    );
+    assert!(cpu.total_s <= report.wall_time_s + 1e-3, "{cpu:?} in {} s", report.wall_time_s);
     let prefix = format!("touchdown-ipopt-{}-", std::process::id());
     let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
         .unwrap()

@@ -200,7 +200,7 @@ pub fn stages(res: &Results) -> String {
 /// The header of the benchmark table.
 pub fn bench_header() -> String {
     format!(
-        "{:<22} {:>8} {:>24} {:>7} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>9} {:>8} {:>8}",
+        "{:<22} {:>8} {:>24} {:>7} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8}",
         "problem",
         "mesh",
         "intervals",
@@ -213,14 +213,18 @@ pub fn bench_header() -> String {
         "factor",
         "factor_MB",
         "callback",
+        "kkt_ms",
+        "eval_ms",
+        "ipopt_ms",
         "verified"
     )
 }
 
-/// One row of the benchmark table.
+/// One row of the benchmark table; the CPU split is per iteration, in ms.
 pub fn bench_row(r: &touchdown::io::bench::BenchRow) -> String {
+    let per_iteration = |s: f64| 1e3 * s / r.iterations.max(1) as f64;
     format!(
-        "{:<22} {:>8} {:>24} {:>7} {:>7.3} {:>7.3} {:>7.3} {:>5} {:>5} {:>6} {:>9.1} {:>7.1}% {:>8}",
+        "{:<22} {:>8} {:>24} {:>7} {:>7.3} {:>7.3} {:>7.3} {:>5} {:>5} {:>6} {:>9.1} {:>7.1}% {:>8.1} {:>8.1} {:>8.1} {:>8}",
         r.problem,
         r.mesh,
         r.intervals,
@@ -233,6 +237,9 @@ pub fn bench_row(r: &touchdown::io::bench::BenchRow) -> String {
         r.factorizations,
         r.factor_reals as f64 * 8.0 / 1e6,
         100.0 * r.callback_share,
+        per_iteration(r.cpu.search_direction_s),
+        per_iteration(r.cpu.evaluations_s),
+        per_iteration(r.cpu.ipopt_s()),
         r.verified
     )
 }

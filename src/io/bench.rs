@@ -2,7 +2,7 @@
 //! row per problem and mesh, built from a results file's solver record and
 //! mesh history.
 
-use super::results::Results;
+use super::results::{CpuTimes, Results};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -51,6 +51,9 @@ pub struct BenchRow {
     pub factor_reals: u64,
     /// Share of IPOPT's wall time spent in our callbacks.
     pub callback_share: f64,
+    /// IPOPT's CPU time split, all passes.
+    #[serde(default)]
+    pub cpu: CpuTimes,
     /// Iterations of each mesh pass (`stage.pass`), the warm passes after
     /// the first of a stage included.
     pub passes: Vec<(String, i64)>,
@@ -78,6 +81,7 @@ impl BenchRow {
             factorizations: h.iter().filter_map(|m| m.factorizations).sum(),
             factor_reals: h.iter().filter_map(|m| m.factor_reals).max().unwrap_or(0),
             callback_share: st.eval_time_s / st.wall_time_s.max(1e-12),
+            cpu: h.iter().filter_map(|m| m.cpu).fold(CpuTimes::default(), CpuTimes::plus),
             passes: h.iter().map(|m| (format!("{}.{}", m.stage, m.pass), m.iterations)).collect(),
             objective: res.objective,
             verified: res.feasible,

@@ -416,6 +416,38 @@ pub fn margin_scale(name: &str) -> f64 {
     }
 }
 
+/// Where IPOPT's CPU time went, from its own timing statistics
+/// (`print_timing_statistics`): the whole algorithm, the search direction
+/// (the KKT system: MUMPS' factorisations and solves, and IPOPT's
+/// assembly around them) and our function evaluations. The rest is IPOPT's
+/// own bookkeeping.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CpuTimes {
+    /// `OverallAlgorithm`, CPU s.
+    pub total_s: f64,
+    /// `ComputeSearchDirection`, CPU s.
+    pub search_direction_s: f64,
+    /// `Function Evaluations`, CPU s.
+    pub evaluations_s: f64,
+}
+
+impl CpuTimes {
+    /// The sum of two solves' times.
+    pub fn plus(self, o: CpuTimes) -> CpuTimes {
+        CpuTimes {
+            total_s: self.total_s + o.total_s,
+            search_direction_s: self.search_direction_s + o.search_direction_s,
+            evaluations_s: self.evaluations_s + o.evaluations_s,
+        }
+    }
+
+    /// What is neither the search direction nor our evaluations.
+    pub fn ipopt_s(&self) -> f64 {
+        (self.total_s - self.search_direction_s - self.evaluations_s).max(0.0)
+    }
+}
+
 /// One pass of the mesh refinement.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MeshPass {
@@ -448,6 +480,9 @@ pub struct MeshPass {
     /// Largest MUMPS factor of the pass, in reals (`touchdown bench` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub factor_reals: Option<u64>,
+    /// IPOPT's CPU time split of the pass (`touchdown bench` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<CpuTimes>,
     /// Wall time of the pass (set-up, solve, verification), s.
     pub wall_time_s: f64,
     /// Verified feasible after this pass.

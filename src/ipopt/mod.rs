@@ -30,7 +30,7 @@ mod sys {
 }
 
 pub use crate::io::problem::{HessianMode, MuStrategy, OptionValue, SolverSpec as Options};
-pub use crate::io::results::Status;
+pub use crate::io::results::{CpuTimes, Status};
 use crate::nlp::{max_violation, EvalError, Nlp};
 use std::ffi::CString;
 use std::os::raw::{c_int, c_void};
@@ -195,24 +195,29 @@ impl SolveReport {
             (Some(a), Some(b)) => Some(LinearStats {
                 factorizations: a.factorizations + b.factorizations,
                 factor_reals: a.factor_reals.max(b.factor_reals),
+                cpu: a.cpu.plus(b.cpu),
             }),
             (a, b) => a.or(b),
         };
     }
 }
 
-/// What MUMPS did during one solve, as IPOPT's detailed journal reports it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// What MUMPS did during one solve, and where IPOPT's time went, as
+/// IPOPT's detailed journal reports them.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LinearStats {
     /// Numerical factorisations of the KKT matrix.
     pub factorizations: u64,
     /// Largest number of reals MUMPS held for a factor (its INFO(9)).
     pub factor_reals: u64,
+    /// IPOPT's timing statistics.
+    pub cpu: CpuTimes,
 }
 
 impl LinearStats {
-    /// Reads IPOPT's journal at `file_print_level` 6: MUMPS prints its
-    /// factor size once per numerical factorisation.
+    /// Reads IPOPT's journal at `file_print_level` 6 with
+    /// `print_timing_statistics`: MUMPS prints its factor size once per
+    /// numerical factorisation, IPOPT its timers at the end.
     fn read(path: &std::path::Path) -> std::io::Result<LinearStats> {
         use std::io::BufRead;
         const KEY: &str = "Number of doubles for MUMPS to hold factorization";
@@ -223,10 +228,26 @@ impl LinearStats {
                 stats.factorizations += 1;
                 let reals = line.rsplit('=').next().and_then(|v| v.trim().parse().ok()).unwrap_or(0);
                 stats.factor_reals = stats.factor_reals.max(reals);
+            } else if let Some((name, cpu)) = timer(&line) {
+                match name {
+                    "OverallAlgorithm" => stats.cpu.total_s = cpu,
+                    "ComputeSearchDirection" => stats.cpu.search_direction_s = cpu,
+                    "Function Evaluations" => stats.cpu.evaluations_s = cpu,
+                    _ => {}
+                }
             }
         }
         Ok(stats)
     }
+}
+
+/// A line of IPOPT's timing statistics, `Name.....:  1.234 (sys: … wall: …)`:
+/// the timer's name and its CPU seconds.
+fn timer(line: &str) -> Option<(&str, f64)> {
+    let (name, rest) = line.split_once(':')?;
+    let name = name.trim().trim_end_matches('.');
+    let cpu = rest.split_whitespace().next()?.parse().ok()?;
+    rest.contains("wall:").then_some((name, cpu))
 }
 
 /// A journal file of its own for each solve of this process.
@@ -726,6 +747,7 @@ impl Solver {
         if let Some(path) = &journal {
             problem.set("output_file", &OptionValue::Str(path.display().to_string()))?;
             problem.set("file_print_level", &OptionValue::Int(6))?;
+            problem.set("print_timing_statistics", &OptionValue::Str("yes".into()))?;
         }
         // SAFETY: problem is live; the callback matches Intermediate_CB.
         unsafe { sys::SetIntermediateCallback(problem.0, Some(intermediate::<P>)) };
@@ -796,5 +818,23 @@ impl Solver {
             regularized_iterations: ctx.regularized,
             linear,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::timer;
+
+    #[test]
+    fn timer_lines_give_their_name_and_cpu_seconds_and_nothing_else_does() {
+        // Lines as IPOPT 3.11.9 prints them with `print_timing_statistics`.
+        let overall = "OverallAlgorithm....................:     17.976 (sys:      1.087 wall:     29.119)";
+        assert_eq!(timer(overall), Some(("OverallAlgorithm", 17.976)));
+        let nested = " ComputeSearchDirection.............:     14.456 (sys:      1.022 wall:     23.885)";
+        assert_eq!(timer(nested), Some(("ComputeSearchDirection", 14.456)));
+        let evals = "Function Evaluations................:      2.919 (sys:      0.032 wall:      4.217)";
+        assert_eq!(timer(evals), Some(("Function Evaluations", 2.919)));
+        assert_eq!(timer("Number of Iterations....: 53"), None);
+        assert_eq!(timer("Objective...............:   1.18e+00    1.18e+00"), None);
     }
 }

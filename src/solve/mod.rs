@@ -539,6 +539,7 @@ pub fn solve_refined(
             regularized_iterations: solved.report.regularized_iterations as i64,
             factorizations: solved.report.linear.map(|l| l.factorizations),
             factor_reals: solved.report.linear.map(|l| l.factor_reals),
+            cpu: solved.report.linear.map(|l| l.cpu),
             wall_time_s: t0.elapsed().as_secs_f64(),
             feasible: solved.feasible(problem),
             elastic,
