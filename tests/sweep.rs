@@ -157,3 +157,40 @@ fn bad_sweep_files_name_the_field() {
         assert!(!ok && log.contains("$.max_cases raises it") && !log.contains("panicked"), "{log}");
     }
 }
+
+/// The fingerprint of the one case of a sweep over `base` (a problem JSON).
+fn fingerprint_over(dir: &Path, tag: &str, base: serde_json::Value) -> String {
+    use touchdown::io::results::Method;
+    let base_path = dir.join(format!("base_{tag}.json"));
+    std::fs::write(&base_path, base.to_string()).unwrap();
+    let text = format!(
+        r#"{{"schema": "touchdown.sweep/1", "name": "t", "base": "{}", "grid": {{"mass_kg": [85230]}}}}"#,
+        base_path.display()
+    );
+    let sweep_path = dir.join(format!("sweep_{tag}.json"));
+    std::fs::write(&sweep_path, text).unwrap();
+    let sweep = touchdown::io::sweep::Sweep::load(&sweep_path).unwrap();
+    sweep.fingerprint(&sweep.cases[0], Method::Collocation).unwrap()
+}
+
+#[test]
+fn a_case_fingerprint_holds_the_defaults_so_a_build_with_other_defaults_does_not_reuse_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let problems = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems");
+    let mut base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problems.join("shuttle_landing.json")).unwrap())
+            .unwrap();
+    base["aero"] = problems.join("aero/shuttle_subsonic.json").display().to_string().into();
+    let order = touchdown::io::problem::SolverSpec::default().mumps_pivot_order;
+    let with_order = |o: i32| {
+        let mut b = base.clone();
+        b["solver"] = serde_json::json!({ "mumps_pivot_order": o });
+        b
+    };
+    let omitted = fingerprint_over(tmp.path(), "omitted", base.clone());
+    // Writing out the default is the same problem; a build whose default
+    // ordering differs is a different one, as an explicit other ordering is.
+    assert_eq!(omitted, fingerprint_over(tmp.path(), "explicit", with_order(order)));
+    let other = if order == 0 { 6 } else { 0 };
+    assert_ne!(omitted, fingerprint_over(tmp.path(), "other", with_order(other)));
+}
