@@ -1,8 +1,8 @@
 //! Every file format of the program, at the bottom of the crate: problem
 //! files in ([`problem`]), results ([`results`], the shooting report
 //! included), sweep files and summaries ([`sweep`]), comparisons
-//! ([`compare`]) and benchmarks ([`bench`](mod@bench)) out. Degrees and named units live here; everything inside
-//! the program is SI and radians.
+//! ([`compare`]) and benchmarks ([`bench`](mod@bench)) out. Degrees and
+//! named units live here; everything inside the program is SI and radians.
 //!
 //! This module depends on nothing above the model types. Files are written
 //! atomically (a temporary file in the same directory, renamed over the

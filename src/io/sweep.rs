@@ -301,8 +301,9 @@ impl Sweep {
 
     /// The fingerprint of a case: a digest of its problem (with this
     /// build's defaults filled in, keys in sorted order, the aero file by
-    /// its content), the method and this program's version. A case file is reused, summarised or merged only under the
-    /// fingerprint of the current sweep file.
+    /// its content), the method and this program's version. A case file is
+    /// reused, summarised or merged only under the fingerprint of the
+    /// current sweep file.
     pub fn fingerprint(&self, case: &Case, method: Method) -> Result<String, SetPathError> {
         let p = self.case_value(case)?;
         // With every default filled in: a build whose defaults differ (the
@@ -310,7 +311,7 @@ impl Sweep {
         // another problem and re-runs the case, instead of reusing a result
         // the current defaults would not give. A case that does not parse
         // keeps its text; it fails validation when it runs.
-        let mut p = serde_json::from_value::<super::problem::ProblemFile>(p.clone())
+        let mut p = super::problem::ProblemFile::deserialize(&p)
             .ok()
             .and_then(|f| serde_json::to_value(f).ok())
             .unwrap_or(p);
