@@ -9,7 +9,7 @@ use touchdown::io::problem::{Problem, Scheme};
 use touchdown::io::results::Status;
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
-use touchdown::ocp::{build, sim_to_guess, Formulation, LandingStart};
+use touchdown::ocp::{build, sim_to_guess, Formulation, LandingStart, Statics};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{solve_problem, SolveOptions};
 
@@ -27,9 +27,16 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
         let mut p = p.clone();
         p.file.transcription.method = method;
         let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
-        let mut t =
-            build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original)
-                .unwrap();
+        let mut t = build(
+            &p,
+            &kinds,
+            &mesh,
+            Some(LandingStart::Linked),
+            &guesses,
+            Statics::default(),
+            Formulation::Original,
+        )
+        .unwrap();
         // A perturbed point, away from the guess and from any kink.
         let x: Vec<f64> = t
             .nlp
@@ -241,5 +248,41 @@ impl touchdown::solve::Observer for FirstIterate {
         self.0.get_or_insert((it.objective, it.inf_pr));
         self.1 = it.objective;
         touchdown::ipopt::Flow::Continue
+    }
+}
+
+#[test]
+fn a_design_variable_s_columns_match_finite_differences_on_a_merged_grid() {
+    use touchdown::model::vehicle::DesignParam;
+    let base = problem("shuttle_merged.json");
+    let flight = GuessLaw::from_problem(&base).fly_problem(&base).unwrap();
+    let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
+    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
+    for (param, value) in [(DesignParam::WingArea, 180.0), (DesignParam::Xld, 1.3), (DesignParam::Mass, 70e3)]
+    {
+        let p =
+            base.with_design(param, [0.5 * value, 2.0 * value], param == DesignParam::Mass, 100.0).unwrap();
+        let statics = Statics { descent: None, design: Some(value) };
+        let mut t =
+            build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, statics, Formulation::Original)
+                .unwrap();
+        let k = t.nlp.params.iter().position(|q| q.name == format!("design.{}", param.field())).unwrap();
+        let col = t.nlp.param_index(k);
+        let x: Vec<f64> = t
+            .nlp
+            .x0
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
+            .collect();
+        let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
+        let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
+        assert!(report.passed(), "{param:?}\n{report}");
+        // The design column is really there: every phase's defects and the
+        // impact and touchdown linkages read it.
+        let structure = touchdown::nlp::Nlp::jacobian_structure(&t.nlp);
+        let in_col = structure.iter().filter(|&&(_, c)| c == col).count();
+        assert!(in_col > 40, "{param:?}: {in_col} Jacobian entries in the design column");
     }
 }

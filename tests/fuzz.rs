@@ -145,7 +145,7 @@ fn build_tiny(p: &Problem) {
     let tiny = touchdown::io::problem::Intervals { glide: 3, flare: 3, derotation: 3, braking: 3 };
     let mesh = uniform_mesh(&tiny, kinds);
     for f in [Formulation::Original, Formulation::Elastic] {
-        let _ = build(p, kinds, &mesh, start, &guesses, None, f);
+        let _ = build(p, kinds, &mesh, start, &guesses, touchdown::ocp::Statics::default(), f);
     }
 }
 

@@ -98,7 +98,7 @@ fn continuation_starts_from_the_warm_files_refined_mesh() {
 fn the_interpolant_rows_multipliers_follow_their_intervals_onto_a_split_mesh() {
     use touchdown::model::dynamics::PhaseKind;
     use touchdown::nlp::Nlp;
-    use touchdown::ocp::{build, uniform_mesh, Formulation};
+    use touchdown::ocp::{build, uniform_mesh, Formulation, Statics};
     use touchdown::transcription::trajectory::Multipliers;
     let p = landing();
     let (start, guess) = common::landing_parts(&p);
@@ -108,8 +108,8 @@ fn the_interpolant_rows_multipliers_follow_their_intervals_onto_a_split_mesh() {
     let fine: Vec<Vec<f64>> =
         coarse.iter().map(|m| m.iter().flat_map(|f| [f / 2.0, f / 2.0]).collect()).collect();
     let start = Some(start);
-    let a = build(&p, &kinds, &coarse, start, &guess, None, Formulation::Original).unwrap().nlp;
-    let b = build(&p, &kinds, &fine, start, &guess, None, Formulation::Original).unwrap().nlp;
+    let a = build(&p, &kinds, &coarse, start, &guess, Statics::default(), Formulation::Original).unwrap().nlp;
+    let b = build(&p, &kinds, &fine, start, &guess, Statics::default(), Formulation::Original).unwrap().nlp;
     let rows = |nlp: &touchdown::transcription::trajectory::TrajectoryNlp| -> Vec<usize> {
         (0..nlp.num_constraints())
             .filter(|&i| {

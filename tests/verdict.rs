@@ -11,7 +11,7 @@ use touchdown::io::results::{Results, Verdict};
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::ocp::elastic::Limit;
-use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation};
+use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, Statics};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{original_objective, solve_problem, SolveOptions};
 
@@ -158,7 +158,8 @@ fn every_slack_starts_at_the_violation_of_the_guess() {
         &touchdown::io::problem::Intervals { derotation: 10, braking: 5, ..Default::default() },
         &kinds,
     );
-    let t = build(&p, &kinds, &mesh, Some(start), &guesses, None, Formulation::Elastic).unwrap();
+    let t =
+        build(&p, &kinds, &mesh, Some(start), &guesses, Statics::default(), Formulation::Elastic).unwrap();
     let stop = guesses[1].x.last().unwrap()[0];
     let slacks = t.slack_values(&t.nlp.x0);
     let s = slacks.iter().find(|s| s.0 == Limit::StopDistance).unwrap().1;

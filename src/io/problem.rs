@@ -9,7 +9,7 @@ use crate::model::aero::{Aero, Polynomial, Tables};
 use crate::model::atmosphere::air;
 use crate::model::dynamics::{Environment, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
-use crate::model::vehicle::{Vehicle, VehicleSpec};
+use crate::model::vehicle::{Design, Vehicle, VehicleSpec};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -681,6 +681,73 @@ pub struct Problem {
     pub path: PathBuf,
     /// Vehicle, aerodynamics and environment.
     pub model: Model,
+    /// A requirement solve's free vehicle parameter (set by `touchdown
+    /// requirement`, never by the file); `None` in every other solve.
+    pub design: Option<DesignGoal>,
+}
+
+/// A vehicle parameter made a variable of the NLP, with its range and its
+/// term in the objective: `weight * p / reference` (minimised), or its
+/// negative when `maximize`. The problem's own cost stays in the objective
+/// at its usual weight, which keeps the trajectory well defined; the
+/// weight makes the parameter the dominant term.
+#[derive(Debug, Clone)]
+pub struct DesignGoal {
+    /// The parameter and the vehicle's scaling laws about the file's vehicle.
+    pub design: std::sync::Arc<Design>,
+    /// Bounds on the parameter, in its unit.
+    pub range: [f64; 2],
+    /// Maximise (mass) instead of minimise (wing area, XLD).
+    pub maximize: bool,
+    /// Weight of the parameter term.
+    pub weight: f64,
+}
+
+impl Problem {
+    /// This problem with `param` free in `range` (a requirement solve's
+    /// NLP), the parameter term weighted by `weight`.
+    pub fn with_design(
+        &self,
+        param: crate::model::vehicle::DesignParam,
+        range: [f64; 2],
+        maximize: bool,
+        weight: f64,
+    ) -> Result<Problem, (String, String)> {
+        let design =
+            Design::new(param, &self.file.vehicle).map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
+        let mut p = self.clone();
+        p.design = Some(DesignGoal { design: std::sync::Arc::new(design), range, maximize, weight });
+        Ok(p)
+    }
+
+    /// This problem with the vehicle parameter `param` set to `value` (and
+    /// no design variable): the ordinary problem at one point of a
+    /// requirement curve.
+    pub fn at_design(
+        &self,
+        param: crate::model::vehicle::DesignParam,
+        value: f64,
+    ) -> Result<Problem, InputError> {
+        let mut file = self.file.clone();
+        file.vehicle = param.set(&file.vehicle, value);
+        let mut p = self.clone();
+        p.model.vehicle = file.vehicle.resolve().map_err(|(f, r)| InputError {
+            file: self.path.display().to_string(),
+            at: format!("$.vehicle.{f}"),
+            reason: r,
+        })?;
+        p.file = file;
+        p.design = None;
+        Ok(p)
+    }
+}
+
+impl DesignGoal {
+    /// The value the parameter is referred to (and scaled by): the file's
+    /// vehicle's.
+    pub fn reference(&self) -> f64 {
+        self.design.param.of(&self.design.base)
+    }
 }
 
 /// Descent initial state in SI: `[x, z, vx, vz]`, with the speed of sound of
@@ -1033,6 +1100,7 @@ impl Problem {
             model: Model { vehicle, aero, env: file.environment, gear_drag: file.landing.gear_drag },
             file,
             path: path.to_path_buf(),
+            design: None,
         })
     }
 }

@@ -26,7 +26,7 @@
 use super::aero::{Aero, Condition, Edges};
 use super::atmosphere::{air, gravity};
 use super::jet::Jet;
-use super::vehicle::Vehicle;
+use super::vehicle::{Vehicle, VehicleJets};
 use serde::{Deserialize, Serialize};
 
 /// Airborne state count.
@@ -314,7 +314,12 @@ impl Model {
     /// Height of the CG above the main-gear contact point, `rz(theta)`, and
     /// the forward distance of the CG from it, `rx(theta)` (Earth frame).
     pub fn gear_arm<const N: usize>(&self, theta: Jet<N>) -> (Jet<N>, Jet<N>) {
-        let [lx, lz] = self.vehicle.main_gear_m;
+        self.gear_arm_of(&self.vehicle.jets(), theta)
+    }
+
+    /// [`Model::gear_arm`] of the vehicle `veh`.
+    pub fn gear_arm_of<const N: usize>(&self, veh: &VehicleJets<N>, theta: Jet<N>) -> (Jet<N>, Jet<N>) {
+        let [lx, lz] = veh.main_gear;
         let (s, c) = (theta.sin(), theta.cos());
         let rx = c * (-lx) + s * lz;
         let rz = s * (-lx) - c * lz;
@@ -323,13 +328,19 @@ impl Model {
 
     /// Main-gear height above the runway for CG altitude `z`.
     pub fn gear_height<const N: usize>(&self, z: Jet<N>, theta: Jet<N>) -> Jet<N> {
-        z - self.gear_arm(theta).1 - self.env.runway_elevation_m
+        self.gear_height_of(&self.vehicle.jets(), z, theta)
+    }
+
+    /// [`Model::gear_height`] of the vehicle `veh`.
+    pub fn gear_height_of<const N: usize>(&self, veh: &VehicleJets<N>, z: Jet<N>, theta: Jet<N>) -> Jet<N> {
+        z - self.gear_arm_of(veh, theta).1 - self.env.runway_elevation_m
     }
 
     /// Aerodynamic forces (Earth frame) and moment about the CG.
     #[allow(clippy::too_many_arguments)]
     fn aero_forces<const N: usize>(
         &self,
+        veh: &VehicleJets<N>,
         z: Jet<N>,
         v: Jet<N>,
         cos_g: Jet<N>,
@@ -342,14 +353,13 @@ impl Model {
         gear_height: Jet<N>,
         gear_down: bool,
     ) -> AeroForces<N> {
-        let veh = &self.vehicle;
         let atm = air(z);
         let qbar = atm.rho * v.sq() * 0.5;
         let mach = v / atm.sound_speed;
-        let h_over_b = self.env.ground_effect.then(|| gear_height / veh.span_m);
+        let h_over_b = self.env.ground_effect.then(|| gear_height / veh.span);
         let c =
             self.aero.coefficients(&Condition { mach, alpha, elevon: de, bodyflap: db, h_over_b, gear_down });
-        let qs = qbar * veh.wing_area_m2;
+        let qs = qbar * veh.wing_area;
         let lift = qs * c.cl * veh.xld;
         let drag = qs * c.cd;
         let fx = -(drag * cos_g) - lift * sin_g;
@@ -357,10 +367,10 @@ impl Model {
         let (st, ct) = (theta.sin(), theta.cos());
         let fxb = fx * ct + fz * st;
         let fzb = fz * ct - fx * st;
-        let [rx, rz] = veh.mrp_m;
+        let [rx, rz] = veh.mrp;
         let transfer = fzb * rx - fxb * rz;
-        let damping = c.cmq * q * (veh.cbar_m / 2.0) / v;
-        let m_cg = qs * veh.cbar_m * (c.cm + damping) + transfer;
+        let damping = c.cmq * q * (veh.cbar * 0.5) / v;
+        let m_cg = qs * veh.cbar * (c.cm + damping) + transfer;
         AeroForces { fx, fz, m_cg, lift, drag, fzb, mach, qbar, edges: c.edges, excursion: c.excursion }
     }
 
@@ -371,18 +381,28 @@ impl Model {
         u: &[Jet<N>; NU],
         gear_down: bool,
     ) -> Rhs<N, AIR_NX> {
-        let veh = &self.vehicle;
+        self.airborne_of(&self.vehicle.jets(), x, u, gear_down)
+    }
+
+    /// [`Model::airborne`] of the vehicle `veh`.
+    pub fn airborne_of<const N: usize>(
+        &self,
+        veh: &VehicleJets<N>,
+        x: &[Jet<N>; AIR_NX],
+        u: &[Jet<N>; NU],
+        gear_down: bool,
+    ) -> Rhs<N, AIR_NX> {
         let [_, z, vx, vz, theta, q, db, de] = *x;
         let v = (vx.sq() + vz.sq()).sqrt();
         let gamma = vz.atan2(&vx);
         let alpha = theta - gamma;
         let (cos_g, sin_g) = (vx / v, vz / v);
-        let gear_height = self.gear_height(z, theta);
-        let a = self.aero_forces(z, v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down);
+        let gear_height = self.gear_height_of(veh, z, theta);
+        let a = self.aero_forces(veh, z, v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down);
         let g = gravity(z);
-        let m = veh.mass_kg;
+        let m = veh.mass;
         let weight = g * m;
-        let f = [vx, vz, a.fx / m, a.fz / m - g, q, a.m_cg / veh.iy_kgm2, u[0], u[1]];
+        let f = [vx, vz, a.fx / m, a.fz / m - g, q, a.m_cg / veh.iy, u[0], u[1]];
         let derived = Derived {
             alpha,
             gamma,
@@ -403,34 +423,52 @@ impl Model {
 
     /// Derotation right-hand side: main gear on the runway, nose up.
     pub fn derotation<const N: usize>(&self, x: &[Jet<N>; DEROT_NX], u: &[Jet<N>; NU]) -> Rhs<N, DEROT_NX> {
-        let veh = &self.vehicle;
+        self.derotation_of(&self.vehicle.jets(), x, u)
+    }
+
+    /// [`Model::derotation`] of the vehicle `veh`.
+    pub fn derotation_of<const N: usize>(
+        &self,
+        veh: &VehicleJets<N>,
+        x: &[Jet<N>; DEROT_NX],
+        u: &[Jet<N>; NU],
+    ) -> Rhs<N, DEROT_NX> {
         let [_, vx, theta, q, db, de] = *x;
-        let (rx, rz) = self.gear_arm(theta);
+        let (rx, rz) = self.gear_arm_of(veh, theta);
         let z = rz + self.env.runway_elevation_m;
         let one = Jet::constant(1.0);
         let zero = Jet::constant(0.0);
-        let a = self.aero_forces(z, vx, one, zero, theta, theta, q, db, de, zero, self.gear_drag);
+        let a = self.aero_forces(veh, z, vx, one, zero, theta, theta, q, db, de, zero, self.gear_drag);
         let g = gravity(z);
-        let m = veh.mass_kg;
+        let m = veh.mass;
         let weight = g * m;
         let normal = weight - a.fz;
         let vx_dot = (a.fx - normal * veh.mu_roll) / m;
-        let inertia = rx.sq() * m + veh.iy_kgm2;
+        let inertia = rx.sq() * m + veh.iy;
         let q_dot = (a.m_cg + rx * (a.fz - weight) - rz * a.fx + rz * (vx_dot + rx * q.sq()) * m) / inertia;
         Rhs { f: [vx, vx_dot, q, q_dot, u[0], u[1]], derived: a.on_ground(theta, vx, weight, normal) }
     }
 
     /// Braking-roll right-hand side: all gear down at `theta = 0`.
     pub fn braking<const N: usize>(&self, x: &[Jet<N>; BRAKE_NX], u: &[Jet<N>; NU]) -> Rhs<N, BRAKE_NX> {
-        let veh = &self.vehicle;
+        self.braking_of(&self.vehicle.jets(), x, u)
+    }
+
+    /// [`Model::braking`] of the vehicle `veh`.
+    pub fn braking_of<const N: usize>(
+        &self,
+        veh: &VehicleJets<N>,
+        x: &[Jet<N>; BRAKE_NX],
+        u: &[Jet<N>; NU],
+    ) -> Rhs<N, BRAKE_NX> {
         let [_, vx, db, de] = *x;
         let zero = Jet::constant(0.0);
-        let (_, rz) = self.gear_arm(zero);
+        let (_, rz) = self.gear_arm_of(veh, zero);
         let z = rz + self.env.runway_elevation_m;
-        let a =
-            self.aero_forces(z, vx, Jet::constant(1.0), zero, zero, zero, zero, db, de, zero, self.gear_drag);
+        let one = Jet::constant(1.0);
+        let a = self.aero_forces(veh, z, vx, one, zero, zero, zero, zero, db, de, zero, self.gear_drag);
         let g = gravity(z);
-        let m = veh.mass_kg;
+        let m = veh.mass;
         let weight = g * m;
         let normal = weight - a.lift;
         let vx_dot = (-a.drag - normal * veh.mu_brake) / m;
@@ -453,9 +491,19 @@ impl Model {
     /// pitch rate and sink rate to the post-impact pitch rate and CG
     /// vertical velocity, conserving angular momentum about the gear.
     pub fn impact<const N: usize>(&self, theta: Jet<N>, q: Jet<N>, vz: Jet<N>) -> (Jet<N>, Jet<N>) {
-        let (rx, _) = self.gear_arm(theta);
-        let m = self.vehicle.mass_kg;
-        let iy = self.vehicle.iy_kgm2;
+        self.impact_of(&self.vehicle.jets(), theta, q, vz)
+    }
+
+    /// [`Model::impact`] of the vehicle `veh`.
+    pub fn impact_of<const N: usize>(
+        &self,
+        veh: &VehicleJets<N>,
+        theta: Jet<N>,
+        q: Jet<N>,
+        vz: Jet<N>,
+    ) -> (Jet<N>, Jet<N>) {
+        let (rx, _) = self.gear_arm_of(veh, theta);
+        let (m, iy) = (veh.mass, veh.iy);
         let q_plus = (q * iy + rx * vz * m) / (rx.sq() * m + iy);
         (q_plus, rx * q_plus)
     }

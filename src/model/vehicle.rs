@@ -7,7 +7,13 @@
 //! 5.1308 m below; nose gear 17.907 m forward, 3.7592 m below. For another
 //! (m, S) every length scales with `sqrt(S / S0)` and
 //! `Iy = Iy0 (m / m0) (S / S0)`. Every scaled quantity can be overridden.
+//!
+//! A [`Design`] makes one of mass, wing area or XLD a variable of the NLP:
+//! [`Design::at`] gives the vehicle's quantities as jets of it through the
+//! same laws, so their derivatives are exact (an overridden quantity stays
+//! fixed, as it does in [`VehicleSpec::resolve`]).
 
+use super::jet::Jet;
 use serde::{Deserialize, Serialize};
 
 /// Baseline mass, kg.
@@ -139,7 +145,162 @@ impl VehicleSpec {
     }
 }
 
+/// The vehicle quantities the equations of motion read, as jets (constants
+/// for a fixed vehicle, functions of the design variable for a [`Design`]).
+#[derive(Debug, Clone, Copy)]
+pub struct VehicleJets<const N: usize> {
+    /// Mass, kg.
+    pub mass: Jet<N>,
+    /// Wing area, m^2.
+    pub wing_area: Jet<N>,
+    /// Lift factor.
+    pub xld: Jet<N>,
+    /// Pitch inertia, kg m^2.
+    pub iy: Jet<N>,
+    /// Reference chord, m.
+    pub cbar: Jet<N>,
+    /// Span, m.
+    pub span: Jet<N>,
+    /// MRP relative to the CG (forward, up), m.
+    pub mrp: [Jet<N>; 2],
+    /// Main-gear contact point relative to the CG (lx, lz), m.
+    pub main_gear: [Jet<N>; 2],
+    /// Rolling friction coefficient.
+    pub mu_roll: f64,
+    /// Braking friction coefficient.
+    pub mu_brake: f64,
+}
+
+/// A vehicle parameter that a requirement solve varies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum DesignParam {
+    /// Wing area, m^2 (every length follows `sqrt(S)`, `Iy` follows `S`).
+    #[serde(rename = "wing_area_m2")]
+    WingArea,
+    /// Lift factor.
+    #[serde(rename = "xld")]
+    Xld,
+    /// Mass, kg (`Iy` follows `m`).
+    #[serde(rename = "mass_kg")]
+    Mass,
+}
+
+impl DesignParam {
+    /// The problem file's field name.
+    pub fn field(self) -> &'static str {
+        match self {
+            DesignParam::WingArea => "wing_area_m2",
+            DesignParam::Xld => "xld",
+            DesignParam::Mass => "mass_kg",
+        }
+    }
+
+    /// Parses a field name.
+    pub fn from_field(s: &str) -> Option<Self> {
+        [DesignParam::WingArea, DesignParam::Xld, DesignParam::Mass].into_iter().find(|p| p.field() == s)
+    }
+
+    /// The parameter's value in a vehicle.
+    pub fn of(self, v: &Vehicle) -> f64 {
+        match self {
+            DesignParam::WingArea => v.wing_area_m2,
+            DesignParam::Xld => v.xld,
+            DesignParam::Mass => v.mass_kg,
+        }
+    }
+
+    /// A spec with the parameter set to `value`.
+    pub fn set(self, spec: &VehicleSpec, value: f64) -> VehicleSpec {
+        let mut s = spec.clone();
+        match self {
+            DesignParam::WingArea => s.wing_area_m2 = Some(value),
+            DesignParam::Xld => s.xld = Some(value),
+            DesignParam::Mass => s.mass_kg = Some(value),
+        }
+        s
+    }
+}
+
+/// A vehicle with one parameter free: the resolved vehicle at a reference
+/// value and which of its quantities follow the parameter's scaling law
+/// (those the problem file did not override).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// The free parameter.
+    pub param: DesignParam,
+    /// The vehicle at the reference value.
+    pub base: Vehicle,
+    /// The spec it was resolved from (which fields are overridden).
+    pub spec: VehicleSpec,
+}
+
+impl Design {
+    /// The design of `param` about the vehicle that `spec` resolves to.
+    pub fn new(param: DesignParam, spec: &VehicleSpec) -> Result<Self, FieldError> {
+        Ok(Design { param, base: spec.resolve()?, spec: spec.clone() })
+    }
+
+    /// The vehicle's quantities at the parameter value `p`.
+    pub fn at<const N: usize>(&self, p: Jet<N>) -> VehicleJets<N> {
+        let b = &self.base;
+        let mut v = b.jets::<N>();
+        let s = &self.spec;
+        match self.param {
+            DesignParam::Xld => v.xld = p,
+            DesignParam::Mass => {
+                v.mass = p;
+                if s.iy_kgm2.is_none() {
+                    v.iy = p * (b.iy_kgm2 / b.mass_kg);
+                }
+            }
+            DesignParam::WingArea => {
+                v.wing_area = p;
+                // Every length not overridden is its reference value times
+                // sqrt(S / S_ref); Iy is proportional to S.
+                let k = (p / b.wing_area_m2).sqrt();
+                let scale = |given: Option<f64>, len: f64, out: &mut Jet<N>| {
+                    if given.is_none() {
+                        *out = k * len;
+                    }
+                };
+                scale(s.cbar_m, b.cbar_m, &mut v.cbar);
+                scale(s.span_m, b.span_m, &mut v.span);
+                scale(s.mrp_forward_m, b.mrp_m[0], &mut v.mrp[0]);
+                scale(s.mrp_up_m, b.mrp_m[1], &mut v.mrp[1]);
+                scale(s.main_gear_aft_m, b.main_gear_m[0], &mut v.main_gear[0]);
+                scale(s.main_gear_below_m, b.main_gear_m[1], &mut v.main_gear[1]);
+                if s.iy_kgm2.is_none() {
+                    v.iy = p * (b.iy_kgm2 / b.wing_area_m2);
+                }
+            }
+        }
+        v
+    }
+
+    /// The resolved vehicle at the parameter value `p`.
+    pub fn vehicle(&self, p: f64) -> Result<Vehicle, FieldError> {
+        self.param.set(&self.spec, p).resolve()
+    }
+}
+
 impl Vehicle {
+    /// The vehicle's quantities as constant jets.
+    pub fn jets<const N: usize>(&self) -> VehicleJets<N> {
+        let c = Jet::constant;
+        VehicleJets {
+            mass: c(self.mass_kg),
+            wing_area: c(self.wing_area_m2),
+            xld: c(self.xld),
+            iy: c(self.iy_kgm2),
+            cbar: c(self.cbar_m),
+            span: c(self.span_m),
+            mrp: self.mrp_m.map(c),
+            main_gear: self.main_gear_m.map(c),
+            mu_roll: self.mu_roll,
+            mu_brake: self.mu_brake,
+        }
+    }
+
     /// The vehicle in the problem file's own fields, every value explicit:
     /// resolving it gives this vehicle back, so `check` can print it for
     /// pasting into a problem file.
@@ -197,6 +358,55 @@ mod tests {
         assert!((v.main_gear_m[1] + 2.0 * 5.1308).abs() < 1e-12);
         let v = VehicleSpec { iy_kgm2: Some(1e6), cbar_m: Some(5.0), ..spec }.resolve().unwrap();
         assert_eq!((v.iy_kgm2, v.cbar_m), (1e6, 5.0));
+    }
+
+    #[test]
+    fn a_design_follows_the_scaling_laws_and_keeps_overrides() {
+        // Independent route: resolving the spec at each value.
+        for param in [DesignParam::WingArea, DesignParam::Mass, DesignParam::Xld] {
+            let spec = VehicleSpec { mass_kg: Some(55e3), wing_area_m2: Some(200.0), ..Default::default() };
+            let d = Design::new(param, &spec).unwrap();
+            let p = 1.3 * param.of(&d.base);
+            let want = d.vehicle(p).unwrap();
+            let got = d.at::<1>(Jet::variable(p, 0));
+            let pairs = [
+                (got.mass.v, want.mass_kg),
+                (got.wing_area.v, want.wing_area_m2),
+                (got.xld.v, want.xld),
+                (got.iy.v, want.iy_kgm2),
+                (got.cbar.v, want.cbar_m),
+                (got.span.v, want.span_m),
+                (got.mrp[0].v, want.mrp_m[0]),
+                (got.mrp[1].v, want.mrp_m[1]),
+                (got.main_gear[0].v, want.main_gear_m[0]),
+                (got.main_gear[1].v, want.main_gear_m[1]),
+            ];
+            for (a, b) in pairs {
+                assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{param:?}: {a} vs {b}");
+            }
+            // The jets' derivatives against central differences of the
+            // resolved vehicle.
+            let h = 1e-4 * p;
+            let (hi, lo) = (d.vehicle(p + h).unwrap(), d.vehicle(p - h).unwrap());
+            let fd = |f: fn(&Vehicle) -> f64| (f(&hi) - f(&lo)) / (2.0 * h);
+            let fd2 = |f: fn(&Vehicle) -> f64| (f(&hi) - 2.0 * f(&want) + f(&lo)) / (h * h);
+            for (jet, f) in [
+                (got.iy, (|v: &Vehicle| v.iy_kgm2) as fn(&Vehicle) -> f64),
+                (got.cbar, |v: &Vehicle| v.cbar_m),
+                (got.main_gear[1], |v: &Vehicle| v.main_gear_m[1]),
+            ] {
+                assert!((jet.g[0] - fd(f)).abs() <= 1e-6 * jet.g[0].abs().max(1e-9), "{param:?}");
+                // Rounding in the second difference is about eps |f| / h^2.
+                let noise = 1e-13 * f(&want).abs() / (h * h);
+                assert!((jet.h[0][0] - fd2(f)).abs() <= 1e-4 * jet.h[0][0].abs() + noise, "{param:?}");
+            }
+        }
+        // An override stays where the file put it.
+        let spec = VehicleSpec { cbar_m: Some(10.0), iy_kgm2: Some(5e6), ..Default::default() };
+        let d = Design::new(DesignParam::WingArea, &spec).unwrap();
+        let got = d.at::<1>(Jet::variable(2.0 * S0, 0));
+        assert_eq!((got.cbar.v, got.cbar.g[0], got.iy.v), (10.0, 0.0, 5e6));
+        assert!((got.span.v - SPAN0 * 2f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]

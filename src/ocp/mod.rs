@@ -10,11 +10,12 @@ pub mod points;
 use crate::io::problem::{ObjectiveTerm, Problem};
 use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, PhaseKind};
 use crate::model::jet::Jet;
+use crate::model::vehicle::{Design, VehicleJets};
 use crate::nlp::INF;
 use crate::sim::guess::SimPhase;
 use crate::transcription::phase::{Phase, PhaseNlp, PhaseTrajectory};
 use crate::transcription::trajectory::{Block, BlockKind, Param, TrajectoryNlp, BLOCK_N};
-use crate::transcription::{place, PhaseLayout, PhaseSpec, Range, TranscriptionError};
+use crate::transcription::{place, PhaseLayout, PhaseSpec, PointModel, Range, TranscriptionError};
 use elastic::{Limit, AIR_PATH_LIMITS, TOUCHDOWN_LIMITS};
 use points::{state_scales, AirPoint, BrakingPoint, DerotationPoint, AIR_PATH, ELASTIC_AIR_PATH};
 use std::sync::Arc;
@@ -37,6 +38,15 @@ pub enum OcpError {
 pub const GAMMA0: usize = 0;
 /// Index of `h_flare` among the parameters.
 pub const H_FLARE: usize = 1;
+
+/// Values for an NLP's static parameters (a start, or a solution's).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Statics {
+    /// `gamma0` (rad) and `h_flare` (m), when the NLP has a glide.
+    pub descent: Option<[f64; 2]>,
+    /// The design variable, in a requirement solve.
+    pub design: Option<f64>,
+}
 
 /// Where the landing starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -328,9 +338,19 @@ impl PointOf {
         params: Vec<(usize, f64)>,
         probe: &[f64],
     ) -> Result<Box<dyn PhaseNlp>, TranscriptionError> {
+        // One slot more for a requirement solve's design variable.
         Ok(match self {
+            PointOf::Air(m) if m.jet_inputs().len() > 8 => {
+                Box::new(Phase::<_, 9>::new(spec, m, layout, params, probe)?)
+            }
             PointOf::Air(m) => Box::new(Phase::<_, 8>::new(spec, m, layout, params, probe)?),
+            PointOf::Derotation(m) if m.jet_inputs().len() > 5 => {
+                Box::new(Phase::<_, 6>::new(spec, m, layout, params, probe)?)
+            }
             PointOf::Derotation(m) => Box::new(Phase::<_, 5>::new(spec, m, layout, params, probe)?),
+            PointOf::Braking(m) if m.jet_inputs().len() > 3 => {
+                Box::new(Phase::<_, 4>::new(spec, m, layout, params, probe)?)
+            }
             PointOf::Braking(m) => Box::new(Phase::<_, 3>::new(spec, m, layout, params, probe)?),
         })
     }
@@ -407,9 +427,12 @@ pub fn build(
     mesh: &Mesh,
     start: Option<LandingStart>,
     guesses: &[PhaseTrajectory],
-    params_guess: Option<[f64; 2]>,
+    statics: Statics,
     formulation: Formulation,
 ) -> Result<Transcribed, OcpError> {
+    let params_guess = statics.descent;
+    let goal = problem.design.as_ref();
+    let design = goal.map(|g| g.design.clone());
     let is_elastic = formulation == Formulation::Elastic;
     if mesh.len() != kinds.len() || guesses.len() != kinds.len() {
         return Err(OcpError::Mismatch(format!(
@@ -437,6 +460,7 @@ pub fn build(
                 rate_w,
                 (d.flare_weight, d.flare_tau_s, d.flare_sink_mps),
                 is_elastic,
+                design.clone(),
             )),
             PhaseKind::Derotation => {
                 spec.cost_weight = landing_weight;
@@ -444,11 +468,12 @@ pub fn build(
                     model.clone(),
                     f.landing.q0_degps.to_radians(),
                     rate_w,
+                    design.clone(),
                 ))
             }
             PhaseKind::Braking => {
                 spec.cost_weight = landing_weight;
-                PointOf::Braking(BrakingPoint::new(model.clone(), rate_w))
+                PointOf::Braking(BrakingPoint::new(model.clone(), rate_w, design.clone()))
             }
         };
         if is_elastic {
@@ -477,6 +502,18 @@ pub fn build(
             scale: 1000.0,
         });
     }
+    // The design variable, after the descent parameters.
+    let design_k = goal.map(|g| {
+        let reference = g.reference();
+        let start = statics.design.unwrap_or(reference).clamp(g.range[0], g.range[1]);
+        params.push(Param {
+            name: format!("design.{}", g.design.param.field()),
+            value: start,
+            bounds: (g.range[0], g.range[1]),
+            scale: reference,
+        });
+        params.len() - 1
+    });
     // The elastic problem's slacks, after the descent parameters; each
     // starts at zero and is raised to the guess's violation below.
     let mut slacks: Vec<(Limit, usize)> = Vec::new();
@@ -500,6 +537,8 @@ pub fn build(
         }
     }
     let param_var = |k: usize| (n_phase_vars + k, params[k].scale);
+    // A block that reads the vehicle reads the design variable as its last input.
+    let design_var: Vec<(usize, f64)> = design_k.map(param_var).into_iter().collect();
     let slack_of = |l: Limit| slacks.iter().find(|s| s.0 == l).map(|&(_, k)| param_var(k));
 
     let mut phases: Vec<Box<dyn PhaseNlp>> = Vec::with_capacity(kinds.len());
@@ -513,6 +552,8 @@ pub fn build(
         if is_elastic && kinds[i].airborne() {
             ks.extend(AIR_PATH_LIMITS.iter().filter_map(|&l| slacks.iter().find(|s| s.0 == l).map(|s| s.1)));
         }
+        // The design variable is every phase's last parameter.
+        ks.extend(design_k);
         let pv: Vec<(usize, f64)> = ks.iter().map(|&k| param_var(k)).collect();
         let pvals: Vec<f64> = ks.iter().map(|&k| params[k].value).collect();
         phases.push(point.phase(spec, layout, pv, &probe(&guesses[i], &pvals))?);
@@ -556,19 +597,24 @@ pub fn build(
                     blocks.push(continuity(name, sv(b, 0, ib), sv(a, pa, ia), b.spec().state_scale[ib]));
                 }
                 let m = model.clone();
+                let dz = design.clone();
                 let ins = [
                     sv(a, pa, air_ix::THETA),
                     sv(a, pa, air_ix::Q),
                     sv(a, pa, air_ix::VZ),
                     sv(b, 0, derot_ix::Q),
                 ];
+                let ins: Vec<(usize, f64)> = ins.into_iter().chain(design_var.iter().copied()).collect();
                 blocks.push(Block {
                     name: "impact.q".into(),
                     interval: None,
                     vars: ins.iter().map(|v| v.0).collect(),
                     scales: ins.iter().map(|v| v.1).collect(),
                     kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![0.02] },
-                    f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[3] - m.impact(z[0], z[1], z[2]).0]),
+                    f: Box::new(move |z: &[Jet<BLOCK_N>]| {
+                        let veh = block_vehicle(&m, &dz, z, 4);
+                        vec![z[3] - m.impact_of(&veh, z[0], z[1], z[2]).0]
+                    }),
                 });
             }
             (PhaseKind::Derotation, PhaseKind::Braking) => {
@@ -589,14 +635,19 @@ pub fn build(
         let fl = &*phases[fi];
         let p = last(fl);
         let m = model.clone();
+        let dz = design.clone();
         let (z, th) = (sv(fl, p, air_ix::Z), sv(fl, p, air_ix::THETA));
+        let ins: Vec<(usize, f64)> = [z, th].into_iter().chain(design_var.iter().copied()).collect();
         blocks.push(Block {
             name: "touchdown.gear_height".into(),
             interval: None,
-            vars: vec![z.0, th.0],
-            scales: vec![z.1, th.1],
+            vars: ins.iter().map(|v| v.0).collect(),
+            scales: ins.iter().map(|v| v.1).collect(),
             kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![1.0] },
-            f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![m.gear_height(z[0], z[1])]),
+            f: Box::new(move |z: &[Jet<BLOCK_N>]| {
+                let veh = block_vehicle(&m, &dz, z, 2);
+                vec![m.gear_height_of(&veh, z[0], z[1])]
+            }),
         });
         let (vx, vz) = (sv(fl, p, air_ix::VX), sv(fl, p, air_ix::VZ));
         let alpha_min = f.limits.touchdown.alpha_min_deg.to_radians();
@@ -745,6 +796,17 @@ pub fn build(
             });
         }
     }
+    if let (Some(g), Some(&(v, scale))) = (goal, design_var.first()) {
+        let reference = g.reference();
+        blocks.push(Block {
+            name: format!("objective.design.{}", g.design.param.field()),
+            interval: None,
+            vars: vec![v],
+            scales: vec![scale],
+            kind: BlockKind::Objective { weight: if g.maximize { -g.weight } else { g.weight } },
+            f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[0] / reference]),
+        });
+    }
     let objective_scale = if has_glide { 1.0 } else { f.landing.objective_scale };
     // Last: their count follows the mesh, and multipliers carried between
     // meshes match the blocks before them by position.
@@ -767,6 +829,20 @@ pub fn build(
         start_slacks(&mut t, problem);
     }
     Ok(t)
+}
+
+/// The vehicle an endpoint block sees: the design's at input `k` of the
+/// block, or the model's fixed one.
+fn block_vehicle(
+    model: &Model,
+    design: &Option<Arc<Design>>,
+    z: &[Jet<BLOCK_N>],
+    k: usize,
+) -> VehicleJets<BLOCK_N> {
+    match design {
+        Some(d) => d.at(z[k]),
+        None => model.vehicle.jets(),
+    }
 }
 
 /// Rows `lo <= v + s_below` and `v - s_above <= hi` of a state `v` and its
@@ -924,8 +1000,16 @@ mod tests {
         let guesses: Vec<_> = flight.phases.iter().map(sim_to_guess).collect();
         let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
         let mesh: Mesh = vec![vec![0.5, 0.5], vec![1.0], vec![1.0], vec![1.0]];
-        let t = build(&p, &kinds, &mesh, Some(LandingStart::Linked), &guesses, None, Formulation::Original)
-            .unwrap();
+        let t = build(
+            &p,
+            &kinds,
+            &mesh,
+            Some(LandingStart::Linked),
+            &guesses,
+            Statics::default(),
+            Formulation::Original,
+        )
+        .unwrap();
         // Hermite-Simpson: 2n + 1 points of nx + 2 values, plus T; then the
         // two parameters.
         let vars =
@@ -957,7 +1041,7 @@ mod tests {
             &vec![vec![1.0]; 2],
             None,
             &g[..2],
-            None,
+            Statics::default(),
             Formulation::Original,
         );
         assert!(matches!(e, Err(OcpError::Sequence("flare", "glide"))), "{:?}", e.err());
@@ -967,7 +1051,7 @@ mod tests {
             &vec![vec![1.0]],
             None,
             &g[..2],
-            None,
+            Statics::default(),
             Formulation::Original,
         );
         assert!(matches!(e, Err(OcpError::Mismatch(_))));

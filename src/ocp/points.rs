@@ -6,9 +6,38 @@
 //! dynamics linearly (`db' = ddb`, `de' = dde`) and the cost as
 //! `w (ddb^2 + dde^2)`; they are declared as linear and quadratic terms, so
 //! the jets are seeded on the states (and parameters) only.
+//!
+//! A requirement solve's design variable (mass, wing area or XLD) is each
+//! phase's last parameter: the point models seed it and evaluate the
+//! vehicle's quantities from it ([`Design::at`]).
+
+/// The design variable a point model sees: the vehicle's laws and the
+/// variable's index in `z`.
+#[derive(Debug, Clone)]
+pub struct DesignVar {
+    /// The free parameter and the laws it acts through.
+    pub design: Arc<Design>,
+    /// Its index in the point's `z`.
+    pub z: usize,
+}
+
+/// The vehicle's quantities at a point: constants, or jets of the design
+/// variable.
+fn vehicle_at<const N: usize>(model: &Model, design: &Option<DesignVar>, z: &[Jet<N>]) -> VehicleJets<N> {
+    match design {
+        Some(d) => d.design.at(z[d.z]),
+        None => model.vehicle.jets(),
+    }
+}
+
+/// The seeded inputs `base`, with the design variable's index last.
+fn with_design(base: &[usize], design: &Option<DesignVar>) -> Vec<usize> {
+    base.iter().copied().chain(design.as_ref().map(|d| d.z)).collect()
+}
 
 use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Model, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX, NU};
 use crate::model::jet::Jet;
+use crate::model::vehicle::{Design, VehicleJets};
 use crate::transcription::PointModel;
 use std::sync::Arc;
 
@@ -53,11 +82,15 @@ pub struct AirPoint {
     quadratic: [(usize, f64); 2],
     /// The elastic path outputs' slack terms (empty in the original problem).
     slack_terms: Vec<(usize, usize, f64)>,
+    design: Option<DesignVar>,
+    inputs: Vec<usize>,
 }
 
 impl AirPoint {
     /// A glide (`flare = false`) or flare point model; `elastic` gives it
-    /// the elastic path outputs and their six slack parameters.
+    /// the elastic path outputs and their six slack parameters; `design`
+    /// adds the design variable as the last parameter.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         model: Arc<Model>,
         flare: bool,
@@ -65,6 +98,7 @@ impl AirPoint {
         rate_weight: f64,
         flare_law: (f64, f64, f64),
         elastic: bool,
+        design: Option<Arc<Design>>,
     ) -> Self {
         let base = AIR_GAMMA0 + usize::from(!flare);
         let slack_terms = if elastic {
@@ -80,7 +114,13 @@ impl AirPoint {
         } else {
             Vec::new()
         };
+        let design = design.map(|design| DesignVar { design, z: base + if elastic { 6 } else { 0 } });
+        use air_ix::*;
+        let seeded: &[usize] =
+            if flare { &[Z, VX, VZ, THETA, Q, DB, DE] } else { &[Z, VX, VZ, THETA, Q, DB, DE, AIR_GAMMA0] };
         AirPoint {
+            inputs: with_design(seeded, &design),
+            design,
             model,
             flare,
             gear_down,
@@ -110,7 +150,7 @@ impl PointModel for AirPoint {
         NU
     }
     fn n_params(&self) -> usize {
-        usize::from(!self.flare) + if self.elastic() { 6 } else { 0 }
+        usize::from(!self.flare) + if self.elastic() { 6 } else { 0 } + usize::from(self.design.is_some())
     }
     fn n_path(&self) -> usize {
         if self.elastic() {
@@ -125,12 +165,7 @@ impl PointModel for AirPoint {
     fn jet_inputs(&self) -> &[usize] {
         // Everything but x (which nothing depends on) and the rates (linear
         // in the dynamics, quadratic in the cost).
-        use air_ix::*;
-        if self.flare {
-            &[Z, VX, VZ, THETA, Q, DB, DE]
-        } else {
-            &[Z, VX, VZ, THETA, Q, DB, DE, AIR_GAMMA0]
-        }
+        &self.inputs
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
         &self.linear
@@ -141,7 +176,8 @@ impl PointModel for AirPoint {
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
         let x: [Jet<N>; AIR_NX] = std::array::from_fn(|i| z[i]);
         let (ddb, dde) = (z[AIR_DDB], z[AIR_DDE]);
-        let r = self.model.airborne(&x, &[ddb, dde], self.gear_down);
+        let veh = vehicle_at(&self.model, &self.design, z);
+        let r = self.model.airborne_of(&veh, &x, &[ddb, dde], self.gear_down);
         f.copy_from_slice(&r.f);
         let d = r.derived;
         if self.elastic() {
@@ -182,14 +218,21 @@ pub struct DerotationPoint {
     pub q0: f64,
     linear: [(usize, usize, f64); 2],
     quadratic: [(usize, f64); 2],
+    design: Option<DesignVar>,
+    inputs: Vec<usize>,
 }
 
 impl DerotationPoint {
-    /// The derotation point model with target rate `q0` and rate weight.
-    pub fn new(model: Arc<Model>, q0: f64, rate_weight: f64) -> Self {
+    /// The derotation point model with target rate `q0` and rate weight,
+    /// and the design variable as its parameter when there is one.
+    pub fn new(model: Arc<Model>, q0: f64, rate_weight: f64, design: Option<Arc<Design>>) -> Self {
+        let design = design.map(|design| DesignVar { design, z: DEROT_NX + NU });
+        use derot_ix::*;
         DerotationPoint {
             model,
             q0,
+            inputs: with_design(&[VX, THETA, Q, DB, DE], &design),
+            design,
             linear: [(derot_ix::DB, DEROT_NX, 1.0), (derot_ix::DE, DEROT_NX + 1, 1.0)],
             quadratic: [(DEROT_NX, rate_weight), (DEROT_NX + 1, rate_weight)],
         }
@@ -203,12 +246,14 @@ impl PointModel for DerotationPoint {
     fn nu(&self) -> usize {
         NU
     }
+    fn n_params(&self) -> usize {
+        usize::from(self.design.is_some())
+    }
     fn n_path(&self) -> usize {
         1
     }
     fn jet_inputs(&self) -> &[usize] {
-        use derot_ix::*;
-        &[VX, THETA, Q, DB, DE]
+        &self.inputs
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
         &self.linear
@@ -219,7 +264,8 @@ impl PointModel for DerotationPoint {
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
         let x: [Jet<N>; DEROT_NX] = std::array::from_fn(|i| z[i]);
         let (ddb, dde) = (z[DEROT_NX], z[DEROT_NX + 1]);
-        let r = self.model.derotation(&x, &[ddb, dde]);
+        let veh = vehicle_at(&self.model, &self.design, z);
+        let r = self.model.derotation_of(&veh, &x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
         path[0] = r.derived.normal_load;
         let w = self.quadratic[0].1;
@@ -234,13 +280,20 @@ pub struct BrakingPoint {
     pub model: Arc<Model>,
     linear: [(usize, usize, f64); 2],
     quadratic: [(usize, f64); 2],
+    design: Option<DesignVar>,
+    inputs: Vec<usize>,
 }
 
 impl BrakingPoint {
-    /// The braking point model with the rate weight.
-    pub fn new(model: Arc<Model>, rate_weight: f64) -> Self {
+    /// The braking point model with the rate weight, and the design
+    /// variable as its parameter when there is one.
+    pub fn new(model: Arc<Model>, rate_weight: f64, design: Option<Arc<Design>>) -> Self {
+        let design = design.map(|design| DesignVar { design, z: BRAKE_NX + NU });
+        use brake_ix::*;
         BrakingPoint {
             model,
+            inputs: with_design(&[VX, DB, DE], &design),
+            design,
             linear: [(brake_ix::DB, BRAKE_NX, 1.0), (brake_ix::DE, BRAKE_NX + 1, 1.0)],
             quadratic: [(BRAKE_NX, rate_weight), (BRAKE_NX + 1, rate_weight)],
         }
@@ -254,12 +307,14 @@ impl PointModel for BrakingPoint {
     fn nu(&self) -> usize {
         NU
     }
+    fn n_params(&self) -> usize {
+        usize::from(self.design.is_some())
+    }
     fn n_path(&self) -> usize {
         1
     }
     fn jet_inputs(&self) -> &[usize] {
-        use brake_ix::*;
-        &[VX, DB, DE]
+        &self.inputs
     }
     fn linear_rhs(&self) -> &[(usize, usize, f64)] {
         &self.linear
@@ -270,7 +325,8 @@ impl PointModel for BrakingPoint {
     fn eval<const N: usize>(&self, z: &[Jet<N>], f: &mut [Jet<N>], path: &mut [Jet<N>]) -> Jet<N> {
         let x: [Jet<N>; BRAKE_NX] = std::array::from_fn(|i| z[i]);
         let (ddb, dde) = (z[BRAKE_NX], z[BRAKE_NX + 1]);
-        let r = self.model.braking(&x, &[ddb, dde]);
+        let veh = vehicle_at(&self.model, &self.design, z);
+        let r = self.model.braking_of(&veh, &x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
         path[0] = r.derived.normal_load;
         (ddb.sq() + dde.sq()) * self.quadratic[0].1

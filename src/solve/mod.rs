@@ -11,8 +11,8 @@ use crate::io::results::{Finding, MeshPass, Method, PhaseResult, Results, Solver
 use crate::ipopt::{Flow, Iteration, IterationSink, MuStrategy, Quiet, SolveReport, Solver, Status};
 use crate::model::dynamics::{PhaseKind, AIR_NX};
 use crate::ocp::{
-    build, default_mesh, sim_to_guess, uniform_mesh, Formulation, LandingStart, Mesh, OcpError, Transcribed,
-    GAMMA0, H_FLARE,
+    build, default_mesh, sim_to_guess, uniform_mesh, Formulation, LandingStart, Mesh, OcpError, Statics,
+    Transcribed, GAMMA0, H_FLARE,
 };
 use crate::report::{self, Samples};
 use crate::sim::guess::GuessLaw;
@@ -221,14 +221,15 @@ impl Solved {
         problem.model.after_impact(&td)
     }
 
-    /// The parameter values (gamma0 rad, h_flare m), if the NLP has them.
-    pub fn params(&self) -> Option<[f64; 2]> {
+    /// The static parameters' values: gamma0 (rad) and h_flare (m) if the
+    /// NLP has a glide, the design variable if it has one.
+    pub fn params(&self) -> Statics {
         let nlp = &self.transcribed.nlp;
-        // Only a glide has them; a minimum-violation NLP's slacks follow.
-        self.transcribed.kinds.contains(&PhaseKind::Glide).then(|| {
-            let v = |k: usize| self.report.x[nlp.param_index(k)] * nlp.params[k].scale;
-            [v(GAMMA0), v(H_FLARE)]
-        })
+        let v = |k: usize| self.report.x[nlp.param_index(k)] * nlp.params[k].scale;
+        // Only a glide has gamma0 and h_flare; a minimum-violation NLP's slacks follow.
+        let descent = self.transcribed.kinds.contains(&PhaseKind::Glide).then(|| [v(GAMMA0), v(H_FLARE)]);
+        let design = nlp.params.iter().position(|p| p.name.starts_with("design.")).map(v);
+        Statics { descent, design }
     }
 }
 
@@ -303,7 +304,7 @@ pub fn solve_nlp(
     mesh: &Mesh,
     start: Option<LandingStart>,
     guesses: &[PhaseTrajectory],
-    params: Option<[f64; 2]>,
+    params: Statics,
     sink: &mut dyn IterationSink,
     budget: &mut Budget,
     formulation: Formulation,
@@ -496,7 +497,7 @@ pub fn solve_refined(
     mesh: Mesh,
     start: Option<LandingStart>,
     guesses: Vec<PhaseTrajectory>,
-    params: Option<[f64; 2]>,
+    params: Statics,
     observer: &mut dyn Observer,
     refine: Option<&RefineSpec>,
     stage: usize,
@@ -599,9 +600,12 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     };
     let t_setup = Instant::now();
     let mut budget = Budget { remaining: problem.file.solver.iteration_budget };
-    let params_warm = opts
-        .warm_start
-        .and_then(|w| Some([w.parameters.get("gamma0_deg")?.to_radians(), *w.parameters.get("h_flare_m")?]));
+    let params_warm = Statics {
+        descent: opts.warm_start.and_then(|w| {
+            Some([w.parameters.get("gamma0_deg")?.to_radians(), *w.parameters.get("h_flare_m")?])
+        }),
+        design: None,
+    };
     let mode = problem.file.mode;
     let kinds: &[PhaseKind] = match mode {
         Mode::Descent | Mode::Sequential => &DESCENT,
@@ -676,8 +680,16 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             }
         };
         let start = Some(LandingStart::Fixed(x_d));
-        let second =
-            ctx.refined(&LANDING, mesh_for(&LANDING), start, guesses, None, 1, Formulation::Original, false)?;
+        let second = ctx.refined(
+            &LANDING,
+            mesh_for(&LANDING),
+            start,
+            guesses,
+            Statics::default(),
+            1,
+            Formulation::Original,
+            false,
+        )?;
         solved.push(second);
     }
     let mut fallback = None;
@@ -788,7 +800,7 @@ impl Ctx<'_, '_> {
         mesh: Mesh,
         start: Option<LandingStart>,
         guesses: Vec<PhaseTrajectory>,
-        params: Option<[f64; 2]>,
+        params: Statics,
         stage: usize,
         formulation: Formulation,
         give_up_stalled: bool,
@@ -818,7 +830,7 @@ impl Ctx<'_, '_> {
         from: &Solved,
         start: Option<LandingStart>,
         use_iterate: bool,
-    ) -> Result<(Vec<PhaseTrajectory>, Mesh, Option<[f64; 2]>), CollocationError> {
+    ) -> Result<(Vec<PhaseTrajectory>, Mesh, Statics), CollocationError> {
         if use_iterate {
             return Ok((from.trajectories(), from.mesh(), from.params()));
         }
@@ -831,7 +843,7 @@ impl Ctx<'_, '_> {
         };
         let skip = if kinds[0] == PhaseKind::Derotation && phases.len() == 4 { 2 } else { 0 };
         let g: Vec<PhaseTrajectory> = phases.iter().skip(skip).take(kinds.len()).map(sim_to_guess).collect();
-        Ok((g, from.mesh(), None))
+        Ok((g, from.mesh(), Statics { descent: None, design: from.params().design }))
     }
 }
 
@@ -1054,7 +1066,7 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             *stats.evaluations.entry(k.into()).or_insert(0) += v;
         }
         objective += r.objective / s.transcribed.nlp.objective_scale;
-        if let Some([g0, hf]) = s.params() {
+        if let Some([g0, hf]) = s.params().descent {
             parameters.insert("gamma0_deg".to_string(), g0.to_degrees());
             parameters.insert("h_flare_m".to_string(), hf);
         }

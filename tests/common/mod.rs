@@ -195,7 +195,8 @@ pub fn small_merged_nlp(formulation: touchdown::ocp::Formulation) -> touchdown::
     let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
     let mesh = vec![vec![0.2, 0.3, 0.5], vec![0.5, 0.5], vec![0.6, 0.4], vec![1.0]];
     let start = Some(touchdown::ocp::LandingStart::Linked);
-    touchdown::ocp::build(&p, &kinds, &mesh, start, &guesses, None, formulation).unwrap()
+    touchdown::ocp::build(&p, &kinds, &mesh, start, &guesses, touchdown::ocp::Statics::default(), formulation)
+        .unwrap()
 }
 
 /// The baseline landing's start (its touchdown through the impact map) and
@@ -226,7 +227,7 @@ pub fn solve_once(
         mesh,
         start,
         guesses,
-        None,
+        touchdown::ocp::Statics::default(),
         &mut quiet,
         &mut budget,
         formulation,
