@@ -19,8 +19,9 @@
 //!   collocation; [`ocp`]: the landing problem as an NLP;
 //! - [`report`]: results files and the rules that judge them;
 //! - [`solve`]: collocation solves; [`shooting`]: the thesis' baseline;
-//! - [`sweep`]: grids in worker processes; [`compare`]: both methods side
-//!   by side; [`plot`]: figures from files.
+//! - [`sweep`]: grids in worker processes; [`requirement`]: the smallest
+//!   wing or XLD (the largest mass) that lands, solved directly;
+//!   [`compare`]: both methods side by side; [`plot`]: figures from files.
 //!
 //! The command line (`src/main.rs`) is not part of the library.
 
@@ -32,6 +33,7 @@ pub mod nlp;
 pub mod ocp;
 pub mod plot;
 pub mod report;
+pub mod requirement;
 pub mod shooting;
 pub mod sim;
 pub mod solve;
@@ -71,6 +73,9 @@ pub enum Error {
     /// A sweep failed.
     #[error(transparent)]
     Sweep(#[from] sweep::SweepError),
+    /// A requirement could not be computed.
+    #[error(transparent)]
+    Requirement(#[from] requirement::RequirementError),
     /// Figures could not be drawn.
     #[error(transparent)]
     Plot(#[from] plot::PlotError),

@@ -84,6 +84,28 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Solve for the smallest wing area or XLD, or the largest mass, with
+    /// which the vehicle still lands (the parameter a variable of the NLP).
+    Requirement {
+        /// Problem file, or sweep file (its grid's other vehicle axes give the points).
+        file: PathBuf,
+        /// Minimise this vehicle field: wing_area_m2 or xld.
+        #[arg(long, conflicts_with = "maximize", required_unless_present = "maximize")]
+        minimize: Option<String>,
+        /// Maximise this vehicle field: mass_kg.
+        #[arg(long)]
+        maximize: Option<String>,
+        /// Search range LO,HI (default: the sweep's values of the field, else
+        /// 50-500 m^2, XLD 0.5-3, 5-300 t).
+        #[arg(long, value_delimiter = ',')]
+        range: Option<Vec<f64>>,
+        /// Fixed values of another vehicle field, FIELD=V1,V2,... (repeatable).
+        #[arg(long)]
+        at: Vec<String>,
+        /// Requirement file to write (default: results/NAME_FIELD.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Solve a grid of configurations in worker processes; resume a stopped run.
     Sweep {
         /// Sweep file.
@@ -178,6 +200,14 @@ fn main() -> ExitCode {
         Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
             cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into(), retry_failed)
         }
+        Command::Requirement { file, minimize, maximize, range, at, out } => cli::requirement(
+            &file,
+            minimize.as_deref(),
+            maximize.as_deref(),
+            range.as_deref(),
+            &at,
+            out.as_deref(),
+        ),
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
         Command::Merge { dirs } => cli::merge(&dirs),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),

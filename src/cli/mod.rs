@@ -429,6 +429,78 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
     Ok(())
 }
 
+/// `touchdown requirement`.
+pub fn requirement(
+    path: &Path,
+    minimize: Option<&str>,
+    maximize: Option<&str>,
+    range: Option<&[f64]>,
+    at: &[String],
+    out: Option<&Path>,
+) -> Result<()> {
+    use touchdown::model::vehicle::DesignParam;
+    let (field, max) = match (minimize, maximize) {
+        (Some(f), None) => (f, false),
+        (None, Some(f)) => (f, true),
+        _ => bail!("give one of --minimize FIELD and --maximize FIELD"),
+    };
+    let param = DesignParam::from_field(field).with_context(|| {
+        format!("--{}imize {field}: expected wing_area_m2, xld or mass_kg", if max { "max" } else { "min" })
+    })?;
+    let mut fixed = Vec::new();
+    for a in at {
+        let (f, vs) = a.split_once('=').with_context(|| format!("--at {a}: expected FIELD=V1,V2,..."))?;
+        let values = vs
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0))
+            .collect::<Option<Vec<f64>>>()
+            .with_context(|| format!("--at {a}: every value must be a positive number"))?;
+        fixed.push((f.trim().to_string(), values));
+    }
+    let (name, points, axis) = touchdown::requirement::load_points(path, param, &fixed)?;
+    let range = match (range, axis) {
+        (Some(r), _) => {
+            if r.len() != 2 || !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] < r[1]) {
+                bail!("--range {r:?}: expected LO,HI with 0 < LO < HI");
+            }
+            [r[0], r[1]]
+        }
+        (None, Some(v)) if v.len() >= 2 => {
+            [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(0.0, f64::max)]
+        }
+        _ => match param {
+            DesignParam::WingArea => [50.0, 500.0],
+            DesignParam::Xld => [0.5, 3.0],
+            DesignParam::Mass => [5e3, 3e5],
+        },
+    };
+    let out = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| Path::new("results").join(format!("{name}_{field}.json")));
+    touchdown::io::check_output(&out, &[path], false)?;
+    let goal =
+        touchdown::requirement::Goal { param, maximize: max, range, weight: touchdown::requirement::WEIGHT };
+    outln!(
+        "{} {field} in [{}, {}] at {} point(s), one solve at a time:",
+        if max { "largest" } else { "smallest" },
+        range[0],
+        range[1],
+        points.len()
+    )?;
+    let n = points.len();
+    let file = touchdown::requirement::run(&name, &points, &goal, &mut |i, p| {
+        let _ = outln!("{}", print::requirement_row(i, n, field, p));
+    })?;
+    file.write(&out)?;
+    out!("{}", print::requirement_table(&file))?;
+    outln!("wrote {}", out.display())?;
+    let open = file.points.iter().filter(|p| p.verdict == Verdict::Undecided).count();
+    if open > 0 {
+        return Err(NoVerdict(format!("{}: {open} of {n} points without a verdict", out.display())).into());
+    }
+    Ok(())
+}
+
 /// `touchdown plot`.
 pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
     if let Some(out) = out {

@@ -4,7 +4,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use touchdown::io::compare::Comparison;
-use touchdown::io::results::{MeshPass, Results};
+use touchdown::io::requirement::{RequirementFile, RequirementPoint};
+use touchdown::io::results::{MeshPass, Results, Verdict};
 use touchdown::io::sweep::{CaseSummary, Summary};
 use touchdown::ipopt::Iteration;
 use touchdown::solve::PassStart;
@@ -395,6 +396,61 @@ pub fn comparison(c: &Comparison) -> String {
     }
     for n in &c.notes {
         let _ = writeln!(s, "note: {n}");
+    }
+    s
+}
+
+/// The fixed parameters of a requirement point, `mass_kg 55000, xld 1.5`.
+fn point_at(p: &RequirementPoint) -> String {
+    p.at.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+}
+
+/// What a requirement point found, in a few words.
+fn point_answer(field: &str, p: &RequirementPoint) -> String {
+    match (p.verdict, p.value) {
+        (Verdict::Feasible, Some(v)) => {
+            let end = if p.at_range_end { " (range end)" } else { "" };
+            let by = p.binding.first().map_or(String::new(), |b| format!(", limited by {}", b.name));
+            format!("{field} {v:.4}{end}{by}")
+        }
+        (Verdict::Infeasible, _) => "none in range".to_string(),
+        _ => format!("undecided: {}", p.notes.last().map_or("", String::as_str)),
+    }
+}
+
+/// One line as a requirement point finishes.
+pub fn requirement_row(i: usize, n: usize, field: &str, p: &RequirementPoint) -> String {
+    format!(
+        "  [{}/{n}] {}: {} ({} iterations, {:.1} s)",
+        i + 1,
+        point_at(p),
+        point_answer(field, p),
+        p.iterations,
+        p.wall_time_s
+    )
+}
+
+/// The requirement table.
+pub fn requirement_table(f: &RequirementFile) -> String {
+    let field = f.param.map_or("value", |p| p.field());
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} {field}, {} point(s), wall {:.1} s",
+        if f.maximize { "largest" } else { "smallest" },
+        f.points.len(),
+        f.wall_time_s
+    );
+    let _ = writeln!(s, "  {:<32} {:<10} {:>14}  limited by", "at", "verdict", field);
+    for p in &f.points {
+        let value =
+            p.value.map_or("-".to_string(), |v| format!("{v:.4}{}", if p.at_range_end { "*" } else { "" }));
+        let by: Vec<&str> = p.binding.iter().take(2).map(|b| b.name.as_str()).collect();
+        let _ =
+            writeln!(s, "  {:<32} {:<10} {:>14}  {}", point_at(p), p.verdict.as_str(), value, by.join(", "));
+    }
+    if f.points.iter().any(|p| p.at_range_end) {
+        let _ = writeln!(s, "  * the end of the searched range: the requirement is there or beyond it");
     }
     s
 }

@@ -1,6 +1,7 @@
 //! Every file format of the program, at the bottom of the crate: problem
 //! files in ([`problem`]), results ([`results`], the shooting report
-//! included), sweep files and summaries ([`sweep`]), comparisons
+//! included), sweep files and summaries ([`sweep`]), requirement curves
+//! ([`requirement`]), comparisons
 //! ([`compare`]) and benchmarks ([`bench`](mod@bench)) out. Degrees and
 //! named units live here; everything inside the program is SI and radians.
 //!
@@ -12,6 +13,7 @@
 pub mod bench;
 pub mod compare;
 pub mod problem;
+pub mod requirement;
 pub mod results;
 pub mod sweep;
 

@@ -479,6 +479,12 @@ pub fn build(
         if is_elastic {
             make_elastic(&mut spec, kind, problem);
         }
+        // A requirement solve's fixed landing start: its pitch rate follows
+        // the vehicle through the impact map (a block below).
+        if design.is_some() && kind == PhaseKind::Derotation && matches!(start, Some(LandingStart::Fixed(_)))
+        {
+            spec.initial_bounds[derot_ix::Q] = (-INF, INF);
+        }
         specs.push(spec);
         points.push(point);
     }
@@ -630,6 +636,28 @@ pub fn build(
             }
             _ => return Err(OcpError::Sequence(ka.name(), kb.name())),
         }
+    }
+    if let (Some(&dv), Some(LandingStart::Fixed(_)), Some(PhaseKind::Derotation)) =
+        (design_var.first(), start, kinds.first())
+    {
+        // The derotation's first pitch rate from the file's touchdown state
+        // through the impact map of the vehicle at the design value.
+        let td = f.landing.touchdown.airborne_state();
+        let (th, q, vz) = (td[air_ix::THETA], td[air_ix::Q], td[air_ix::VZ]);
+        let q0 = sv(&*phases[0], 0, derot_ix::Q);
+        let (m, dz) = (model.clone(), design.clone());
+        blocks.push(Block {
+            name: "impact.q".into(),
+            interval: None,
+            vars: vec![q0.0, dv.0],
+            scales: vec![q0.1, dv.1],
+            kind: BlockKind::Constraint { lower: vec![0.0], upper: vec![0.0], scale: vec![0.02] },
+            f: Box::new(move |z: &[Jet<BLOCK_N>]| {
+                let veh = block_vehicle(&m, &dz, z, 1);
+                let c = Jet::constant;
+                vec![z[0] - m.impact_of(&veh, c(th), c(q), c(vz)).0]
+            }),
+        });
     }
     if let Some(fi) = kinds.iter().position(|&k| k == PhaseKind::Flare) {
         let fl = &*phases[fi];

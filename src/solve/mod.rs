@@ -284,7 +284,8 @@ pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Scheme) -> Option<
         .collect()
 }
 
-fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, CollocationError> {
+/// A results file's phases of `kinds` as guesses.
+pub fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, CollocationError> {
     kinds
         .iter()
         .map(|&k| {
@@ -1069,6 +1070,9 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
         if let Some([g0, hf]) = s.params().descent {
             parameters.insert("gamma0_deg".to_string(), g0.to_degrees());
             parameters.insert("h_flare_m".to_string(), hf);
+        }
+        if let (Some(v), Some(g)) = (s.params().design, &problem.design) {
+            parameters.insert(g.design.param.field().to_string(), v);
         }
         for (traj, kind) in s.trajectories().into_iter().zip(&s.transcribed.kinds) {
             let t: Vec<f64> = traj.t.iter().map(|x| t_offset + x * traj.duration).collect();

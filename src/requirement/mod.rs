@@ -1,0 +1,477 @@
+//! Requirement mode: the smallest wing area or XLD, or the largest mass,
+//! with which a vehicle still lands, solved directly. The parameter is a
+//! variable of the NLP ([`crate::model::vehicle::Design`]) and the
+//! objective's dominant term; the problem's own cost stays in it so that the
+//! trajectory at the boundary is well defined (`docs/model.md`,
+//! "Requirement mode").
+//!
+//! One point: an ordinary solve at the favourable end of the range (the
+//! largest wing, the largest XLD, the smallest mass) decides whether any
+//! value lands; when it does, the requirement NLP starts from that verified
+//! landing and is refined and verified like any solve. Along a grid each
+//! point starts from its predecessor's answer (continuation) and falls back
+//! to the favourable end when that start does not verify.
+
+use crate::io::problem::{Mode, Problem};
+use crate::io::requirement::{Binding, RequirementFile, RequirementPoint, REQUIREMENT_SCHEMA};
+use crate::io::results::{Results, Verdict};
+use crate::ipopt::Quiet;
+use crate::model::dynamics::PhaseKind;
+use crate::model::vehicle::DesignParam;
+use crate::nlp::Nlp;
+use crate::ocp::{uniform_mesh, Formulation, LandingStart, Statics};
+use crate::solve::guard::Budget;
+use crate::solve::{self, solve_problem, warm_guesses, warm_mesh, CollocationError, SolveOptions, Solved};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Weight of the parameter term `p / p_ref` in the objective. The problem's
+/// own cost is O(1) on the baseline; with this weight a 1 % change of the
+/// parameter outweighs it, and the boundary value does not depend on the
+/// cost weights (tested: `tests/requirement.rs`).
+pub const WEIGHT: f64 = 100.0;
+
+/// Why a requirement could not be computed at all (a point that merely
+/// finds no answer is a point with verdict `undecided`, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum RequirementError {
+    /// The problem cannot take a design variable.
+    #[error("{0}")]
+    Unsupported(String),
+    /// A point's vehicle is invalid.
+    #[error(transparent)]
+    Input(#[from] crate::io::problem::InputError),
+    /// The input file could not be read.
+    #[error(transparent)]
+    File(#[from] crate::io::FileError),
+    /// A solve failed outright.
+    #[error(transparent)]
+    Collocation(#[from] CollocationError),
+}
+
+/// What to solve for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// The free parameter.
+    pub param: DesignParam,
+    /// Maximise it (mass) instead of minimising it (wing area, XLD).
+    pub maximize: bool,
+    /// The range searched, in the parameter's unit.
+    pub range: [f64; 2],
+    /// Weight of the parameter term.
+    pub weight: f64,
+}
+
+impl Goal {
+    /// The end of the range where landing is easiest.
+    pub fn favourable_end(&self) -> f64 {
+        if self.maximize {
+            self.range[0]
+        } else {
+            self.range[1]
+        }
+    }
+
+    /// The end of the range the optimum moves towards.
+    pub fn far_end(&self) -> f64 {
+        if self.maximize {
+            self.range[1]
+        } else {
+            self.range[0]
+        }
+    }
+}
+
+const MERGED: [PhaseKind; 4] =
+    [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+const LANDING: [PhaseKind; 2] = [PhaseKind::Derotation, PhaseKind::Braking];
+
+/// The phases of a requirement solve and the landing start.
+fn phases_of(problem: &Problem) -> Result<(Vec<PhaseKind>, Option<LandingStart>), RequirementError> {
+    match problem.file.mode {
+        Mode::Merged => Ok((MERGED.to_vec(), Some(LandingStart::Linked))),
+        Mode::Landing => {
+            let td = problem.file.landing.touchdown.airborne_state();
+            Ok((LANDING.to_vec(), Some(LandingStart::Fixed(problem.model.after_impact(&td)))))
+        }
+        m => Err(RequirementError::Unsupported(format!(
+            "a requirement is solved in mode merged (descent and landing in one NLP) or landing, not {}: \
+             in mode {} the phases are separate NLPs and a vehicle parameter cannot be shared between them",
+            m.as_str(),
+            m.as_str()
+        ))),
+    }
+}
+
+/// The constraint families active at a solution, strongest first: rows and
+/// bounds within 1e-6 (scaled) of their bound, with their multipliers. A
+/// phase's first and last points are named apart (`derotation.end.q_degps`
+/// is the nose-contact limit), the points between as one family.
+pub fn binding(s: &Solved) -> Vec<Binding> {
+    let nlp = &s.transcribed.nlp;
+    let b = nlp.bounds();
+    let r = &s.report;
+    let near = |v: f64, lo: f64, hi: f64| {
+        (v - lo).abs() <= 1e-6 * (1.0 + lo.abs()) || (v - hi).abs() <= 1e-6 * (1.0 + hi.abs())
+    };
+    let mut families: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    let mut add = |name: String, m: f64| {
+        let e = families.entry(name).or_insert((0.0, 0));
+        e.0 += m.abs();
+        e.1 += 1;
+    };
+    for (i, &l) in r.lambda.iter().enumerate() {
+        // Equality rows are dynamics and linkages, not limits.
+        if b.g_lower[i] < b.g_upper[i] && l.abs() > 1e-9 && near(r.g[i], b.g_lower[i], b.g_upper[i]) {
+            if let Some(name) = nlp.constraint_name(i) {
+                add(family(&name), l);
+            }
+        }
+    }
+    for j in 0..r.x.len() {
+        let z = r.z_lower.get(j).copied().unwrap_or(0.0) - r.z_upper.get(j).copied().unwrap_or(0.0);
+        if b.x_lower[j] < b.x_upper[j] && z.abs() > 1e-9 && near(r.x[j], b.x_lower[j], b.x_upper[j]) {
+            if let Some(name) = nlp.variable_name(j) {
+                let last =
+                    nlp.phases.iter().find(|ph| ph.variable_name(j).is_some()).map(|ph| ph.n_points() - 1);
+                add(point_family(&name, last), z);
+            }
+        }
+    }
+    let mut out: Vec<Binding> = families
+        .into_iter()
+        .map(|(name, (multiplier, active))| Binding { name, multiplier, active })
+        .collect();
+    out.sort_by(|a, b| b.multiplier.total_cmp(&a.multiplier));
+    out.truncate(8);
+    out
+}
+
+/// A row name without its point or row index (`flare[12].nz` ->
+/// `flare.nz`).
+fn family(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    let mut depth = 0;
+    for c in name.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// A phase variable's family: `phase.start.state` at point 0,
+/// `phase.end.state` at the phase's `last` point, `phase.state` between.
+fn point_family(name: &str, last: Option<usize>) -> String {
+    let index = name
+        .split_once('[')
+        .and_then(|(_, rest)| rest.split_once(']'))
+        .and_then(|(k, _)| k.parse::<usize>().ok());
+    let base = family(name);
+    let at = match (index, last) {
+        (Some(0), _) => "start.",
+        (Some(k), Some(l)) if k == l => "end.",
+        _ => return base,
+    };
+    match base.split_once('.') {
+        Some((phase, rest)) => format!("{phase}.{at}{rest}"),
+        None => base,
+    }
+}
+
+/// The requirement NLP of `problem` (the design variable free) from a
+/// verified results file and a start value of the parameter, refined and
+/// verified.
+fn solve_design(
+    problem: &Problem,
+    goal: &Goal,
+    start: &Results,
+    p0: f64,
+    history: &mut Vec<crate::io::results::MeshPass>,
+) -> Result<(Problem, Solved), RequirementError> {
+    let pd =
+        problem.with_design(goal.param, goal.range, goal.maximize, goal.weight).map_err(|(at, reason)| {
+            crate::io::problem::InputError { file: problem.path.display().to_string(), at, reason }
+        })?;
+    let (kinds, landing) = phases_of(&pd)?;
+    let scheme = pd.file.transcription.method;
+    let refine = pd.file.transcription.refine.enabled.then_some(&pd.file.transcription.refine);
+    let mesh = warm_mesh(start, &kinds, scheme)
+        .unwrap_or_else(|| uniform_mesh(&pd.file.transcription.refine.start_intervals, &kinds));
+    let guesses = warm_guesses(start, &kinds)?;
+    let descent =
+        (|| Some([start.parameters.get("gamma0_deg")?.to_radians(), *start.parameters.get("h_flare_m")?]))();
+    let statics = Statics { descent, design: Some(p0) };
+    let mut budget = Budget { remaining: pd.file.solver.iteration_budget };
+    let mut quiet = Quiet;
+    let solved = solve::solve_refined(
+        &pd,
+        &kinds,
+        mesh,
+        landing,
+        guesses,
+        statics,
+        &mut quiet,
+        refine,
+        0,
+        history,
+        &mut budget,
+        Formulation::Original,
+        false,
+    )?;
+    Ok((pd, solved))
+}
+
+/// Where a requirement solve starts.
+enum Start {
+    /// A neighbour's verified requirement (results and value).
+    Neighbour(Box<Results>, f64),
+    /// The ordinary solve at this value.
+    At(f64),
+}
+
+/// Solves one point: `problem` is the ordinary problem at the point's fixed
+/// parameters; `warm` a neighbour's answer to start from.
+pub fn solve_point(
+    problem: &Problem,
+    goal: &Goal,
+    warm: Option<&RequirementPoint>,
+) -> Result<RequirementPoint, RequirementError> {
+    let t0 = Instant::now();
+    phases_of(problem)?;
+    let mut point = RequirementPoint::default();
+    let mut iterations = 0i64;
+    let count = |h: &[crate::io::results::MeshPass]| h.iter().map(|p| p.iterations).sum::<i64>();
+    // Starts in order: the neighbour's verified answer, the problem's own
+    // value, the favourable end; each but the first from an ordinary solve
+    // there, which must verify.
+    let own = goal.param.of(&problem.model.vehicle).clamp(goal.range[0], goal.range[1]);
+    let fav = goal.favourable_end();
+    let mut starts: Vec<Start> = Vec::new();
+    if let Some((r, v)) =
+        warm.filter(|w| w.verdict == Verdict::Feasible).and_then(|w| Some((w.results.as_deref()?, w.value?)))
+    {
+        starts.push(Start::Neighbour(Box::new(r.clone()), v));
+    }
+    starts.push(Start::At(own));
+    if fav != own {
+        starts.push(Start::At(fav));
+    }
+    let mut landed: Option<Results> = None;
+    let mut at_fav: Option<Results> = None;
+    for s in starts {
+        let (how, start, p0) = match s {
+            Start::Neighbour(r, v) => (format!("started from the neighbour's requirement {v}"), *r, v),
+            Start::At(v) => {
+                let r = solve_problem(&problem.at_design(goal.param, v)?, SolveOptions::default())?;
+                iterations += count(&r.mesh_history);
+                let verdict = r.verdict.unwrap_or_default();
+                if v == fav {
+                    at_fav = Some(r.clone());
+                }
+                if verdict != Verdict::Feasible {
+                    point.notes.push(format!("{} = {v}: {}", goal.param.field(), verdict.as_str()));
+                    continue;
+                }
+                landed.get_or_insert_with(|| r.clone());
+                (format!("started from the verified landing at {} = {v}", goal.param.field()), r, v)
+            }
+        };
+        let mut history = Vec::new();
+        let (pd, solved) = solve_design(problem, goal, &start, p0, &mut history)?;
+        iterations += count(&history);
+        let Some(v) = solved.params().design.filter(|_| solved.feasible(&pd)) else {
+            point.notes.push(format!(
+                "{how}: the requirement NLP ended with {} without verifying",
+                solved.report.status
+            ));
+            continue;
+        };
+        let mut at = problem.at_design(goal.param, v)?;
+        at.design = pd.design.clone();
+        let mut res = solve::results(&at, std::slice::from_ref(&solved));
+        res.mesh_history = history;
+        // The limits judged again with the vehicle resolved at the answer
+        // from the problem file's own fields.
+        res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
+        point.verdict = res.verdict.unwrap_or_default();
+        point.value = Some(v);
+        point.at_range_end = (v - goal.far_end()).abs() <= 1e-6 * goal.far_end().abs().max(1.0);
+        point.binding = binding(&solved);
+        point.notes.push(how);
+        if point.at_range_end {
+            point.notes.push(format!(
+                "the answer is the end of the range, {}: the requirement is there or beyond it",
+                goal.far_end()
+            ));
+        }
+        point.results = Some(Box::new(res));
+        point.iterations = iterations;
+        point.wall_time_s = t0.elapsed().as_secs_f64();
+        return Ok(point);
+    }
+    // No start led to a verified requirement.
+    match at_fav.filter(|r| landed.is_none() && r.verdict == Some(Verdict::Infeasible)) {
+        Some(r) => {
+            point.verdict = Verdict::Infeasible;
+            point.notes.push(format!(
+                "no value in [{}, {}] was found to land: at the favourable end {} = {fav} no feasible landing was \
+                 found, and the nearest found violates the limits in results.violations",
+                goal.range[0],
+                goal.range[1],
+                goal.param.field()
+            ));
+            point.results = Some(Box::new(r));
+        }
+        None => {
+            point.verdict = Verdict::Undecided;
+            point.results = landed.map(Box::new);
+        }
+    }
+    point.iterations = iterations;
+    point.wall_time_s = t0.elapsed().as_secs_f64();
+    Ok(point)
+}
+
+/// One point of a grid: its fixed parameters and the problem there.
+pub struct GridPoint {
+    /// Field -> value of the fixed parameters.
+    pub at: BTreeMap<String, f64>,
+    /// The ordinary problem at them.
+    pub problem: Problem,
+}
+
+/// Solves every point in order, each starting from the previous answer;
+/// `progress` sees each point as it is done.
+pub fn run(
+    name: &str,
+    points: &[GridPoint],
+    goal: &Goal,
+    progress: &mut dyn FnMut(usize, &RequirementPoint),
+) -> Result<RequirementFile, RequirementError> {
+    let t0 = Instant::now();
+    let mut out = RequirementFile {
+        schema: REQUIREMENT_SCHEMA.into(),
+        name: name.into(),
+        param: Some(goal.param),
+        maximize: goal.maximize,
+        range: goal.range,
+        weight: goal.weight,
+        ..Default::default()
+    };
+    for (i, gp) in points.iter().enumerate() {
+        let mut p = solve_point(&gp.problem, goal, out.points.last())?;
+        p.at = gp.at.clone();
+        progress(i, &p);
+        out.points.push(p);
+    }
+    out.wall_time_s = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// The points of a requirement run: the input file (a problem, or a sweep
+/// whose grid's other vehicle axes give the points) with `at` (field ->
+/// values) added or overriding axes. Returns the run's name, the points and
+/// the sweep's own values of the free parameter, if its grid has them.
+#[allow(clippy::type_complexity)]
+pub fn load_points(
+    path: &std::path::Path,
+    param: DesignParam,
+    at: &[(String, Vec<f64>)],
+) -> Result<(String, Vec<GridPoint>, Option<Vec<f64>>), RequirementError> {
+    use crate::io::problem::{InputError, ProblemFile};
+    use crate::io::sweep::{Sweep, SWEEP_SCHEMA};
+    let text = crate::io::read_text(path)?;
+    let value: serde_json::Value = crate::io::parse_json(&text, path)?;
+    let err = |at: String, reason: String| InputError { file: path.display().to_string(), at, reason };
+    let (name, base, base_path, mut axes, mut param_values) =
+        if crate::io::schema_of(&value).as_deref() == Some(SWEEP_SCHEMA) {
+            let sw = Sweep::load(path)?;
+            let mut axes: Vec<(String, Vec<f64>)> = Vec::new();
+            let mut own = None;
+            for (axis, values) in sw.axes.iter().zip(&sw.values) {
+                let field = axis.strip_prefix("vehicle.").unwrap_or(axis);
+                match DesignParam::from_field(field) {
+                    Some(p) if p == param => own = Some(values.clone()),
+                    Some(_) => axes.push((field.to_string(), values.clone())),
+                    None => {
+                        return Err(err(
+                            format!("$.grid.{axis}"),
+                            "a requirement's grid takes the vehicle axes mass_kg, wing_area_m2 and xld only"
+                                .into(),
+                        )
+                        .into())
+                    }
+                }
+            }
+            let name = if sw.file.name.is_empty() {
+                crate::io::file_stem(path, "requirement")
+            } else {
+                sw.file.name.clone()
+            };
+            (name, sw.base, sw.base_path, axes, own)
+        } else {
+            let p = Problem::load(path)?;
+            (p.file.name.clone(), value, path.to_path_buf(), Vec::new(), None)
+        };
+    for (field, values) in at {
+        if DesignParam::from_field(field).is_none() || DesignParam::from_field(field) == Some(param) {
+            return Err(err(
+                format!("--at {field}"),
+                format!(
+                    "a fixed axis is one of mass_kg, wing_area_m2 and xld other than the free {}",
+                    param.field()
+                ),
+            )
+            .into());
+        }
+        axes.retain(|(f, _)| f != field);
+        axes.push((field.clone(), values.clone()));
+    }
+    if param_values.as_ref().is_some_and(Vec::is_empty) {
+        param_values = None;
+    }
+    let text = serde_json::to_string(&base).map_err(|e| err("$".into(), e.to_string()))?;
+    let file = ProblemFile::parse(&text, &base_path.display().to_string())?;
+    let problem = Problem::from_file(file, &base_path)?;
+    // The Cartesian product of the axes, the first axis outermost.
+    let mut points = vec![GridPoint { at: BTreeMap::new(), problem }];
+    for (field, values) in &axes {
+        let p = DesignParam::from_field(field).unwrap_or(param);
+        let mut next = Vec::with_capacity(points.len().saturating_mul(values.len()));
+        for gp in &points {
+            for &v in values {
+                let mut at = gp.at.clone();
+                at.insert(field.clone(), v);
+                next.push(GridPoint { at, problem: gp.problem.at_design(p, v)? });
+            }
+        }
+        points = next;
+        if points.len() > crate::io::sweep::DEFAULT_MAX_CASES {
+            return Err(err(
+                "--at".into(),
+                format!("more than {} points", crate::io::sweep::DEFAULT_MAX_CASES),
+            )
+            .into());
+        }
+    }
+    Ok((name, points, param_values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_family_drops_the_indices() {
+        assert_eq!(family("flare[12].nz"), "flare.nz");
+        assert_eq!(family("touchdown.alpha[0]"), "touchdown.alpha");
+        assert_eq!(family("design.wing_area_m2"), "design.wing_area_m2");
+        assert_eq!(point_family("derotation[40].q_degps", Some(40)), "derotation.end.q_degps");
+        assert_eq!(point_family("glide[0].theta_deg", Some(40)), "glide.start.theta_deg");
+        assert_eq!(point_family("glide[7].theta_deg", Some(40)), "glide.theta_deg");
+    }
+}

@@ -1,0 +1,81 @@
+//! Requirement mode: the boundary value solved directly with the parameter
+//! as a variable of the NLP, checked against ordinary solves on either side
+//! of it (an independent route: no design variable, the vehicle resolved
+//! from the problem file's fields) and against other cost weights.
+
+use std::path::PathBuf;
+use touchdown::io::problem::Problem;
+use touchdown::io::requirement::RequirementPoint;
+use touchdown::io::results::Verdict;
+use touchdown::model::vehicle::DesignParam;
+use touchdown::report::{LOCAL_TOLERANCE, VIOLATION_TOLERANCE};
+use touchdown::requirement::{solve_point, Goal, WEIGHT};
+use touchdown::solve::{solve_problem, SolveOptions};
+
+fn problem(name: &str) -> Problem {
+    Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
+}
+
+/// The largest mass with which the shipped landing (touchdown at 100 m/s)
+/// still derotates and stops within the limits.
+fn heaviest(p: &Problem) -> RequirementPoint {
+    let goal = Goal { param: DesignParam::Mass, maximize: true, range: [50e3, 300e3], weight: WEIGHT };
+    solve_point(p, &goal, None).unwrap()
+}
+
+fn lands(p: &Problem, mass: f64) -> bool {
+    let at = p.at_design(DesignParam::Mass, mass).unwrap();
+    solve_problem(&at, SolveOptions::default()).unwrap().verdict == Some(Verdict::Feasible)
+}
+
+#[test]
+fn the_largest_mass_that_lands_is_bracketed_by_ordinary_solves() {
+    let p = problem("shuttle_landing.json");
+    let point = heaviest(&p);
+    assert_eq!(point.verdict, Verdict::Feasible, "{:?}", point.notes);
+    let m = point.value.unwrap();
+    assert!(!point.at_range_end && m > p.model.vehicle.mass_kg, "{m}");
+    // The answer's trajectory is verified by re-integration with the vehicle
+    // resolved at the answer.
+    let r = point.results.as_ref().unwrap();
+    let v = r.verification.as_ref().unwrap();
+    assert!(
+        r.feasible
+            && v.max_local_error <= LOCAL_TOLERANCE
+            && v.max_constraint_violation <= VIOLATION_TOLERANCE
+    );
+    assert_eq!(r.vehicle.unwrap().mass_kg, m);
+    assert!(r.margins.values().all(|&x| x >= -1e-6), "{:?}", r.margins);
+    // A limit binds there: the nose-contact pitch rate, per the multipliers
+    // and per the margin.
+    assert_eq!(point.binding[0].name, "derotation.end.q_degps", "{:?}", point.binding);
+    assert!(r.margins["nose_contact_q_degps"].abs() < 1e-6, "{:?}", r.margins);
+    // Bisection with the ordinary solve from a bracket of +-3 %: the answer
+    // stays inside the bracket to 0.1 % (the ordinary solve's verdict flips
+    // within 0.2 % of it).
+    let (mut lo, mut hi) = (0.97 * m, 1.03 * m);
+    assert!(lands(&p, lo) && !lands(&p, hi));
+    for _ in 0..5 {
+        let mid = 0.5 * (lo + hi);
+        if lands(&p, mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let tol = 1e-3 * m;
+    assert!(lo - tol <= m && m <= hi + tol, "requirement {m} outside the bisection bracket [{lo}, {hi}]");
+}
+
+#[test]
+fn the_boundary_does_not_depend_on_the_cost_weights() {
+    let p = problem("shuttle_landing.json");
+    let m0 = heaviest(&p).value.unwrap();
+    let mut q = p.clone();
+    q.file.landing.rate_weight *= 10.0;
+    q.file.landing.q0_degps *= 0.5;
+    let point = heaviest(&q);
+    assert_eq!(point.verdict, Verdict::Feasible, "{:?}", point.notes);
+    let m1 = point.value.unwrap();
+    assert!((m1 - m0).abs() <= 1e-6 * m0, "{m0} vs {m1} with other landing cost weights");
+}
