@@ -141,3 +141,39 @@ fn files_of_the_same_name_are_told_apart_by_their_directory() {
     assert!(format!("{e:#}").contains("overwrite"), "{e:#}");
     assert!(!out2.exists());
 }
+
+#[test]
+fn requirement_curves_are_drawn_alone_and_over_the_map() {
+    use touchdown::io::requirement::{RequirementFile, RequirementPoint, REQUIREMENT_SCHEMA};
+    use touchdown::io::results::Verdict;
+    use touchdown::model::vehicle::DesignParam;
+    let tmp = tempfile::tempdir().unwrap();
+    let point = |m: f64, xld: f64, s: f64, end: bool| RequirementPoint {
+        at: [("mass_kg".to_string(), m), ("xld".to_string(), xld)].into_iter().collect(),
+        verdict: Verdict::Feasible,
+        value: Some(s),
+        at_range_end: end,
+        ..Default::default()
+    };
+    let r = RequirementFile {
+        schema: REQUIREMENT_SCHEMA.into(),
+        name: "curves".into(),
+        param: Some(DesignParam::WingArea),
+        range: [25.0, 300.0],
+        points: vec![
+            point(10e3, 1.0, 25.0, true),
+            point(55e3, 1.0, 90.0, false),
+            point(100e3, 1.0, 150.0, false),
+        ],
+        ..Default::default()
+    };
+    let path = tmp.path().join("curves.json");
+    r.write(&path).unwrap();
+    let summary = root().join("results/sweep_thesis/summary.json");
+    let files = touchdown::plot::plot_files(&[summary, path], Some(tmp.path())).unwrap();
+    let names: Vec<String> =
+        files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, ["summary_map.png", "summary_map.svg", "curves_curves.png", "curves_curves.svg"]);
+    assert_png_and_svg(&files[..2], "requirement solved directly");
+    assert_png_and_svg(&files[2..], "smallest wing area");
+}

@@ -85,8 +85,14 @@ impl RequirementFile {
         super::read_schema(path, REQUIREMENT_SCHEMA)
     }
 
-    /// Writes the file atomically.
+    /// Writes the file atomically, each point's `$.problem.aero` made
+    /// relative to the file's directory (no absolute path of this machine
+    /// is written).
     pub fn write(&self, path: &Path) -> Result<(), FileError> {
-        super::write_json_atomic(path, self)
+        let mut out = self.clone();
+        for r in out.points.iter_mut().filter_map(|p| p.results.as_mut()) {
+            r.relative_aero(path)?;
+        }
+        super::write_json_atomic(path, &out)
     }
 }

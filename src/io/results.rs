@@ -565,18 +565,25 @@ impl Results {
         super::read_schema(path, RESULTS_SCHEMA)
     }
 
-    /// Writes the file atomically, with `$.problem.aero` made relative to
-    /// the file's directory so that no absolute path of this machine is
-    /// written.
-    pub fn write(&self, path: &Path) -> Result<(), FileError> {
-        let mut out = self.clone();
-        if let Some(a) = out.problem.get_mut("aero") {
+    /// Makes `$.problem.aero` relative to the directory of `path`, where
+    /// the file that holds these results is written (and creates it).
+    pub fn relative_aero(&mut self, path: &Path) -> Result<(), FileError> {
+        if let Some(a) = self.problem.get_mut("aero") {
             if let Some(s) = a.as_str().filter(|s| Path::new(s).is_absolute()) {
                 let dir = super::parent_dir(path);
                 super::create_dir(dir)?;
                 *a = super::relative_to(Path::new(s), dir).display().to_string().into();
             }
         }
+        Ok(())
+    }
+
+    /// Writes the file atomically, with `$.problem.aero` made relative to
+    /// the file's directory so that no absolute path of this machine is
+    /// written.
+    pub fn write(&self, path: &Path) -> Result<(), FileError> {
+        let mut out = self.clone();
+        out.relative_aero(path)?;
         // A non-finite number is written as null, which no reader takes:
         // such a file is refused here, naming the first place, rather than
         // written and found unreadable later.

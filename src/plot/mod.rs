@@ -10,6 +10,7 @@
 
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::problem::{Limits, ProblemFile};
+use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
 use crate::io::results::{margin_scale, PhaseResult, Results, Status, Verdict, RESULTS_SCHEMA};
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
@@ -71,6 +72,8 @@ const PALETTE: [RGBColor; 5] = [
     RGBColor(255, 127, 14),
 ];
 const LIMIT: RGBColor = RGBColor(90, 90, 90);
+/// Requirement curves.
+const CURVE: RGBColor = RGBColor(31, 119, 180);
 
 /// One curve.
 #[derive(Debug, Clone)]
@@ -399,7 +402,13 @@ struct MapFigure {
     points: Vec<(f64, f64, f64, Verdict, String)>,
     /// (panel value, [(x_min_feasible, y)])
     boundary: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Requirement curves solved directly.
+    curves: Vec<Curve>,
 }
+
+/// A requirement curve in one panel: (panel value, [(x, y)] along y, the
+/// points at the searched range's end).
+type Curve = (f64, Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 fn short_margin(name: &str) -> String {
     name.replace("touchdown_", "td ")
@@ -506,6 +515,79 @@ fn map_figure(s: &Summary) -> MapFigure {
         panel_values,
         points,
         boundary,
+        curves: Vec::new(),
+    }
+}
+
+/// The field name an axis stands for (`vehicle.mass_kg` -> `mass_kg`).
+fn field(axis: &str) -> &str {
+    axis.rsplit('.').next().unwrap_or(axis)
+}
+
+/// A requirement file's curves on a map's axes: its parameter on x, one
+/// curve per panel value, ordered along y. Empty when the file's parameter
+/// is not the map's x axis.
+fn requirement_curves(
+    r: &RequirementFile,
+    x_axis: &str,
+    y_axis: &str,
+    panel_axis: Option<&str>,
+) -> Vec<Curve> {
+    if r.param.map(|p| p.field()) != Some(field(x_axis)) {
+        return Vec::new();
+    }
+    let mut curves: Vec<Curve> = Vec::new();
+    for p in r.points.iter().filter(|p| p.verdict == Verdict::Feasible) {
+        let (Some(x), Some(&y)) = (p.value, p.at.get(field(y_axis))) else { continue };
+        let pv = panel_axis.and_then(|a| p.at.get(field(a)).copied()).unwrap_or(0.0);
+        let i = match curves.iter().position(|c| c.0 == pv) {
+            Some(i) => i,
+            None => {
+                curves.push((pv, Vec::new(), Vec::new()));
+                curves.len() - 1
+            }
+        };
+        curves[i].1.push((x, y));
+        if p.at_range_end {
+            curves[i].2.push((x, y));
+        }
+    }
+    for c in &mut curves {
+        c.1.sort_by(|a, b| a.1.total_cmp(&b.1));
+    }
+    curves
+}
+
+/// A requirement file drawn alone: its curves on the axes of the thesis
+/// map (the parameter across, mass up, the remaining axis in panels).
+fn requirement_figure(r: &RequirementFile) -> MapFigure {
+    let x_axis = r.param.map_or("value", |p| p.field()).to_string();
+    let names: Vec<String> = r.points.first().map(|p| p.at.keys().cloned().collect()).unwrap_or_default();
+    let y_axis = names.iter().find(|n| *n == "mass_kg").or(names.first()).cloned().unwrap_or_default();
+    let panel_axis = names.iter().find(|n| **n != y_axis).cloned();
+    let mut panel_values: Vec<f64> = Vec::new();
+    for p in &r.points {
+        let pv = panel_axis.as_ref().and_then(|a| p.at.get(a).copied()).unwrap_or(0.0);
+        if !panel_values.contains(&pv) {
+            panel_values.push(pv);
+        }
+    }
+    let decided = r.points.iter().filter(|p| p.verdict == Verdict::Feasible).count();
+    MapFigure {
+        title: format!(
+            "{}: {} {} solved directly ({decided} of {} points)",
+            r.name,
+            if r.maximize { "largest" } else { "smallest" },
+            axis_label(&x_axis),
+            r.points.len()
+        ),
+        curves: requirement_curves(r, &x_axis, &y_axis, panel_axis.as_deref()),
+        x_axis,
+        y_axis,
+        panel_axis,
+        panel_values,
+        points: Vec::new(),
+        boundary: Vec::new(),
     }
 }
 
@@ -523,8 +605,9 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(&m.title, (SANS, 22)).map_err(e)?;
     let (body, legend) = root.split_vertically(root.dim_in_pixel().1 as i32 - 40);
-    let (x0, x1) = range(m.points.iter().map(|p| p.1));
-    let (y0, y1) = range(m.points.iter().map(|p| p.2));
+    let curve_points = || m.curves.iter().flat_map(|c| c.1.iter().copied());
+    let (x0, x1) = range(m.points.iter().map(|p| p.1).chain(curve_points().map(|p| p.0)));
+    let (y0, y1) = range(m.points.iter().map(|p| p.2).chain(curve_points().map(|p| p.1)));
     let (x0, x1) = (x0 - 0.12 * (x1 - x0), x1 + 0.2 * (x1 - x0));
     let (y0, y1) = (y0 - 0.08 * (y1 - y0), y1 + 0.08 * (y1 - y0));
     let green = RGBColor(44, 160, 44);
@@ -557,6 +640,16 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
                     .map_err(e)?;
             }
         }
+        for (_, line, ends) in m.curves.iter().filter(|c| c.0 == pv) {
+            chart.draw_series(LineSeries::new(line.clone(), CURVE.stroke_width(3))).map_err(e)?;
+            chart
+                .draw_series(line.iter().map(|&(x, y)| Circle::new((x, y), 4, CURVE.filled())))
+                .map_err(e)?;
+            // At the searched range's end the requirement is there or beyond.
+            chart
+                .draw_series(ends.iter().map(|&(x, y)| Circle::new((x, y), 8, CURVE.stroke_width(2))))
+                .map_err(e)?;
+        }
         for p in m.points.iter().filter(|p| p.0 == pv) {
             let c = match p.3 {
                 Verdict::Feasible => green,
@@ -578,16 +671,22 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
             }
         }
     }
-    let items = [
+    let mut items = vec![
         (green, "feasible (binding margin)"),
         (red, "infeasible (limit to move, by how much)"),
         (grey, "undecided (why)"),
-        (LIMIT, "dashed: smallest feasible wing area per mass"),
+        (LIMIT, "dashed: smallest feasible grid point"),
     ];
-    let w = legend.dim_in_pixel().0 as i32 / items.len() as i32;
+    if m.points.is_empty() {
+        items.clear();
+    }
+    if !m.curves.is_empty() {
+        items.push((CURVE, "solid: requirement solved directly (ringed: range end)"));
+    }
+    let w = legend.dim_in_pixel().0 as i32 / items.len().max(1) as i32;
     for (k, (c, text)) in items.iter().enumerate() {
         let x = 20 + k as i32 * w;
-        if k + 1 == items.len() {
+        if *c == LIMIT || *c == CURVE {
             legend.draw(&PathElement::new([(x - 8, 18), (x + 8, 18)], c.stroke_width(2))).map_err(e)?;
         } else {
             legend.draw(&Circle::new((x, 18), 7, c.filled())).map_err(e)?;
@@ -748,6 +847,16 @@ pub fn plot(path: &Path, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
 
 /// [`plot`] with the figures named `{stem}_descent`, `{stem}_map`, ...
 pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+    plot_with(path, out, stem, &[])
+}
+
+/// [`plot_as`] with requirement curves drawn over a sweep summary's map.
+fn plot_with(
+    path: &Path,
+    out: &Path,
+    stem: &str,
+    requirements: &[RequirementFile],
+) -> Result<Vec<PathBuf>, PlotError> {
     let text = crate::io::read_text(path)?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| FileError::format(path, "$", format!("not JSON: {e}")))?;
@@ -777,10 +886,18 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
         }
         SUMMARY_SCHEMA => {
             let s = Summary::read(path)?;
+            let mut m = map_figure(&s);
+            for r in requirements {
+                m.curves.extend(requirement_curves(r, &m.x_axis, &m.y_axis, m.panel_axis.as_deref()));
+            }
+            written.extend(write_figure(&out.join(format!("{stem}_map")), (1600, 620), Figure::Map(m))?);
+        }
+        REQUIREMENT_SCHEMA => {
+            let r = RequirementFile::read(path)?;
             written.extend(write_figure(
-                &out.join(format!("{stem}_map")),
+                &out.join(format!("{stem}_curves")),
                 (1600, 620),
-                Figure::Map(map_figure(&s)),
+                Figure::Map(requirement_figure(&r)),
             )?);
         }
         COMPARISON_SCHEMA => {
@@ -795,7 +912,9 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
             return Err(FileError::format(
                 path,
                 "$.schema",
-                format!("expected a results file, a sweep summary or a comparison, found {other:?}"),
+                format!(
+                    "expected a results file, a sweep summary, a requirement file or a comparison, found {other:?}"
+                ),
             )
             .into())
         }
@@ -803,7 +922,8 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
     Ok(written)
 }
 
-/// Draws the figures of several files. Each goes into `out`, or else into
+/// Draws the figures of several files (requirement files also over the
+/// map of every sweep summary among them). Each goes into `out`, or else into
 /// a `figures` directory beside its file, named after the file; files of the
 /// same name going into one directory (the two `summary.json` of a grid
 /// comparison) are told apart by their directory's name, and a clash that
@@ -831,9 +951,19 @@ pub fn plot_files(files: &[PathBuf], out: Option<&Path>) -> Result<Vec<PathBuf>,
         }
         targets.push(target);
     }
+    // Requirement files given beside a sweep summary are drawn over its map.
+    let mut requirements = Vec::new();
+    for f in files {
+        let text = crate::io::read_text(f)?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| FileError::format(f, "$", format!("not JSON: {e}")))?;
+        if crate::io::schema_of(&v).as_deref() == Some(REQUIREMENT_SCHEMA) {
+            requirements.push(RequirementFile::read(f)?);
+        }
+    }
     let mut written = Vec::new();
     for (f, (dir, name)) in files.iter().zip(&targets) {
-        written.extend(plot_as(f, dir, name)?);
+        written.extend(plot_with(f, dir, name, &requirements)?);
     }
     Ok(written)
 }

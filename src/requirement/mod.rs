@@ -387,7 +387,7 @@ pub fn load_points(
     let text = crate::io::read_text(path)?;
     let value: serde_json::Value = crate::io::parse_json(&text, path)?;
     let err = |at: String, reason: String| InputError { file: path.display().to_string(), at, reason };
-    let (name, base, base_path, mut axes, mut param_values) =
+    let (name, problem, mut axes, mut param_values) =
         if crate::io::schema_of(&value).as_deref() == Some(SWEEP_SCHEMA) {
             let sw = Sweep::load(path)?;
             let mut axes: Vec<(String, Vec<f64>)> = Vec::new();
@@ -412,10 +412,13 @@ pub fn load_points(
             } else {
                 sw.file.name.clone()
             };
-            (name, sw.base, sw.base_path, axes, own)
+            // The sweep's base with its `set` and `mode` applied.
+            let text = serde_json::to_string(&sw.base).map_err(|e| err("$.base".into(), e.to_string()))?;
+            let file = ProblemFile::parse(&text, &sw.base_path.display().to_string())?;
+            (name, Problem::from_file(file, &sw.base_path)?, axes, own)
         } else {
             let p = Problem::load(path)?;
-            (p.file.name.clone(), value, path.to_path_buf(), Vec::new(), None)
+            (p.file.name.clone(), p, Vec::new(), None)
         };
     for (field, values) in at {
         if DesignParam::from_field(field).is_none() || DesignParam::from_field(field) == Some(param) {
@@ -434,12 +437,19 @@ pub fn load_points(
     if param_values.as_ref().is_some_and(Vec::is_empty) {
         param_values = None;
     }
-    let text = serde_json::to_string(&base).map_err(|e| err("$".into(), e.to_string()))?;
-    let file = ProblemFile::parse(&text, &base_path.display().to_string())?;
-    let problem = Problem::from_file(file, &base_path)?;
-    // The Cartesian product of the axes, the first axis outermost.
+    // The Cartesian product of the axes, the first axis varying fastest:
+    // continuation runs along it (as in a sweep), mass first on the thesis
+    // grid, so each curve S_min(m) is solved from one end to the other.
+    let n = axes.iter().fold(1usize, |n, (_, v)| n.saturating_mul(v.len()));
+    if n > crate::io::sweep::DEFAULT_MAX_CASES {
+        return Err(err(
+            "--at".into(),
+            format!("{n} points, more than {}", crate::io::sweep::DEFAULT_MAX_CASES),
+        )
+        .into());
+    }
     let mut points = vec![GridPoint { at: BTreeMap::new(), problem }];
-    for (field, values) in &axes {
+    for (field, values) in axes.iter().rev() {
         let p = DesignParam::from_field(field).unwrap_or(param);
         let mut next = Vec::with_capacity(points.len().saturating_mul(values.len()));
         for gp in &points {
@@ -450,13 +460,6 @@ pub fn load_points(
             }
         }
         points = next;
-        if points.len() > crate::io::sweep::DEFAULT_MAX_CASES {
-            return Err(err(
-                "--at".into(),
-                format!("more than {} points", crate::io::sweep::DEFAULT_MAX_CASES),
-            )
-            .into());
-        }
     }
     Ok((name, points, param_values))
 }
