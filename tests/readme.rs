@@ -114,6 +114,23 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             s(&["plot", &t("sweep/summary.json"), "--out", &t("fig")]),
         ),
         (
+            "requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,300",
+            s(&[
+                "requirement",
+                &sweep,
+                "--minimize",
+                "wing_area_m2",
+                "--range",
+                "25,300",
+                "--out",
+                &t("req.json"),
+            ]),
+        ),
+        (
+            "plot results/sweep_thesis/summary.json results/sweep_thesis_wing_area_m2.json",
+            s(&["plot", &t("sweep/summary.json"), &t("req.json"), "--out", &t("fig")]),
+        ),
+        (
             "sweep problems/sweep_thesis.json --shard 1/2 --out results/part1",
             s(&["sweep", &sweep, "--shard", "1/2", "--out", &t("part1")]),
         ),
@@ -168,7 +185,10 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
     assert_eq!(sw.finished, 2);
     let merged = touchdown::io::sweep::Summary::read(&tmp.path().join("part1/summary.json")).unwrap();
     assert_eq!(merged.finished, 2, "the merge of the two slices");
-    for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg"] {
+    let req = touchdown::io::requirement::RequirementFile::read(&tmp.path().join("req.json")).unwrap();
+    assert_eq!(req.points.len(), 2, "one point per mass of the sweep");
+    assert!(req.points.iter().all(|p| p.verdict == touchdown::io::results::Verdict::Feasible));
+    for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg", "req_curves.png"] {
         assert!(tmp.path().join("fig").join(f).exists(), "{f}");
     }
 }

@@ -225,9 +225,30 @@ fn solve_design(
     Ok((pd, solved))
 }
 
+/// The value of `param` that gives `here` (a vehicle with `param` at `v`)
+/// the lift loading `m / (S XLD)` of the neighbour `there`: the
+/// neighbour's trajectory is then nearly this vehicle's (a 10 t vehicle's
+/// 25 m^2 wing is a poor start for 32.5 t; 81 m^2 is a good one).
+fn same_loading(
+    param: DesignParam,
+    here: &crate::model::vehicle::Vehicle,
+    there: &crate::model::vehicle::Vehicle,
+    v: f64,
+) -> f64 {
+    let loading = |x: &crate::model::vehicle::Vehicle| x.mass_kg / (x.wing_area_m2 * x.xld);
+    let ratio = loading(here) / loading(there);
+    match param {
+        // Loading falls as the wing or the lift factor grows ...
+        DesignParam::WingArea | DesignParam::Xld => v * ratio,
+        // ... and rises with the mass.
+        DesignParam::Mass => v / ratio,
+    }
+}
+
 /// Where a requirement solve starts.
 enum Start {
-    /// A neighbour's verified requirement (results and value).
+    /// A neighbour's verified requirement (its results, and the start value
+    /// at its lift loading).
     Neighbour(Box<Results>, f64),
     /// The ordinary solve at this value.
     At(f64),
@@ -254,7 +275,9 @@ pub fn solve_point(
     if let Some((r, v)) =
         warm.filter(|w| w.verdict == Verdict::Feasible).and_then(|w| Some((w.results.as_deref()?, w.value?)))
     {
-        starts.push(Start::Neighbour(Box::new(r.clone()), v));
+        let here = problem.at_design(goal.param, v)?.model.vehicle;
+        let p0 = r.vehicle.map_or(v, |there| same_loading(goal.param, &here, &there, v));
+        starts.push(Start::Neighbour(Box::new(r.clone()), p0.clamp(goal.range[0], goal.range[1])));
     }
     starts.push(Start::At(own));
     if fav != own {
@@ -264,7 +287,9 @@ pub fn solve_point(
     let mut at_fav: Option<Results> = None;
     for s in starts {
         let (how, start, p0) = match s {
-            Start::Neighbour(r, v) => (format!("started from the neighbour's requirement {v}"), *r, v),
+            Start::Neighbour(r, v) => {
+                (format!("started from the neighbour's requirement, scaled to its lift loading ({v})"), *r, v)
+            }
             Start::At(v) => {
                 let r = solve_problem(&problem.at_design(goal.param, v)?, SolveOptions::default())?;
                 iterations += count(&r.mesh_history);
