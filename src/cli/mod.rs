@@ -488,10 +488,13 @@ pub fn requirement(
         points.len()
     )?;
     let n = points.len();
-    let file = touchdown::requirement::run(&name, &points, &goal, &mut |i, p| {
-        let _ = outln!("{}", print::requirement_row(i, n, field, p));
+    // Written after every point (atomically): a stopped run keeps what it solved.
+    let file = touchdown::requirement::run(&name, &points, &goal, &mut |f| {
+        if let Some(p) = f.points.last() {
+            let _ = outln!("{}", print::requirement_row(f.points.len() - 1, n, field, p));
+        }
+        Ok(f.write(&out)?)
     })?;
-    file.write(&out)?;
     out!("{}", print::requirement_table(&file))?;
     outln!("wrote {}", out.display())?;
     let open = file.points.iter().filter(|p| p.verdict == Verdict::Undecided).count();

@@ -106,7 +106,9 @@ fn phases_of(problem: &Problem) -> Result<(Vec<PhaseKind>, Option<LandingStart>)
 /// The constraint families active at a solution, strongest first: rows and
 /// bounds within 1e-6 (scaled) of their bound, with their multipliers. A
 /// phase's first and last points are named apart (`derotation.end.q_degps`
-/// is the nose-contact limit), the points between as one family.
+/// is the nose-contact limit, `flare.end.gear_height` the clearance row at
+/// touchdown, where the touchdown event also holds the gear height at
+/// zero), the points between as one family.
 pub fn binding(s: &Solved) -> Vec<Binding> {
     let nlp = &s.transcribed.nlp;
     let b = nlp.bounds();
@@ -123,8 +125,16 @@ pub fn binding(s: &Solved) -> Vec<Binding> {
     for (i, &l) in r.lambda.iter().enumerate() {
         // Equality rows are dynamics and linkages, not limits.
         if b.g_lower[i] < b.g_upper[i] && l.abs() > 1e-9 && near(r.g[i], b.g_lower[i], b.g_upper[i]) {
+            // A phase's path rows are named by point like its variables.
+            let phase = nlp.phases.iter().find(|ph| ph.row_name(i).is_some());
             if let Some(name) = nlp.constraint_name(i) {
-                add(family(&name), l);
+                add(
+                    match phase {
+                        Some(ph) => point_family(&name, Some(ph.n_points() - 1)),
+                        None => family(&name),
+                    },
+                    l,
+                );
             }
         }
     }
@@ -202,9 +212,7 @@ fn solve_design(
     let mesh = warm_mesh(start, &kinds, scheme)
         .unwrap_or_else(|| uniform_mesh(&pd.file.transcription.refine.start_intervals, &kinds));
     let guesses = warm_guesses(start, &kinds)?;
-    let descent =
-        (|| Some([start.parameters.get("gamma0_deg")?.to_radians(), *start.parameters.get("h_flare_m")?]))();
-    let statics = Statics { descent, design: Some(p0) };
+    let statics = Statics { descent: solve::descent_params(start), design: Some(p0) };
     let mut budget = Budget { remaining: pd.file.solver.iteration_budget };
     let mut quiet = Quiet;
     let solved = solve::solve_refined(
@@ -319,6 +327,10 @@ pub fn solve_point(
         at.design = pd.design.clone();
         let mut res = solve::results(&at, std::slice::from_ref(&solved));
         res.mesh_history = history;
+        // The objective in the problem's own terms: without the parameter's.
+        let sign = if goal.maximize { -1.0 } else { 1.0 };
+        let reference = pd.design.as_ref().map_or(1.0, |g| g.reference());
+        res.objective = res.objective.map(|j| j - sign * goal.weight * v / reference);
         // The limits judged again with the vehicle resolved at the answer
         // from the problem file's own fields.
         res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
@@ -370,12 +382,13 @@ pub struct GridPoint {
 }
 
 /// Solves every point in order, each starting from the previous answer;
-/// `progress` sees each point as it is done.
+/// `progress` sees the file after each point (the points so far, the wall
+/// time so far), so that a long run can be written as it goes.
 pub fn run(
     name: &str,
     points: &[GridPoint],
     goal: &Goal,
-    progress: &mut dyn FnMut(usize, &RequirementPoint),
+    progress: &mut dyn FnMut(&RequirementFile) -> Result<(), RequirementError>,
 ) -> Result<RequirementFile, RequirementError> {
     let t0 = Instant::now();
     let mut out = RequirementFile {
@@ -387,11 +400,12 @@ pub fn run(
         weight: goal.weight,
         ..Default::default()
     };
-    for (i, gp) in points.iter().enumerate() {
+    for gp in points {
         let mut p = solve_point(&gp.problem, goal, out.points.last())?;
         p.at = gp.at.clone();
-        progress(i, &p);
         out.points.push(p);
+        out.wall_time_s = t0.elapsed().as_secs_f64();
+        progress(&out)?;
     }
     out.wall_time_s = t0.elapsed().as_secs_f64();
     Ok(out)

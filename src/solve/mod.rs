@@ -284,6 +284,11 @@ pub fn warm_mesh(warm: &Results, kinds: &[PhaseKind], method: Scheme) -> Option<
         .collect()
 }
 
+/// A results file's `gamma0` (rad) and `h_flare` (m), when it has them.
+pub fn descent_params(r: &Results) -> Option<[f64; 2]> {
+    Some([r.parameters.get("gamma0_deg")?.to_radians(), *r.parameters.get("h_flare_m")?])
+}
+
 /// A results file's phases of `kinds` as guesses.
 pub fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTrajectory>, CollocationError> {
     kinds
@@ -601,12 +606,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     };
     let t_setup = Instant::now();
     let mut budget = Budget { remaining: problem.file.solver.iteration_budget };
-    let params_warm = Statics {
-        descent: opts.warm_start.and_then(|w| {
-            Some([w.parameters.get("gamma0_deg")?.to_radians(), *w.parameters.get("h_flare_m")?])
-        }),
-        design: None,
-    };
+    let params_warm = Statics { descent: opts.warm_start.and_then(descent_params), design: None };
     let mode = problem.file.mode;
     let kinds: &[PhaseKind] = match mode {
         Mode::Descent | Mode::Sequential => &DESCENT,
