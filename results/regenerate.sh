@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates the example results and their figures:
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
-# QUICK=1 skips the long runs (the thesis sweep, about 1.5 h on 2 cores,
-# and the shooting comparison, a few minutes) and keeps the rest.
+# QUICK=1 skips the long runs (the thesis sweep, about 1.5 h on 2 cores, its
+# requirement curves, and the shooting comparison, a few minutes) and keeps
+# the rest. A requirement run with undecided points exits 2 and is kept.
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
 # BENCH=1 first runs the benchmark into results/bench.json (a few minutes;
 # its times mean something only on an otherwise idle machine).
@@ -26,6 +27,11 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" plot "$out/compare_shuttle_sequential/comparison.json" \
     "$out/compare_shuttle_sequential/shooting.json" --out "$out/figures"
   "$TOUCHDOWN" sweep problems/sweep_thesis.json --out "$out/sweep_thesis" --jobs 2
-  "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" --out "$out/figures"
+  # The wing requirement curves, one XLD group per core (about 20 min).
+  req="requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,300"
+  "$TOUCHDOWN" $req --at xld=1 --out "$out/sweep_thesis_wing_area_m2_xld1.json" &
+  "$TOUCHDOWN" $req --at xld=1.5,2 --out "$out/sweep_thesis_wing_area_m2_xld1.5-2.json" || true
+  wait || true
+  "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" "$out"/sweep_thesis_wing_area_m2_*.json --out "$out/figures"
 fi
 echo "results and figures in $out"

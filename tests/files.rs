@@ -84,6 +84,13 @@ fn every_shipped_output_reads_with_its_reader() {
                 Some("touchdown.sweep-summary/1") => drop(Summary::read(&path).unwrap()),
                 Some("touchdown.comparison/1") => drop(Comparison::read(&path).unwrap()),
                 Some("touchdown.bench/1") => drop(touchdown::io::bench::Bench::read(&path).unwrap()),
+                Some("touchdown.requirement/1") => {
+                    let r = touchdown::io::requirement::RequirementFile::read(&path).unwrap();
+                    for p in r.points.iter().filter_map(|p| p.results.as_ref()) {
+                        let aero = p.problem["aero"].as_str().unwrap_or_default();
+                        assert!(!Path::new(aero).is_absolute(), "{}: absolute aero {aero}", path.display());
+                    }
+                }
                 Some("touchdown.sweep/1") => {
                     let base = v["base"].as_str().unwrap();
                     assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());
@@ -107,4 +114,57 @@ fn a_results_file_with_a_non_finite_number_is_refused_not_written() {
     let e = r.write(&out).unwrap_err().to_string();
     assert!(e.contains("$.phases[0].t[1]") && e.contains("not finite"), "{e}");
     assert!(!out.exists(), "an unreadable file was written");
+}
+
+#[test]
+fn the_shipped_wing_requirement_lies_within_the_grid_s_brackets() {
+    use touchdown::io::requirement::RequirementFile;
+    use touchdown::io::results::Verdict;
+    // Two independent routes: the grid's ordinary solves at fixed wing
+    // areas, and the requirement NLP with the wing area free.
+    let s = Summary::read(&root().join("results/sweep_thesis/summary.json")).unwrap();
+    let mut points = Vec::new();
+    for e in std::fs::read_dir(root().join("results")).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with("sweep_thesis_wing_area_m2") && name.ends_with(".json") {
+            points.extend(RequirementFile::read(&path).unwrap().points);
+        }
+    }
+    assert_eq!(points.len(), 15, "the five thesis masses at three XLD values");
+    let mut decided = 0;
+    for p in &points {
+        let (m, xld) = (p.at["mass_kg"], p.at["xld"]);
+        let at = |v: Verdict| {
+            s.cases
+                .iter()
+                .filter(move |c| c.config["mass_kg"] == m && c.config["xld"] == xld && c.verdict == v)
+                .map(|c| c.config["wing_area_m2"])
+        };
+        let infeasible = at(Verdict::Infeasible).fold(f64::NEG_INFINITY, f64::max);
+        let feasible = at(Verdict::Feasible).fold(f64::INFINITY, f64::min);
+        match p.verdict {
+            Verdict::Feasible => {
+                let v = p.value.unwrap();
+                assert!(
+                    infeasible < v && v <= feasible * (1.0 + 1e-9),
+                    "{m} kg, XLD {xld}: S_min {v} outside the grid's bracket ({infeasible}, {feasible}]"
+                );
+                // Verified, with the vehicle resolved at the answer.
+                let res = p.results.as_ref().unwrap();
+                let ver = res.verification.as_ref().unwrap();
+                assert!(res.feasible && ver.max_local_error <= 1e-3 && ver.max_constraint_violation <= 1e-6);
+                assert_eq!(res.vehicle.unwrap().wing_area_m2, v);
+                assert!(!p.binding.is_empty());
+                decided += 1;
+            }
+            // Every grid row has a feasible wing in the range: "none in
+            // range" would contradict the grid.
+            Verdict::Infeasible => {
+                panic!("{m} kg, XLD {xld}: infeasible, but the grid lands at {feasible} m^2")
+            }
+            Verdict::Undecided => assert!(p.value.is_none() && !p.notes.is_empty(), "{m} kg, XLD {xld}"),
+        }
+    }
+    assert!(decided > 0);
 }

@@ -174,6 +174,6 @@ fn requirement_curves_are_drawn_alone_and_over_the_map() {
     let names: Vec<String> =
         files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
     assert_eq!(names, ["summary_map.png", "summary_map.svg", "curves_curves.png", "curves_curves.svg"]);
-    assert_png_and_svg(&files[..2], "requirement solved directly");
+    assert_png_and_svg(&files[..2], "requirement solved");
     assert_png_and_svg(&files[2..], "smallest wing area");
 }

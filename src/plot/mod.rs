@@ -234,11 +234,18 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
 /// Writes `stem.png` and `stem.svg`, each through a temporary file.
 fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBuf>, PlotError> {
     register_font();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
+    // Appended, not `with_extension`: a stem with a dot (a file named
+    // `..._xld1.5-2.json`) keeps its whole name.
+    let with = |ext: &str| {
+        let mut s = stem.as_os_str().to_owned();
+        s.push(ext);
+        PathBuf::from(s)
+    };
+    let png = with(".png");
+    let svg = with(".svg");
     let draw_err = |p: &Path, e: DrawError| PlotError::Draw { path: p.display().to_string(), reason: e.0 };
     // The bitmap encoder picks the format by extension: keep `.png` last.
-    let tmp_png = stem.with_extension("tmp.png");
+    let tmp_png = with(".tmp.png");
     if let Err(e) = draw_figure(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &fig) {
         let _ = std::fs::remove_file(&tmp_png);
         return Err(draw_err(&png, e));
@@ -681,7 +688,7 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
         items.clear();
     }
     if !m.curves.is_empty() {
-        items.push((CURVE, "solid: requirement solved directly (ringed: range end)"));
+        items.push((CURVE, "solid: requirement solved (ring: range end)"));
     }
     let w = legend.dim_in_pixel().0 as i32 / items.len().max(1) as i32;
     for (k, (c, text)) in items.iter().enumerate() {

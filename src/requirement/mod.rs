@@ -317,10 +317,9 @@ pub fn solve_point(
         let (pd, solved) = solve_design(problem, goal, &start, p0, &mut history)?;
         iterations += count(&history);
         let Some(v) = solved.params().design.filter(|_| solved.feasible(&pd)) else {
-            point.notes.push(format!(
-                "{how}: the requirement NLP ended with {} without verifying",
-                solved.report.status
-            ));
+            point
+                .notes
+                .push(format!("{how}: the requirement NLP did not verify ({})", solve::why(&solved, &pd)));
             continue;
         };
         let mut at = problem.at_design(goal.param, v)?;

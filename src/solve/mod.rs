@@ -993,7 +993,7 @@ pub fn original_objective(problem: &Problem, s: &Solved) -> Result<f64, Collocat
 }
 
 /// Why a solve did not verify, in a few words.
-fn why(s: &Solved, problem: &Problem) -> String {
+pub fn why(s: &Solved, problem: &Problem) -> String {
     let local = s.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
     let what =
         if s.transcribed.formulation == Formulation::Elastic { "minimum-violation" } else { "problem" };
