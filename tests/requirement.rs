@@ -77,5 +77,9 @@ fn the_boundary_does_not_depend_on_the_cost_weights() {
     let point = heaviest(&q);
     assert_eq!(point.verdict, Verdict::Feasible, "{:?}", point.notes);
     let m1 = point.value.unwrap();
-    assert!((m1 - m0).abs() <= 1e-6 * m0, "{m0} vs {m1} with other landing cost weights");
+    // Measured: 9.3e-7 relative (0.15 kg). The two solves refine different
+    // meshes, each verified to a local error of 1e-3 of the state scales;
+    // the bound leaves room for that, and for nothing like a cost trade-off
+    // (a 1 % move of the mass is worth 1.0 of objective, J is about 1e-3).
+    assert!((m1 - m0).abs() <= 1e-5 * m0, "{m0} vs {m1} with other landing cost weights");
 }
