@@ -83,3 +83,37 @@ fn the_boundary_does_not_depend_on_the_cost_weights() {
     // (a 1 % move of the mass is worth 1.0 of objective, J is about 1e-3).
     assert!((m1 - m0).abs() <= 1e-5 * m0, "{m0} vs {m1} with other landing cost weights");
 }
+
+#[test]
+fn bad_requirement_input_is_refused_with_its_reason_and_nothing_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r.json");
+    let o = out.display().to_string();
+    for (args, says) in [
+        (
+            vec!["problems/shuttle_landing.json", "--minimize", "span_m"],
+            "expected wing_area_m2, xld or mass_kg",
+        ),
+        (
+            vec!["problems/shuttle_landing.json", "--maximize", "mass_kg", "--at", "xld=abc"],
+            "positive number",
+        ),
+        (vec!["problems/shuttle_landing.json", "--maximize", "mass_kg", "--range", "3,1"], "0 < LO < HI"),
+        (
+            vec!["problems/shuttle_landing.json", "--maximize", "mass_kg", "--at", "mass_kg=1"],
+            "other than the free",
+        ),
+        (vec!["problems/shuttle_sequential.json", "--minimize", "wing_area_m2"], "mode merged"),
+    ] {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_touchdown"))
+            .arg("requirement")
+            .args(&args)
+            .args(["--out", &o])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success() && err.contains(says), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote {o}");
+    }
+}
