@@ -13,6 +13,12 @@ use touchdown::ocp::{build, sim_to_guess, Formulation, LandingStart, Statics};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{solve_problem, SolveOptions};
 
+/// A point off the guess and off any kink: each entry moved by up to
+/// ±0.5 % in a fixed pattern.
+fn perturbed(x0: &[f64]) -> Vec<f64> {
+    x0.iter().enumerate().map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5))).collect()
+}
+
 fn problem(name: &str) -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
 }
@@ -38,13 +44,7 @@ fn merged_nlp_jacobian_and_hessian_match_finite_differences() {
         )
         .unwrap();
         // A perturbed point, away from the guess and from any kink.
-        let x: Vec<f64> = t
-            .nlp
-            .x0
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
-            .collect();
+        let x: Vec<f64> = perturbed(&t.nlp.x0);
         let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
         let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
         assert!(report.passed(), "{method:?}\n{report}");
@@ -59,13 +59,7 @@ fn merged_nlp_derivatives_hold_across_every_table_edge() {
     let mut t = common::small_merged_nlp(Formulation::Original);
     // Off the guess (whose first point sits on the Mach 0.8 breakpoint,
     // where the third derivative jumps), then onto the edges.
-    let mut x: Vec<f64> = t
-        .nlp
-        .x0
-        .iter()
-        .enumerate()
-        .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
-        .collect();
+    let mut x: Vec<f64> = perturbed(&t.nlp.x0);
     let rad = |d: f64| d.to_radians();
     // Put collocation points on either side of each edge of the tables:
     // alpha -10/25 deg, Mach 0.98, body flap -11.7/22.5 deg, elevon -40/20 deg.
@@ -269,13 +263,7 @@ fn a_design_variable_s_columns_match_finite_differences_on_a_merged_grid() {
                 .unwrap();
         let k = t.nlp.params.iter().position(|q| q.name == format!("design.{}", param.field())).unwrap();
         let col = t.nlp.param_index(k);
-        let x: Vec<f64> = t
-            .nlp
-            .x0
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)))
-            .collect();
+        let x: Vec<f64> = perturbed(&t.nlp.x0);
         let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
         let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
         assert!(report.passed(), "{param:?}\n{report}");

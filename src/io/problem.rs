@@ -712,9 +712,12 @@ impl Problem {
         range: [f64; 2],
         maximize: bool,
         weight: f64,
-    ) -> Result<Problem, (String, String)> {
-        let design =
-            Design::new(param, &self.file.vehicle).map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
+    ) -> Result<Problem, InputError> {
+        let design = Design::new(param, &self.file.vehicle).map_err(|(f, r)| InputError {
+            file: self.path.display().to_string(),
+            at: format!("$.vehicle.{f}"),
+            reason: r,
+        })?;
         let mut p = self.clone();
         p.design = Some(DesignGoal { design: std::sync::Arc::new(design), range, maximize, weight });
         Ok(p)

@@ -126,7 +126,10 @@ pub fn binding(s: &Solved) -> Vec<Binding> {
         // Equality rows are dynamics and linkages, not limits.
         if b.g_lower[i] < b.g_upper[i] && l.abs() > 1e-9 && near(r.g[i], b.g_lower[i], b.g_upper[i]) {
             // A phase's path rows are named by point like its variables.
-            let phase = nlp.phases.iter().find(|ph| ph.row_name(i).is_some());
+            let phase = nlp.phases.iter().find(|ph| {
+                let (r0, n) = ph.rows();
+                (r0..r0 + n).contains(&i)
+            });
             if let Some(name) = nlp.constraint_name(i) {
                 add(
                     match phase {
@@ -142,8 +145,14 @@ pub fn binding(s: &Solved) -> Vec<Binding> {
         let z = r.z_lower.get(j).copied().unwrap_or(0.0) - r.z_upper.get(j).copied().unwrap_or(0.0);
         if b.x_lower[j] < b.x_upper[j] && z.abs() > 1e-9 && near(r.x[j], b.x_lower[j], b.x_upper[j]) {
             if let Some(name) = nlp.variable_name(j) {
-                let last =
-                    nlp.phases.iter().find(|ph| ph.variable_name(j).is_some()).map(|ph| ph.n_points() - 1);
+                let last = nlp
+                    .phases
+                    .iter()
+                    .find(|ph| {
+                        let (v0, n) = ph.vars();
+                        (v0..v0 + n).contains(&j)
+                    })
+                    .map(|ph| ph.n_points() - 1);
                 add(point_family(&name, last), z);
             }
         }
@@ -202,10 +211,7 @@ fn solve_design(
     p0: f64,
     history: &mut Vec<crate::io::results::MeshPass>,
 ) -> Result<(Problem, Solved), RequirementError> {
-    let pd =
-        problem.with_design(goal.param, goal.range, goal.maximize, goal.weight).map_err(|(at, reason)| {
-            crate::io::problem::InputError { file: problem.path.display().to_string(), at, reason }
-        })?;
+    let pd = problem.with_design(goal.param, goal.range, goal.maximize, goal.weight)?;
     let (kinds, landing) = phases_of(&pd)?;
     let scheme = pd.file.transcription.method;
     let refine = pd.file.transcription.refine.enabled.then_some(&pd.file.transcription.refine);
