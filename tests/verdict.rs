@@ -62,6 +62,29 @@ fn a_runway_too_short_is_infeasible_by_the_shortest_stop_this_vehicle_can_make()
 }
 
 #[test]
+fn the_minimum_violation_barrier_start_moves_the_iterations_not_the_answer() {
+    let short = |mu: Option<f64>| {
+        let mut p = problem("shuttle_landing.json");
+        p.file.limits.stop_distance_max_m = 800.0;
+        if let Some(mu) = mu {
+            p.file.solver.elastic_mu_init = mu;
+        }
+        let res = solve_problem(&p, SolveOptions::default()).unwrap();
+        assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
+        let needed = res.violations.iter().find(|v| v.limit == "stop_distance_m").unwrap().needed;
+        let first = res.mesh_history.iter().find(|m| m.elastic).expect("an elastic pass").iterations;
+        (needed, first)
+    };
+    let (default, small) = (short(None), short(Some(1e-4)));
+    // The setting reaches IPOPT: the first minimum-violation pass runs
+    // another course ...
+    assert_ne!(default.1, small.1, "{default:?} {small:?}");
+    // ... to the same nearest landing, within the verification tolerance
+    // (1e-3 of the 1000 m scale).
+    assert!((default.0 - small.0).abs() < 1.0, "{default:?} {small:?}");
+}
+
+#[test]
 fn a_landing_that_leaves_the_impact_faster_than_the_pitch_rate_box_gets_a_verdict() {
     // The HL-20 (pitch inertia 45 547 kg m^2) with its main gear 1.43 m aft
     // of the CG touches down at 15 deg: the impact map alone gives it a

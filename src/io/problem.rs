@@ -91,6 +91,15 @@ pub struct SolverSpec {
     /// parameter and no push off the bounds (it starts from the previous
     /// pass's solution).
     pub warm_passes: bool,
+    /// IPOPT's `mu_init` in a warm pass (1e-6). Starting where the previous
+    /// pass ended (1e-9) cut most passes to a few iterations but made the
+    /// first pass after a coarse one, and the thesis sweep as a whole,
+    /// slower (docs/problem-file.md has the measurement).
+    pub warm_mu_init: f64,
+    /// IPOPT's `mu_init` in the first pass of a minimum-violation solve,
+    /// whose start meets every constraint but the dynamics (0.1, IPOPT's
+    /// own default; docs/problem-file.md).
+    pub elastic_mu_init: f64,
     /// Iterations one solve may spend over all its attempts and mesh
     /// passes (and, merged, its sequential start): the deterministic bound
     /// of a solve's cost.
@@ -118,6 +127,8 @@ impl Default for SolverSpec {
             hessian: HessianMode::Exact,
             print_level: 0,
             warm_passes: true,
+            warm_mu_init: 1e-6,
+            elastic_mu_init: 0.1,
             iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),
@@ -970,6 +981,8 @@ impl ProblemFile {
         if let Some(t) = self.solver.max_wall_time_s {
             pos("$.solver.max_wall_time_s", t)?;
         }
+        pos("$.solver.warm_mu_init", self.solver.warm_mu_init)?;
+        pos("$.solver.elastic_mu_init", self.solver.elastic_mu_init)?;
         // The initial Mach number must lie inside the aerodynamic database
         // (`limits.mach_max` is its edge by default): the guess law would
         // otherwise fly outside the data from the first step.

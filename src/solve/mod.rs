@@ -334,7 +334,7 @@ pub fn solve_nlp(
     });
     let mut warm_options = options.clone();
     for (k, v) in [
-        ("mu_init", 1e-6),
+        ("mu_init", options.warm_mu_init),
         ("warm_start_bound_push", 1e-9),
         ("warm_start_bound_frac", 1e-9),
         ("warm_start_slack_bound_push", 1e-9),
@@ -356,9 +356,19 @@ pub fn solve_nlp(
         }
         Ok(report)
     };
+    // A minimum-violation solve starts feasible in everything but the
+    // dynamics (each slack at its guess's violation); its barrier start is
+    // a setting of its own (docs/problem-file.md has what it changes).
+    let mut cold_options = options.clone();
+    if formulation == Formulation::Elastic {
+        cold_options
+            .raw
+            .entry("mu_init".into())
+            .or_insert(crate::ipopt::OptionValue::Num(options.elastic_mu_init));
+    }
     let mut report = match &warm_start {
         Some(w) => attempt(warm_options, &mut transcribed.nlp, sink, budget, Some(w))?,
-        None => attempt(options.clone(), &mut transcribed.nlp, sink, budget, None)?,
+        None => attempt(cold_options.clone(), &mut transcribed.nlp, sink, budget, None)?,
     };
     // The monotone barrier update is the default (adaptive took 2-4x more
     // iterations); when it fails, one retry from the same guess with the
@@ -374,7 +384,7 @@ pub fn solve_nlp(
             | Status::InfeasibleProblemDetected
     );
     if !report.status.is_success() && !hopeless && options.mu_strategy == MuStrategy::Monotone {
-        let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..options };
+        let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..cold_options };
         let second = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
         let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
         if second.status.is_success()
