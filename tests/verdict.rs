@@ -73,6 +73,11 @@ fn the_minimum_violation_barrier_start_moves_the_iterations_not_the_answer() {
         assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
         let needed = res.violations.iter().find(|v| v.limit == "stop_distance_m").unwrap().needed;
         let first = res.mesh_history.iter().find(|m| m.elastic).expect("an elastic pass").iterations;
+        // The file's iteration count is that of every pass, the original
+        // problem's that did not verify included.
+        let all: i64 = res.mesh_history.iter().map(|m| m.iterations).sum();
+        assert_eq!(res.solver.as_ref().unwrap().iterations, all);
+        assert!(res.mesh_history.iter().any(|m| !m.elastic && m.iterations > 0));
         (needed, first)
     };
     let (default, small) = (short(None), short(Some(1e-4)));

@@ -744,6 +744,11 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         decide(&mut ctx, solved, mode)?
     };
     res.notes.extend(merged_note);
+    // `solver.iterations` counts every pass of every NLP the answer took
+    // (docs/results.md), not only those of the NLPs reported.
+    if let Some(st) = res.solver.as_mut() {
+        st.iterations = history.iter().map(|m| m.iterations).sum();
+    }
     res.mesh_history = history;
     res.total_time_s = t_setup.elapsed().as_secs_f64();
     Ok(res)
