@@ -255,6 +255,8 @@ fn a_cold_case_left_undecided_is_solved_again_from_its_verified_neighbour() {
     assert!(r.feasible && r.retried_from == [0]);
     assert!(r.notes.iter().any(|n| n.contains("solved again from case 0")), "{:?}", r.notes);
     assert!(c.iterations > 30, "the cold attempt's 30 iterations and the retry's: {}", c.iterations);
+    let all: i64 = r.mesh_history.iter().map(|m| m.iterations).sum();
+    assert_eq!(r.solver.as_ref().map(|s| s.iterations), Some(all), "the file counts both attempts too");
     // A resumed run keeps it and retries nothing.
     let (ok, log) = run(&["sweep", sweep.to_str().unwrap(), "--out", a.to_str().unwrap()]);
     assert!(ok && !log.contains("solved again"), "{log}");

@@ -392,10 +392,10 @@ impl Sweep {
     /// The case this one warm-starts from (`None` without continuation):
     /// its neighbour one step back along the axis where that step is the
     /// smallest relative change (`|ln(v_i / v_(i-1))|` for values of one
-    /// sign; the first such axis on a tie). A neighbour that differs least is the best start: on the
-    /// thesis grid the step from 10 to 32.5 t left a start 1.8 off the
-    /// dynamics that IPOPT could not recover from, where the step from lift
-    /// factor 1.5 to 2 converged. Every source has a smaller index, so the
+    /// sign; the first such axis on a tie). A neighbour that differs least
+    /// is the best start: on the thesis grid the step from 10 to 32.5 t
+    /// left a start 1.8 off the dynamics that IPOPT could not recover from,
+    /// where the step from lift factor 1.5 to 2 converged. Every source has a smaller index, so the
     /// sources form a tree rooted at the first case, and the choice does
     /// not depend on the number of workers.
     pub fn source(&self, case: &Case) -> Option<usize> {

@@ -360,7 +360,7 @@ pub fn solve_point(
         let mut at = problem.at_design(goal.param, v)?;
         at.design = pd.design.clone();
         let mut res = solve::results(&at, std::slice::from_ref(&solved));
-        res.mesh_history = history;
+        solve::attach_history(&mut res, history);
         // The objective in the problem's own terms: without the parameter's.
         let sign = if goal.maximize { -1.0 } else { 1.0 };
         let reference = pd.design.as_ref().map_or(1.0, |g| g.reference());

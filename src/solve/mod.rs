@@ -744,14 +744,19 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         decide(&mut ctx, solved, mode)?
     };
     res.notes.extend(merged_note);
-    // `solver.iterations` counts every pass of every NLP the answer took
-    // (docs/results.md), not only those of the NLPs reported.
+    attach_history(&mut res, history);
+    res.total_time_s = t_setup.elapsed().as_secs_f64();
+    Ok(res)
+}
+
+/// Puts a solve's mesh passes into its results file, with
+/// `solver.iterations` their sum: every pass of every NLP the answer took
+/// (docs/results.md), where [`results`] sees only the NLPs reported.
+pub fn attach_history(res: &mut Results, history: Vec<MeshPass>) {
     if let Some(st) = res.solver.as_mut() {
         st.iterations = history.iter().map(|m| m.iterations).sum();
     }
     res.mesh_history = history;
-    res.total_time_s = t_setup.elapsed().as_secs_f64();
-    Ok(res)
 }
 
 /// What the verdict's further solves need.

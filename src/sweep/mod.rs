@@ -156,7 +156,9 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
         // first in the history and its time is added.
         if let Ok(before) = Results::read(&job.out) {
             res.total_time_s += before.total_time_s;
-            res.mesh_history = before.mesh_history.into_iter().chain(res.mesh_history).collect();
+            let history =
+                before.mesh_history.into_iter().chain(std::mem::take(&mut res.mesh_history)).collect();
+            crate::solve::attach_history(&mut res, history);
             res.retried_from = before.retried_from;
         }
         res.retried_from.push(n);
