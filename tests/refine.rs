@@ -31,7 +31,11 @@ fn refined_mesh_meets_the_tolerance_with_fewer_intervals_than_any_uniform_mesh_t
     let p = landing();
     let refined = solve_problem(&p, SolveOptions::default()).unwrap();
     assert!(refined.feasible, "{:?}", refined.mesh_history);
-    let hist = &refined.mesh_history;
+    // The refinement's passes, without the second solve of the verified
+    // one without its proximal term.
+    let polish = refined.mesh_history.iter().filter(|m| m.polish).count();
+    assert!(polish <= 1 && refined.mesh_history.iter().rev().skip(polish).all(|m| !m.polish));
+    let hist = &refined.mesh_history[..refined.mesh_history.len() - polish];
     assert!(hist.len() >= 2, "the coarse start needed refinement: {hist:?}");
     assert!(hist.last().unwrap().feasible && hist[..hist.len() - 1].iter().all(|m| !m.feasible));
     for w in hist.windows(2) {

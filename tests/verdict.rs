@@ -10,10 +10,12 @@ use touchdown::io::problem::{LandingTerm, Problem};
 use touchdown::io::results::{Results, Verdict};
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
+use touchdown::nlp::Nlp;
 use touchdown::ocp::elastic::Limit;
 use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, Statics};
 use touchdown::sim::guess::GuessLaw;
 use touchdown::solve::{original_objective, solve_problem, SolveOptions};
+use touchdown::transcription::trajectory::Proximal;
 
 fn problem(name: &str) -> Problem {
     Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)).unwrap()
@@ -119,12 +121,33 @@ fn a_landing_that_leaves_the_impact_faster_than_the_pitch_rate_box_gets_a_verdic
 
 #[test]
 fn a_vehicle_that_lands_is_feasible_with_the_objective_of_the_plain_solve() {
-    let p = problem("shuttle_landing.json");
+    lands_with_the_plain_optimum(problem("shuttle_landing.json"));
+}
+
+#[test]
+fn with_a_proximal_term_the_verified_pass_is_solved_again_to_the_plain_optimum() {
+    // With the term the landing's cost came out 3e-5 above the plain
+    // optimum on the same mesh; the second solve without it removes that.
+    let mut p = problem("shuttle_landing.json");
+    p.file.solver.proximal = 1e-4;
+    lands_with_the_plain_optimum(p);
+}
+
+fn lands_with_the_plain_optimum(p: Problem) {
     let res = solve_problem(&p, SolveOptions::default()).unwrap();
     assert_eq!(res.verdict, Some(Verdict::Feasible));
     assert!(res.feasible && res.violations.is_empty());
     // The verdict adds nothing to a verified solve: no minimum-violation pass.
     assert!(res.mesh_history.iter().all(|m| !m.elastic));
+    // A second solve without the proximal term exactly when there is one,
+    // and then it is the answer.
+    let polish: Vec<_> = res.mesh_history.iter().filter(|m| m.polish).collect();
+    if p.file.solver.proximal > 0.0 {
+        assert!(polish.len() == 1 && polish[0].feasible, "{:?}", res.mesh_history);
+        assert!(res.mesh_history.last().unwrap().polish);
+    } else {
+        assert!(polish.is_empty());
+    }
     // Its objective is the plain problem's optimum: one cold solve on the
     // final mesh from the guess law finds the same cost (the refined solve's
     // last pass starts from the previous pass's multipliers and stops at
@@ -198,6 +221,40 @@ fn the_minimum_violation_nlp_has_exact_derivatives() {
         .enumerate()
         .map(|(i, v)| v * (1.0 + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)) + 1e-3)
         .collect();
+    let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
+    let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
+    assert!(report.passed(), "{report}");
+}
+
+#[test]
+fn the_proximal_term_has_exact_derivatives_and_leaves_the_slacks_free() {
+    let mut t = common::small_merged_nlp(Formulation::Elastic);
+    let n = t.nlp.x0.len();
+    let slack_vars: Vec<usize> = t.slacks.iter().map(|&(_, k)| t.nlp.param_index(k)).collect();
+    let center = t.nlp.x0.clone();
+    let x: Vec<f64> =
+        center.iter().enumerate().map(|(i, v)| v + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)).collect();
+    let plain = t.nlp.objective(&x, true).unwrap();
+    t.nlp.proximal = Some(Proximal {
+        weight: 0.3,
+        center: center.clone(),
+        vars: (0..n).filter(|v| !slack_vars.contains(v)).collect(),
+    });
+    // By hand: half the weight times the squared distance over the
+    // non-slack variables.
+    let by_hand: f64 =
+        0.15 * (0..n).filter(|v| !slack_vars.contains(v)).map(|v| (x[v] - center[v]).powi(2)).sum::<f64>();
+    let with = t.nlp.objective(&x, true).unwrap();
+    assert!((with - plain - by_hand).abs() <= 1e-12 * (1.0 + by_hand), "{with} - {plain} vs {by_hand}");
+    let mut g = vec![0.0; n];
+    t.nlp.gradient(&x, true, &mut g).unwrap();
+    let mut g0 = vec![0.0; n];
+    let saved = t.nlp.proximal.take();
+    t.nlp.gradient(&x, true, &mut g0).unwrap();
+    for &v in &slack_vars {
+        assert_eq!(g[v], g0[v], "slack variable {v} is pulled");
+    }
+    t.nlp.proximal = saved;
     let opts = CheckOptions { rtol: 2e-5, atol: 2e-6, ..Default::default() };
     let report = check_derivatives(&mut t.nlp, &x, &opts).unwrap();
     assert!(report.passed(), "{report}");

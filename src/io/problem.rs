@@ -100,6 +100,18 @@ pub struct SolverSpec {
     /// whose start meets every constraint but the dynamics (0.1, IPOPT's
     /// own default; docs/problem-file.md).
     pub elastic_mu_init: f64,
+    /// Curvature of the proximal term in every minimum-violation pass after
+    /// the first: `w / 2 |x - x_start|^2` over the scaled trajectory
+    /// variables (not the slacks), centred on the pass's start, the
+    /// previous pass's solution on the new mesh (1e-4; 0 turns it off).
+    /// Without it such a pass wandered for about a hundred iterations along
+    /// directions in which the slacks' sum is flat (docs/problem-file.md).
+    pub elastic_proximal: f64,
+    /// The same proximal term in every refinement pass after the first of
+    /// the problem itself; a verified pass is then solved once more
+    /// without it (0, off: on the thesis grid that second solve seldom
+    /// verified, so the answers would be the biased ones; docs/problem-file.md).
+    pub proximal: f64,
     /// Iterations one solve may spend over all its attempts and mesh
     /// passes (and, merged, its sequential start): the deterministic bound
     /// of a solve's cost.
@@ -129,6 +141,8 @@ impl Default for SolverSpec {
             warm_passes: true,
             warm_mu_init: 1e-6,
             elastic_mu_init: 0.1,
+            elastic_proximal: 1e-4,
+            proximal: 0.0,
             iteration_budget: 10_000,
             max_wall_time_s: None,
             raw: BTreeMap::new(),
@@ -983,6 +997,14 @@ impl ProblemFile {
         }
         pos("$.solver.warm_mu_init", self.solver.warm_mu_init)?;
         pos("$.solver.elastic_mu_init", self.solver.elastic_mu_init)?;
+        for (at, w) in [
+            ("$.solver.elastic_proximal", self.solver.elastic_proximal),
+            ("$.solver.proximal", self.solver.proximal),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return err(at, format!("{w} must be a number >= 0"));
+            }
+        }
         // The initial Mach number must lie inside the aerodynamic database
         // (`limits.mach_max` is its edge by default): the guess law would
         // otherwise fly outside the data from the first step.

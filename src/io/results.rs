@@ -511,6 +511,10 @@ pub struct MeshPass {
     /// A pass of the minimum-violation (elastic) problem.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub elastic: bool,
+    /// A second solve of the verified pass before it, on its mesh, without
+    /// the proximal term (`solver.proximal`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub polish: bool,
     /// Where the pass missed verification worst, e.g. `flare interval 7
     /// (t 3.10 s): pitch between the nodes`: what the next pass refines.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -315,9 +315,27 @@ pub fn solve_nlp(
     budget: &mut Budget,
     formulation: Formulation,
     warm: Option<&Solved>,
+    proximal: bool,
 ) -> Result<Solved, CollocationError> {
     let t0 = Instant::now();
     let mut transcribed = build(problem, kinds, mesh, start, guesses, params, formulation)?;
+    // A pass after the first starts from the last one's solution; a
+    // proximal term centred there gives the directions in which the
+    // objective is flat a curvature of their own (docs/problem-file.md).
+    let w = match formulation {
+        Formulation::Elastic => problem.file.solver.elastic_proximal,
+        Formulation::Original => problem.file.solver.proximal,
+    };
+    if proximal && w > 0.0 {
+        let slack_vars: Vec<usize> =
+            transcribed.slacks.iter().map(|&(_, k)| transcribed.nlp.param_index(k)).collect();
+        let n = transcribed.nlp.x0.len();
+        transcribed.nlp.proximal = Some(crate::transcription::trajectory::Proximal {
+            weight: w,
+            center: transcribed.nlp.x0.clone(),
+            vars: (0..n).filter(|v| !slack_vars.contains(v)).collect(),
+        });
+    }
     let setup_s = t0.elapsed().as_secs_f64();
     let options = problem.file.solver.clone();
     // A pass that starts from the previous pass's solution also starts from
@@ -542,28 +560,26 @@ pub fn solve_refined(
         let elastic = formulation == Formulation::Elastic;
         observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic });
         let mut sink = Iterations(&mut *observer);
-        let solved =
-            solve_nlp(problem, kinds, &mesh, start, &guesses, params, &mut sink, budget, formulation, warm)?;
+        let solved = solve_nlp(
+            problem,
+            kinds,
+            &mesh,
+            start,
+            &guesses,
+            params,
+            &mut sink,
+            budget,
+            formulation,
+            warm,
+            pass > 1,
+        )?;
         let errors = solved.interval_errors();
-        history.push(MeshPass {
-            stage,
-            pass,
-            intervals,
-            max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
-            dense_violation: solved.dense(),
-            status: solved.report.status.clone(),
-            iterations: solved.report.iterations as i64,
-            regularized_iterations: solved.report.regularized_iterations as i64,
-            factorizations: solved.report.linear.map(|l| l.factorizations),
-            factor_reals: solved.report.linear.map(|l| l.factor_reals),
-            cpu: solved.report.linear.map(|l| l.cpu),
-            wall_time_s: t0.elapsed().as_secs_f64(),
-            feasible: solved.feasible(problem),
-            elastic,
-            worst: solved.worst_place(&errors),
-        });
-        if let Some(last) = history.last() {
-            observer.pass_ends(last);
+        record(history, observer, stage, pass, intervals.clone(), &solved, problem, &errors, t0, false);
+        if solved.feasible(problem)
+            && formulation == Formulation::Original
+            && solved.transcribed.nlp.proximal.is_some()
+        {
+            return polish(problem, kinds, &mesh, start, solved, observer, stage, pass + 1, history, budget);
         }
         let Some(r) = refine else { return Ok(solved) };
         if solved.feasible(problem) || pass >= passes || budget.remaining == 0 {
@@ -605,6 +621,96 @@ pub fn solve_refined(
         mesh = next;
         prev = Some(solved);
     }
+}
+
+/// Records a solved pass in `history` and tells the observer.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    history: &mut Vec<MeshPass>,
+    observer: &mut dyn Observer,
+    stage: usize,
+    pass: usize,
+    intervals: BTreeMap<String, usize>,
+    solved: &Solved,
+    problem: &Problem,
+    errors: &[Vec<f64>],
+    t0: Instant,
+    polish: bool,
+) {
+    history.push(MeshPass {
+        stage,
+        pass,
+        intervals,
+        max_local_error: solved.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max),
+        dense_violation: solved.dense(),
+        status: solved.report.status.clone(),
+        iterations: solved.report.iterations as i64,
+        regularized_iterations: solved.report.regularized_iterations as i64,
+        factorizations: solved.report.linear.map(|l| l.factorizations),
+        factor_reals: solved.report.linear.map(|l| l.factor_reals),
+        cpu: solved.report.linear.map(|l| l.cpu),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        feasible: solved.feasible(problem),
+        elastic: solved.transcribed.formulation == Formulation::Elastic,
+        polish,
+        worst: solved.worst_place(errors),
+    });
+    if let Some(last) = history.last() {
+        observer.pass_ends(last);
+    }
+}
+
+/// Iterations the solve without the proximal term may take.
+pub const POLISH_ITERATIONS: usize = 30;
+
+/// A verified pass of the problem itself that carried a proximal term is
+/// solved once more on its mesh without it, from its point and
+/// multipliers: the term pulls the optimum towards the pass's start (on
+/// the baseline landing by 3e-5 of the objective), and the answer is the
+/// problem's own optimum. When that solve does not verify within
+/// [`POLISH_ITERATIONS`], the verified pass stands.
+#[allow(clippy::too_many_arguments)]
+fn polish(
+    problem: &Problem,
+    kinds: &[PhaseKind],
+    mesh: &Mesh,
+    start: Option<LandingStart>,
+    solved: Solved,
+    observer: &mut dyn Observer,
+    stage: usize,
+    pass: usize,
+    history: &mut Vec<MeshPass>,
+    budget: &mut Budget,
+) -> Result<Solved, CollocationError> {
+    if budget.remaining == 0 {
+        return Ok(solved);
+    }
+    let t0 = Instant::now();
+    let intervals: BTreeMap<String, usize> =
+        kinds.iter().zip(mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect();
+    observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic: false });
+    let mut sink = Iterations(&mut *observer);
+    // Near the optimum this takes 10 to 20 iterations; one that needs more
+    // is following a flat valley away from the verified point (on the
+    // thesis grid such solves took 40 to 100 iterations and did not verify).
+    let mut short = Budget { remaining: budget.remaining.min(POLISH_ITERATIONS) };
+    let polished = solve_nlp(
+        problem,
+        kinds,
+        mesh,
+        start,
+        &solved.trajectories(),
+        solved.params(),
+        &mut sink,
+        &mut short,
+        Formulation::Original,
+        Some(&solved),
+        false,
+    )?;
+    budget.remaining -= budget.remaining.min(POLISH_ITERATIONS) - short.remaining;
+    let errors = polished.interval_errors();
+    record(history, observer, stage, pass, intervals, &polished, problem, &errors, t0, true);
+    Ok(if polished.feasible(problem) { polished } else { solved })
 }
 
 /// Solves the problem in its mode and returns the results file.

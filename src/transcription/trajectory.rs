@@ -102,6 +102,21 @@ pub struct Param {
     pub scale: f64,
 }
 
+/// A proximal term `weight / 2 * sum (x_j - center_j)^2` over the scaled
+/// variables `vars`, added to the (scaled) objective. It gives directions
+/// in which the rest of the objective is flat a curvature of `weight`, so
+/// a Newton step along them is bounded and the optimum there is the point
+/// nearest the center.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Proximal {
+    /// Curvature per scaled variable.
+    pub weight: f64,
+    /// The point it pulls towards (scaled, one value per NLP variable).
+    pub center: Vec<f64>,
+    /// The variables it covers.
+    pub vars: Vec<usize>,
+}
+
 /// The multiphase NLP.
 pub struct TrajectoryNlp {
     /// Phases in order.
@@ -117,6 +132,8 @@ pub struct TrajectoryNlp {
     /// Variables whose phase bound a constraint block supersedes, with the
     /// looser scaled bounds `(variable, lower, upper)` that replace it.
     pub loosened: Vec<(usize, f64, f64)>,
+    /// An optional proximal term of the objective (see [`Proximal`]).
+    pub proximal: Option<Proximal>,
     n: usize,
     m: usize,
     block_row0: Vec<usize>,
@@ -158,6 +175,7 @@ impl TrajectoryNlp {
             objective_scale,
             x0: vec![0.0; n],
             loosened: Vec::new(),
+            proximal: None,
             n,
             m: nr,
             block_row0,
@@ -266,6 +284,18 @@ impl TrajectoryNlp {
                 }
             }
         }
+        if let Some(p) = &self.proximal {
+            for &v in &p.vars {
+                emit(v, v, sigma * p.weight);
+            }
+        }
+    }
+
+    /// The proximal term's value at `x` (0 without one).
+    fn proximal_value(&self, x: &[f64]) -> f64 {
+        self.proximal.as_ref().map_or(0.0, |p| {
+            0.5 * p.weight * p.vars.iter().map(|&v| (x[v] - p.center[v]).powi(2)).sum::<f64>()
+        })
     }
 }
 
@@ -324,7 +354,7 @@ impl Nlp for TrajectoryNlp {
                 f += weight * out[0].v;
             }
         }
-        let f = f * self.objective_scale;
+        let f = f * self.objective_scale + self.proximal_value(x);
         if f.is_finite() {
             Ok(f)
         } else {
@@ -350,6 +380,11 @@ impl Nlp for TrajectoryNlp {
             }
         }
         grad.iter_mut().for_each(|g| *g *= self.objective_scale);
+        if let Some(p) = &self.proximal {
+            for &v in &p.vars {
+                grad[v] += p.weight * (x[v] - p.center[v]);
+            }
+        }
         crate::nlp::ensure_finite(grad, "objective gradient")
     }
 

@@ -243,6 +243,7 @@ pub fn solve_once(
         &mut budget,
         formulation,
         None,
+        false,
     )
     .unwrap()
 }
