@@ -868,6 +868,8 @@ impl ProblemFile {
             ("$.landing.touchdown.vx_mps", self.landing.touchdown.vx_mps),
             ("$.initial.mach", self.initial.mach),
             ("$.solver.tol", self.solver.tol),
+            ("$.solver.warm_mu_init", self.solver.warm_mu_init),
+            ("$.solver.elastic_mu_init", self.solver.elastic_mu_init),
         ] {
             pos(at, v)?;
         }
@@ -877,6 +879,8 @@ impl ProblemFile {
             ("$.descent.flare_sink_mps", self.descent.flare_sink_mps),
             ("$.landing.rate_weight", self.landing.rate_weight),
             ("$.landing.merged_weight", self.landing.merged_weight),
+            ("$.solver.elastic_proximal", self.solver.elastic_proximal),
+            ("$.solver.proximal", self.solver.proximal),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return err(at, format!("{v} must be a non-negative number"));
@@ -994,16 +998,6 @@ impl ProblemFile {
         }
         if let Some(t) = self.solver.max_wall_time_s {
             pos("$.solver.max_wall_time_s", t)?;
-        }
-        pos("$.solver.warm_mu_init", self.solver.warm_mu_init)?;
-        pos("$.solver.elastic_mu_init", self.solver.elastic_mu_init)?;
-        for (at, w) in [
-            ("$.solver.elastic_proximal", self.solver.elastic_proximal),
-            ("$.solver.proximal", self.solver.proximal),
-        ] {
-            if !(w.is_finite() && w >= 0.0) {
-                return err(at, format!("{w} must be a number >= 0"));
-            }
         }
         // The initial Mach number must lie inside the aerodynamic database
         // (`limits.mach_max` is its edge by default): the guess law would

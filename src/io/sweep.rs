@@ -395,9 +395,9 @@ impl Sweep {
     /// sign; the first such axis on a tie). A neighbour that differs least
     /// is the best start: on the thesis grid the step from 10 to 32.5 t
     /// left a start 1.8 off the dynamics that IPOPT could not recover from,
-    /// where the step from lift factor 1.5 to 2 converged. Every source has a smaller index, so the
-    /// sources form a tree rooted at the first case, and the choice does
-    /// not depend on the number of workers.
+    /// where the step from lift factor 1.5 to 2 converged. Every source
+    /// has a smaller index, so the sources form a tree rooted at the first
+    /// case, and the choice does not depend on the number of workers.
     pub fn source(&self, case: &Case) -> Option<usize> {
         if self.file.continuation == Continuation::None {
             return None;

@@ -555,8 +555,7 @@ pub fn solve_refined(
         let warm = prev
             .as_ref()
             .filter(|p| problem.file.solver.warm_passes && (again || p.report.status.is_success()));
-        let intervals: BTreeMap<String, usize> =
-            kinds.iter().zip(&mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect();
+        let intervals = intervals_of(kinds, &mesh);
         let elastic = formulation == Formulation::Elastic;
         observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic });
         let mut sink = Iterations(&mut *observer);
@@ -623,6 +622,11 @@ pub fn solve_refined(
     }
 }
 
+/// The number of intervals of each phase, by phase name.
+fn intervals_of(kinds: &[PhaseKind], mesh: &Mesh) -> BTreeMap<String, usize> {
+    kinds.iter().zip(mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect()
+}
+
 /// Records a solved pass in `history` and tells the observer.
 #[allow(clippy::too_many_arguments)]
 fn record(
@@ -686,14 +690,14 @@ fn polish(
         return Ok(solved);
     }
     let t0 = Instant::now();
-    let intervals: BTreeMap<String, usize> =
-        kinds.iter().zip(mesh).map(|(k, m)| (k.name().to_string(), m.len())).collect();
+    let intervals = intervals_of(kinds, mesh);
     observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic: false });
     let mut sink = Iterations(&mut *observer);
     // Near the optimum this takes 10 to 20 iterations; one that needs more
     // is following a flat valley away from the verified point (on the
     // thesis grid such solves took 40 to 100 iterations and did not verify).
-    let mut short = Budget { remaining: budget.remaining.min(POLISH_ITERATIONS) };
+    let cap = budget.remaining.min(POLISH_ITERATIONS);
+    let mut short = Budget { remaining: cap };
     let polished = solve_nlp(
         problem,
         kinds,
@@ -707,7 +711,7 @@ fn polish(
         Some(&solved),
         false,
     )?;
-    budget.remaining -= budget.remaining.min(POLISH_ITERATIONS) - short.remaining;
+    budget.remaining -= cap - short.remaining;
     let errors = polished.interval_errors();
     record(history, observer, stage, pass, intervals, &polished, problem, &errors, t0, true);
     Ok(if polished.feasible(problem) { polished } else { solved })
