@@ -24,7 +24,16 @@
 //!   share a budget (`solver.iteration_budget`); when it is spent the solve
 //!   stops. Status `iteration_budget_exhausted`.
 //!
-//! All three count iterations, never seconds, so the same input stops at
+//! - **Bad warm start**: with [`Guard::start_limit`] set (a pass started
+//!   from the previous pass's point and multipliers), a dual infeasibility
+//!   above it at iteration 0 stops the attempt before it spends an
+//!   iteration, for a cold start from the same point. On the baseline's
+//!   second descent pass, after a first mesh with local error 1.05, the
+//!   carried start had dual infeasibility 1e8 and needed 53 iterations,
+//!   where a cold start needed 38; other warm starts began between 1e-2
+//!   and 5e5.
+//!
+//! All of them count iterations, never seconds, so the same input stops at
 //! the same iterate on an idle or a loaded machine.
 
 use crate::io::results::Status;
@@ -34,6 +43,8 @@ use crate::ipopt::{Flow, Iteration, IterationSink};
 pub const STALL_ITERATIONS: usize = 300;
 /// A barrier parameter above this means the iterate is lost.
 pub const MU_DIVERGED: f64 = 1e6;
+/// The largest dual infeasibility of a warm start (see the module docs).
+pub const WARM_START_INF_DU: f64 = 1e6;
 /// Consecutive iterations that must repeat an earlier one to make a cycle.
 pub const CYCLE_RUN: usize = 30;
 
@@ -56,6 +67,8 @@ pub enum Stop {
     Diverged,
     /// The budget is spent.
     Budget,
+    /// A warm start beyond [`Guard::start_limit`]; the caller starts cold.
+    BadStart,
 }
 
 impl Stop {
@@ -66,6 +79,7 @@ impl Stop {
             Stop::Stalled => Status::Stalled,
             Stop::Diverged => Status::Diverged,
             Stop::Budget => Status::IterationBudgetExhausted,
+            Stop::BadStart => Status::UserRequestedStop,
         }
     }
 }
@@ -80,6 +94,8 @@ pub struct Guard<'a> {
     repeating: usize,
     /// Why it stopped the attempt, if it did.
     pub stopped: Option<Stop>,
+    /// Largest dual infeasibility a start may have (iteration 0).
+    pub start_limit: Option<f64>,
 }
 
 impl<'a> Guard<'a> {
@@ -93,6 +109,7 @@ impl<'a> Guard<'a> {
             recent: Vec::new(),
             repeating: 0,
             stopped: None,
+            start_limit: None,
         }
     }
 
@@ -116,6 +133,10 @@ impl<'a> Guard<'a> {
 
 impl IterationSink for Guard<'_> {
     fn iteration(&mut self, it: &Iteration) -> Flow {
+        if it.iter == 0 && self.start_limit.is_some_and(|limit| it.inf_du.is_nan() || it.inf_du > limit) {
+            self.stopped = Some(Stop::BadStart);
+            return Flow::Stop;
+        }
         if self.budget.remaining == 0 {
             self.stopped = Some(Stop::Budget);
             return Flow::Stop;
@@ -196,6 +217,28 @@ mod tests {
         );
         assert_eq!(why, Some(Stop::Cycled));
         assert!(k < 40, "stopped after {k} iterations");
+    }
+
+    #[test]
+    fn a_warm_start_beyond_the_limit_stops_before_spending_an_iteration() {
+        for (inf_du, stops) in [(1e8, true), (f64::NAN, true), (5e5, false)] {
+            let mut quiet = Quiet;
+            let mut b = Budget { remaining: 10 };
+            let mut g = Guard::new(&mut quiet, &mut b);
+            g.start_limit = Some(WARM_START_INF_DU);
+            let flow = g.iteration(&it(0, 1.0, 0.8, inf_du));
+            assert_eq!(flow == Flow::Stop, stops, "inf_du {inf_du}");
+            assert_eq!(g.stopped == Some(Stop::BadStart), stops);
+            // A later iteration is never judged by the start's rule.
+            if !stops {
+                assert_eq!(g.iteration(&it(1, 1.0, 0.8, 1e9)), Flow::Continue);
+            }
+            drop(g);
+            assert_eq!(b.remaining, if stops { 10 } else { 8 }, "the stopped start spent nothing");
+        }
+        // Without the limit (a cold start) the same iterate goes on.
+        let (k, why) = run(|k| it(k, 1.0, 0.8, if k == 0 { 1e8 } else { 1e-3 }), 5);
+        assert_eq!((k, why), (5, Some(Stop::Budget)));
     }
 
     #[test]

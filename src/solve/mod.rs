@@ -21,7 +21,7 @@ use crate::transcription::phase::PhaseTrajectory;
 use crate::transcription::trajectory::Multipliers;
 use crate::transcription::verify::{verify_events, verify_phase, PhaseCheck};
 use crate::transcription::Scheme;
-use guard::{Budget, Guard};
+use guard::{Budget, Guard, Stop, WARM_START_INF_DU};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -366,13 +366,14 @@ pub fn solve_nlp(
                    sink: &mut dyn IterationSink,
                    budget: &mut Budget,
                    warm: Option<&crate::ipopt::WarmStart>|
-     -> Result<SolveReport, CollocationError> {
+     -> Result<(SolveReport, Option<Stop>), CollocationError> {
         let mut guard = Guard::new(sink, budget);
+        guard.start_limit = warm.map(|_| WARM_START_INF_DU);
         let mut report = Solver::new(options).solve_warm(nlp, &mut guard, warm)?;
         if let Some(stop) = guard.stopped {
             report.status = stop.status();
         }
-        Ok(report)
+        Ok((report, guard.stopped))
     };
     // A minimum-violation solve starts feasible in everything but the
     // dynamics (each slack at its guess's violation); its barrier start is
@@ -385,8 +386,15 @@ pub fn solve_nlp(
             .or_insert(crate::ipopt::OptionValue::Num(options.elastic_mu_init));
     }
     let mut report = match &warm_start {
-        Some(w) => attempt(warm_options, &mut transcribed.nlp, sink, budget, Some(w))?,
-        None => attempt(cold_options.clone(), &mut transcribed.nlp, sink, budget, None)?,
+        Some(w) => match attempt(warm_options, &mut transcribed.nlp, sink, budget, Some(w))? {
+            // The carried multipliers do not fit the new mesh: start cold
+            // from the same point.
+            (_, Some(Stop::BadStart)) => {
+                attempt(cold_options.clone(), &mut transcribed.nlp, sink, budget, None)?.0
+            }
+            (report, _) => report,
+        },
+        None => attempt(cold_options.clone(), &mut transcribed.nlp, sink, budget, None)?.0,
     };
     // The monotone barrier update is the default (adaptive took 2-4x more
     // iterations); when it fails, one retry from the same guess with the
@@ -403,7 +411,7 @@ pub fn solve_nlp(
     );
     if !report.status.is_success() && !hopeless && options.mu_strategy == MuStrategy::Monotone {
         let options = crate::ipopt::Options { mu_strategy: MuStrategy::Adaptive, ..cold_options };
-        let second = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
+        let (second, _) = attempt(options, &mut transcribed.nlp, sink, budget, None)?;
         let first_stopped = matches!(report.status, Status::Cycled | Status::Stalled);
         if second.status.is_success()
             || (first_stopped && second.status != Status::Diverged)
