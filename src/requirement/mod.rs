@@ -250,6 +250,7 @@ fn solve_design(
         &mut budget,
         Formulation::Original,
         false,
+        None,
     )?;
     Ok((pd, solved))
 }

@@ -468,6 +468,18 @@ pub fn split_mesh(mesh: &Mesh, errors: &[Vec<f64>], tol: f64, scheme: Scheme) ->
 /// The stage of the merged NLP started from the sequential solution.
 const MERGED_STAGE: usize = 2;
 
+/// The stage of the first part's minimum-violation solve (the second
+/// part's is the next).
+const ELASTIC_STAGE: usize = 3;
+
+/// Largest constraint violation of a failed solve whose last iterate
+/// still starts a further solve (beyond it, the guess law's flight does).
+const ITERATE_VIOLATION_MAX: f64 = 1e-2;
+
+/// Passes of each part of the sequential start of a merged solve (see
+/// [`solve_problem`]).
+const START_MESH_PASSES: usize = 1;
+
 /// Passes in a row that may fail to improve on the best pass's worst
 /// interval before refinement gives up.
 pub const STALLED_PASSES: usize = 2;
@@ -547,8 +559,10 @@ pub fn solve_refined(
     budget: &mut Budget,
     formulation: Formulation,
     give_up_stalled: bool,
+    first: Option<Solved>,
 ) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
+    let mut first = first;
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
     let mut prev: Option<Solved> = None;
@@ -565,23 +579,42 @@ pub fn solve_refined(
             .filter(|p| problem.file.solver.warm_passes && (again || p.report.status.is_success()));
         let intervals = intervals_of(kinds, &mesh);
         let elastic = formulation == Formulation::Elastic;
-        observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic });
-        let mut sink = Iterations(&mut *observer);
-        let solved = solve_nlp(
-            problem,
-            kinds,
-            &mesh,
-            start,
-            &guesses,
-            params,
-            &mut sink,
-            budget,
-            formulation,
-            warm,
-            pass > 1,
-        )?;
+        let solved = match first.take() {
+            // A first pass solved (and recorded) by the caller.
+            Some(done) => done,
+            None => {
+                observer.pass_begins(&PassStart { stage, pass, intervals: &intervals, elastic });
+                let mut sink = Iterations(&mut *observer);
+                let solved = solve_nlp(
+                    problem,
+                    kinds,
+                    &mesh,
+                    start,
+                    &guesses,
+                    params,
+                    &mut sink,
+                    budget,
+                    formulation,
+                    warm,
+                    pass > 1,
+                )?;
+                let errors = solved.interval_errors();
+                record(
+                    history,
+                    observer,
+                    stage,
+                    pass,
+                    intervals.clone(),
+                    &solved,
+                    problem,
+                    &errors,
+                    t0,
+                    false,
+                );
+                solved
+            }
+        };
         let errors = solved.interval_errors();
-        record(history, observer, stage, pass, intervals.clone(), &solved, problem, &errors, t0, false);
         if solved.feasible(problem)
             && formulation == Formulation::Original
             && solved.transcribed.nlp.proximal.is_some()
@@ -762,12 +795,28 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut history = Vec::new();
     let start_fixed = || problem.model.after_impact(&problem.file.landing.touchdown.airborne_state());
     let law = GuessLaw::from_problem(problem);
-    let mut ctx = Ctx { problem, observer, refine, history: &mut history, budget: &mut budget, law: &law };
     // Guesses for the first NLP.
     // A merged problem without a warm start is started from the sequential
     // solution (descent, then landing from its touchdown): the joint NLP
     // then begins at a point that already satisfies most of its constraints.
     let via_sequential = mode == Mode::Merged && opts.warm_start.is_none();
+    // That start is solved on the first mesh only, and the merged NLP
+    // refines the mesh itself; the sequential solution is refined to its
+    // own verdict only when the merged one does not verify, as the answer
+    // to fall back on ([`refine_sequential`]). Refining the start first
+    // cost a third of the thesis sweep's iterations, and the merged NLP
+    // then began on a mesh placed for a trajectory it did not keep
+    // (77.5 t / 200 m² / XLD 1: nine merged passes, 718 iterations in all;
+    // from the first mesh two passes, 180).
+    let start_refine = refine.map(|r| RefineSpec { max_passes: START_MESH_PASSES, ..r.clone() });
+    let mut ctx = Ctx {
+        problem,
+        observer,
+        refine: if via_sequential { start_refine.as_ref() } else { refine },
+        history: &mut history,
+        budget: &mut budget,
+        law: &law,
+    };
     let first_kinds: &[PhaseKind] = if via_sequential { &DESCENT } else { kinds };
     let guesses: Vec<PhaseTrajectory> = match (opts.warm_start, mode) {
         (Some(w), _) => warm_guesses(w, kinds)?,
@@ -822,14 +871,15 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         solved.push(second);
     }
     let mut fallback = None;
+    let mut skipped = Vec::new();
+    ctx.refine = refine;
     if via_sequential {
         let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
         let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
         let params = solved[0].params();
-        // Refinement may give up on stalled passes only while a verified
-        // answer exists to fall back on.
-        let sequential_verified = solved.iter().all(|s| s.feasible(problem));
-        let merged = ctx.refined(
+        // From the start on its first mesh, refinement gives up on
+        // stalled passes: what follows is the solve as it was without it.
+        let first = ctx.refined(
             &MERGED,
             mesh,
             Some(LandingStart::Linked),
@@ -837,8 +887,72 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             params,
             MERGED_STAGE,
             Formulation::Original,
-            sequential_verified,
+            true,
         )?;
+        let (merged, sequential_verified) = if first.feasible(problem) || refine.is_none() {
+            let verified = solved.iter().all(|s| s.feasible(problem));
+            (first, verified)
+        } else {
+            // The sequential solution refined to its own verdict (`solved`
+            // holds the descent, then the landing), and the merged NLP from
+            // it; refinement may give up on stalled passes only while a
+            // verified answer exists to fall back on.
+            solved = ctx.refine_sequential(solved.swap_remove(0), mesh_for(&LANDING))?;
+            let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
+            let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
+            let params = solved[0].params();
+            let verified = solved.iter().all(|s| s.feasible(problem));
+            if first.report.status == Status::InfeasibleProblemDetected && !verified {
+                // IPOPT certified the merged NLP locally infeasible from the
+                // first mesh's start: its minimum-violation form answers, from
+                // the refined sequential solution, without the same
+                // certificate sought again on the refined mesh (on the thesis
+                // grid that cost 155 to 330 iterations and always came back
+                // infeasible). All slacks at zero would send the verdict back
+                // to the problem itself, started from that optimum.
+                skipped.push(format!(
+                    "{}, so it was solved in its minimum-violation form from the refined sequential solution",
+                    why(&first, problem)
+                ));
+                let mut guesses = solved[0].trajectories();
+                if solved[1].report.constraint_violation <= ITERATE_VIOLATION_MAX {
+                    guesses.extend(solved[1].trajectories());
+                } else {
+                    let x_d = solved[0].after_touchdown(problem);
+                    let phases =
+                        law.fly_landing(&problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?;
+                    guesses.extend(phases.iter().take(LANDING.len()).map(sim_to_guess));
+                }
+                let el = ctx.refined(
+                    &MERGED,
+                    mesh,
+                    Some(LandingStart::Linked),
+                    guesses,
+                    params,
+                    ELASTIC_STAGE,
+                    Formulation::Elastic,
+                    false,
+                )?;
+                let el = if converged(&el.report.status) {
+                    el
+                } else {
+                    ctx.resolve(&el, Some(LandingStart::Linked), Formulation::Elastic, ELASTIC_STAGE)?
+                };
+                (el, false)
+            } else {
+                let merged = ctx.refined(
+                    &MERGED,
+                    mesh,
+                    Some(LandingStart::Linked),
+                    guesses,
+                    params,
+                    MERGED_STAGE,
+                    Formulation::Original,
+                    verified,
+                )?;
+                (merged, verified)
+            }
+        };
         // The sequential solution satisfies every constraint of the merged
         // problem; when the joint NLP does not verify, it is the answer to
         // "can it land?", reported with a note.
@@ -859,7 +973,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         res.verdict = Some(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
         res
     } else {
-        decide(&mut ctx, solved, mode)?
+        decide(&mut ctx, solved, mode, skipped)?
     };
     res.notes.extend(merged_note);
     attach_history(&mut res, history);
@@ -902,7 +1016,7 @@ impl Ctx<'_, '_> {
         // them. A minimum-violation solve that does not converge from one
         // start is tried from the other: on the thesis grid each of the two
         // ran away where the other converged.
-        let iterate_first = from.report.constraint_violation <= 1e-2;
+        let iterate_first = from.report.constraint_violation <= ITERATE_VIOLATION_MAX;
         let mut best = self.solve_from(from, start, formulation, stage, iterate_first)?;
         if formulation == Formulation::Elastic && !converged(&best.report.status) && self.budget.remaining > 0
         {
@@ -958,7 +1072,48 @@ impl Ctx<'_, '_> {
             self.budget,
             formulation,
             give_up_stalled,
+            None,
         )
+    }
+
+    /// Refines a sequential solution solved on its first mesh only to
+    /// its own verdict: the descent on from that pass (as if it had not
+    /// stopped), then the landing from its touchdown.
+    fn refine_sequential(
+        &mut self,
+        first: Solved,
+        landing_mesh: Mesh,
+    ) -> Result<Vec<Solved>, CollocationError> {
+        let (mesh, guesses, params) = (first.mesh(), first.trajectories(), first.params());
+        let descent = solve_refined(
+            self.problem,
+            &DESCENT,
+            mesh,
+            None,
+            guesses,
+            params,
+            self.observer,
+            self.refine,
+            0,
+            self.history,
+            self.budget,
+            Formulation::Original,
+            false,
+            Some(first),
+        )?;
+        let x_d = descent.after_touchdown(self.problem);
+        let phases = self.law.fly_landing(&self.problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?;
+        let landing = self.refined(
+            &LANDING,
+            landing_mesh,
+            Some(LandingStart::Fixed(x_d)),
+            phases.iter().map(sim_to_guess).collect(),
+            Statics::default(),
+            1,
+            Formulation::Original,
+            false,
+        )?;
+        Ok(vec![descent, landing])
     }
 
     /// A start for a further solve of `from`'s NLP: its last iterate, or
@@ -1006,17 +1161,25 @@ fn landing_start(s: &Solved) -> Option<LandingStart> {
 /// it verifies with a slack beyond its tolerance (the violations are the
 /// answer), the original re-solved from it when every slack is within
 /// tolerance, and `undecided` when no solve verifies.
-fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, CollocationError> {
+fn decide(
+    ctx: &mut Ctx,
+    solved: Vec<Solved>,
+    mode: Mode,
+    skipped: Vec<String>,
+) -> Result<Results, CollocationError> {
     let problem = ctx.problem;
     let mut original = results(problem, &solved);
-    if solved.iter().all(|s| s.feasible(problem)) {
+    let elastic = |s: &Solved| s.transcribed.formulation == Formulation::Elastic;
+    if solved.iter().all(|s| !elastic(s) && s.feasible(problem)) {
         original.verdict = Some(Verdict::Feasible);
         return Ok(original);
     }
     original.feasible = false;
     original.verdict = Some(Verdict::Undecided);
-    let why_original: Vec<String> =
-        solved.iter().filter(|s| !s.feasible(problem)).map(|s| why(s, problem)).collect();
+    let why_original: Vec<String> = skipped
+        .into_iter()
+        .chain(solved.iter().filter(|s| !elastic(s) && !s.feasible(problem)).map(|s| why(s, problem)))
+        .collect();
     // The minimum-violation problem of every part that did not verify; a
     // sequential landing after an elastic descent starts from its touchdown.
     let mut parts: Vec<Solved> = Vec::new();
@@ -1029,11 +1192,13 @@ fn decide(ctx: &mut Ctx, solved: Vec<Solved>, mode: Mode) -> Result<Results, Col
             start = Some(LandingStart::Fixed(parts[0].after_touchdown(problem)));
             s = ctx.resolve(&s, start, Formulation::Original, 5 + i)?;
         }
-        if s.feasible(problem) {
+        if !elastic(&s) && s.feasible(problem) {
             parts.push(s);
             continue;
         }
-        let el = ctx.resolve(&s, start, Formulation::Elastic, 3 + i)?;
+        // A part solved in its minimum-violation form already is its own.
+        let el =
+            if elastic(&s) { s } else { ctx.resolve(&s, start, Formulation::Elastic, ELASTIC_STAGE + i)? };
         if !el.feasible(problem) {
             elastic_failed.get_or_insert_with(|| why(&el, problem));
         }
