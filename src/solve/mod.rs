@@ -544,6 +544,8 @@ pub fn refine_from(formulation: Formulation, status: &Status, constraint_violati
 
 /// Solves one NLP, refining its mesh until every interval meets the
 /// tolerance (or a cap is reached); records every pass in `history`.
+/// With `first`, that pass is taken as the first one, already solved on
+/// `mesh` and recorded, and refinement goes on from it.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_refined(
     problem: &Problem,
@@ -559,10 +561,9 @@ pub fn solve_refined(
     budget: &mut Budget,
     formulation: Formulation,
     give_up_stalled: bool,
-    first: Option<Solved>,
+    mut first: Option<Solved>,
 ) -> Result<Solved, CollocationError> {
     let (mut mesh, mut guesses, mut params) = (mesh, guesses, params);
-    let mut first = first;
     let passes = refine.map_or(1, |r| r.max_passes);
     let mut pass = 0;
     let mut prev: Option<Solved> = None;
