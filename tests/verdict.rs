@@ -278,3 +278,45 @@ fn every_slack_starts_at_the_violation_of_the_guess() {
     let s = slacks.iter().find(|s| s.0 == Limit::StopDistance).unwrap().1;
     assert!((s - (stop - 100.0)).abs() < 1e-9, "{s} vs {}", stop - 100.0);
 }
+
+#[test]
+fn a_merged_case_certified_infeasible_on_its_first_mesh_goes_to_its_minimum_violation_form() {
+    // 32.5 t on a 100 m² wing at XLD 2, from the thesis grid: the merged
+    // NLP on the first mesh ends with IPOPT's infeasibility certificate.
+    let tmp = tempfile::tempdir().unwrap();
+    let aero = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
+    let file = tmp.path().join("case.json");
+    let text = format!(
+        r#"{{"schema": "touchdown.problem/1", "name": "case", "mode": "merged", "aero": {:?},
+            "vehicle": {{"mass_kg": 32500, "wing_area_m2": 100, "xld": 2.0}}}}"#,
+        aero.display().to_string()
+    );
+    std::fs::write(&file, text).unwrap();
+    let p = Problem::load(&file).unwrap();
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
+    let v = res.violations.iter().find(|v| v.limit == "nose_contact_q_degps").expect("names nose contact");
+    assert!(v.amount > 0.0 && v.unit == "deg/s");
+    // The nearest landing in the file is the one the violation describes.
+    let q = res.stop.as_ref().unwrap().nose_contact_q_degps;
+    assert!((q.abs() - v.needed).abs() < 1e-2, "nose contact at {q} deg/s, needed {}", v.needed);
+    // The order: sequential start and merged NLP on the first mesh, the
+    // sequential solution refined, then the minimum-violation passes; the
+    // merged NLP is not solved again on the refined mesh.
+    let stages: Vec<usize> = res.mesh_history.iter().map(|m| m.stage).collect();
+    let first_elastic = stages.iter().position(|&s| s == 3).expect("a minimum-violation pass");
+    assert_eq!(stages.iter().filter(|&&s| s == 2).count(), 1, "{stages:?}");
+    let merged = res.mesh_history.iter().find(|m| m.stage == 2).unwrap();
+    assert_eq!(merged.status, touchdown::io::results::Status::InfeasibleProblemDetected);
+    assert!(stages[..first_elastic].iter().filter(|&&s| s == 0).count() >= 2, "{stages:?}");
+    assert!(stages[first_elastic..].iter().all(|&s| s == 3), "{stages:?}");
+    let last = res.mesh_history.last().unwrap();
+    assert!(last.elastic && last.feasible, "the nearest landing verified: {last:?}");
+    assert!(
+        res.notes
+            .iter()
+            .any(|n| n.contains("solved in its minimum-violation form from the refined sequential")),
+        "{:?}",
+        res.notes
+    );
+}
