@@ -875,9 +875,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     let mut skipped = Vec::new();
     ctx.refine = refine;
     if via_sequential {
-        let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
-        let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
-        let params = solved[0].params();
+        let (guesses, mesh, params) = merged_start(&solved);
         // From the start on its first mesh, refinement gives up on
         // stalled passes: what follows is the solve as it was without it.
         let first = ctx.refined(
@@ -899,9 +897,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             // it; refinement may give up on stalled passes only while a
             // verified answer exists to fall back on.
             solved = ctx.refine_sequential(solved.swap_remove(0), mesh_for(&LANDING))?;
-            let guesses: Vec<PhaseTrajectory> = solved.iter().flat_map(Solved::trajectories).collect();
-            let mesh: Mesh = solved.iter().flat_map(Solved::mesh).collect();
-            let params = solved[0].params();
+            let (guesses, mesh, params) = merged_start(&solved);
             let verified = solved.iter().all(|s| s.feasible(problem));
             if first.report.status == Status::InfeasibleProblemDetected && !verified {
                 // IPOPT certified the merged NLP locally infeasible from the
@@ -915,15 +911,14 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
                     "{}, so it was solved in its minimum-violation form from the refined sequential solution",
                     why(&first, problem)
                 ));
-                let mut guesses = solved[0].trajectories();
-                if solved[1].report.constraint_violation <= ITERATE_VIOLATION_MAX {
-                    guesses.extend(solved[1].trajectories());
-                } else {
-                    let x_d = solved[0].after_touchdown(problem);
-                    let phases =
-                        law.fly_landing(&problem.model, 0.0, &x_d).map_err(CollocationError::Guess)?;
-                    guesses.extend(phases.iter().take(LANDING.len()).map(sim_to_guess));
-                }
+                // The landing from its last iterate, or from the guess law
+                // at the descent's touchdown when that iterate is far from
+                // the dynamics.
+                let landing = &solved[1];
+                let use_iterate = landing.report.constraint_violation <= ITERATE_VIOLATION_MAX;
+                let start = Some(LandingStart::Fixed(solved[0].after_touchdown(problem)));
+                let (landing, _, _) = ctx.start_from(landing, start, use_iterate)?;
+                let guesses = solved[0].trajectories().into_iter().chain(landing).collect();
                 let el = ctx.refined(
                     &MERGED,
                     mesh,
@@ -980,6 +975,14 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
     attach_history(&mut res, history);
     res.total_time_s = t_setup.elapsed().as_secs_f64();
     Ok(res)
+}
+
+/// The merged NLP's start from a sequential solution: its trajectories,
+/// meshes and descent parameters, phase after phase.
+fn merged_start(solved: &[Solved]) -> (Vec<PhaseTrajectory>, Mesh, Statics) {
+    let guesses = solved.iter().flat_map(Solved::trajectories).collect();
+    let mesh = solved.iter().flat_map(Solved::mesh).collect();
+    (guesses, mesh, solved[0].params())
 }
 
 /// Puts a solve's mesh passes into its results file, with
