@@ -237,17 +237,14 @@ pub fn phase_spec(
                 db,
                 de,
             ];
-            // A requirement NLP rides the pitch-rate limit along arcs of the
+            // The optimum rides the pitch-rate limit along arcs of the
             // glide, and with only its points bounded the cubic between
-            // them overshot it (55 t / XLD 1 on the thesis grid: 2e-3 to
-            // 2e-2 of the scale between the nodes in each of ten passes,
-            // wherever the mesh was split). Its interpolant rows keep the
-            // whole cubic within the limit (docs/model.md, "Requirement
-            // mode"). Ordinary solves keep the points-only bound, which
-            // their shipped results were verified with.
-            if problem.design.is_some() {
-                spec.hull_states = vec![air_ix::Q];
-            }
+            // them overshot it (55 t / 100 m² / XLD 1 on the thesis grid:
+            // 1.2e-3 to 4.8e-2 of the scale between the nodes in 17 of 25
+            // refined passes, wherever the mesh was split). Its interpolant rows keep the
+            // whole cubic within the limit (docs/model.md, "Scales and the
+            // verification rule").
+            spec.hull_states = vec![air_ix::Q];
             spec.path_names = AIR_PATH.iter().map(|s| s.to_string()).collect();
             let clearance = if l.gear_clearance { 0.0 } else { -INF };
             spec.path_bounds = vec![deg(l.alpha_deg), (-INF, l.mach_max), (-INF, l.nz_max), (clearance, INF)];

@@ -28,7 +28,9 @@
 //! with the node values and slopes `h_k f`; its Bernstein coefficients are
 //! `x_k`, `x_k + h_k f_k / 3`, `x_{k+1} - h_k f_{k+1} / 3` and `x_{k+1}`,
 //! and it lies in their convex hull. Bounding the two inner ones keeps the
-//! whole cubic within the state's bounds, not only its points.
+//! whole cubic within the state's bounds, not only its points (except in
+//! the first interval of a state fixed at the phase's start, whose rows
+//! are free: see [`phase`]).
 //!
 //! Every defect row of state `i` is divided by that state's scale, path rows
 //! by their scales, and variables are scaled (NLP value = physical /

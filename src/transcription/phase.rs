@@ -16,7 +16,7 @@
 
 use super::{point_times, PhaseLayout, PhaseSpec, PointModel, Scheme, MAX_Z};
 use crate::model::jet::Jet;
-use crate::nlp::{Bounds, EvalError, EvalResult};
+use crate::nlp::{Bounds, EvalError, EvalResult, INF};
 use rayon::prelude::*;
 
 /// An initial guess (or a solution) of one phase, physical units.
@@ -481,10 +481,22 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
         for k in 0..self.layout.intervals {
             for (h, &i) in s.hull_states.iter().enumerate().take(self.layout.hull) {
                 let (lo, hi) = s.state_bounds[i];
+                // A state fixed at the phase's start leaves its first
+                // interval's rows free: there the first inner coefficient,
+                // `x_0 + h f_0 / 3`, bounds the initial rate of change times
+                // the whole first interval, which on a coarse first mesh
+                // held back the initial pitch-up (10 t / 300 m² / XLD 1.5:
+                // 1468 iterations, against 246 with the rows free). The
+                // dense check still judges that interval's motion, and
+                // refinement shrinks it.
+                let fixed_start = k == 0 && s.initial_bounds[i].0 == s.initial_bounds[i].1;
                 for side in 0..2 {
                     let r = self.layout.hull_row(k, h, side);
-                    b.g_lower[r] = lo / s.state_scale[i];
-                    b.g_upper[r] = hi / s.state_scale[i];
+                    (b.g_lower[r], b.g_upper[r]) = if fixed_start {
+                        (-INF, INF)
+                    } else {
+                        (lo / s.state_scale[i], hi / s.state_scale[i])
+                    };
                 }
                 // With the four coefficients bounded the midpoint is within
                 // the bounds at every feasible point (it is their weighted
@@ -972,6 +984,25 @@ mod tests {
         assert!(report.passed(), "{report}");
         // The trapezoidal scheme has no such rows.
         assert_eq!(nlp_with(Scheme::Trapezoidal, vec![1]).num_constraints(), 4);
+    }
+
+    #[test]
+    fn a_state_fixed_at_the_start_leaves_the_first_interval_s_rows_free() {
+        let mut spec = nlp_with(Scheme::HermiteSimpson, vec![1]).phases[0].spec().clone();
+        spec.initial_bounds[1] = (1.0, 1.0);
+        let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
+        let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
+        let p = TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap();
+        let b = p.bounds();
+        // Rows 8 and 9 are the first interval's, 10 and 11 the second's.
+        for r in [8, 9] {
+            assert_eq!((b.g_lower[r], b.g_upper[r]), (-INF, INF), "row {r}");
+        }
+        for r in [10, 11] {
+            assert_eq!((b.g_lower[r], b.g_upper[r]), (-3.0, 3.0), "row {r}");
+        }
+        // The start itself stays fixed.
+        assert_eq!((b.x_lower[2], b.x_upper[2]), (1.0, 1.0));
     }
 
     #[test]
