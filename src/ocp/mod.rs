@@ -241,9 +241,9 @@ pub fn phase_spec(
             // glide, and with only its points bounded the cubic between
             // them overshot it (55 t / 100 m² / XLD 1 on the thesis grid:
             // 1.2e-3 to 4.8e-2 of the scale between the nodes in 17 of 25
-            // refined passes, wherever the mesh was split). Its interpolant rows keep the
-            // whole cubic within the limit (docs/model.md, "Scales and the
-            // verification rule").
+            // refined passes, wherever the mesh was split). Its interpolant
+            // rows keep the whole cubic within the limit (docs/model.md,
+            // "Scales and the verification rule").
             spec.hull_states = vec![air_ix::Q];
             spec.path_names = AIR_PATH.iter().map(|s| s.to_string()).collect();
             let clearance = if l.gear_clearance { 0.0 } else { -INF };
