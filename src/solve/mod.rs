@@ -878,16 +878,7 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
         let (guesses, mesh, params) = merged_start(&solved);
         // From the start on its first mesh, refinement gives up on
         // stalled passes: what follows is the solve as it was without it.
-        let first = ctx.refined(
-            &MERGED,
-            mesh,
-            Some(LandingStart::Linked),
-            guesses,
-            params,
-            MERGED_STAGE,
-            Formulation::Original,
-            true,
-        )?;
+        let first = ctx.refined_merged(mesh, guesses, params, MERGED_STAGE, Formulation::Original, true)?;
         let (merged, sequential_verified) = if first.feasible(problem) || refine.is_none() {
             let verified = solved.iter().all(|s| s.feasible(problem));
             (first, verified)
@@ -919,16 +910,8 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
                 let start = Some(LandingStart::Fixed(solved[0].after_touchdown(problem)));
                 let (landing, _, _) = ctx.start_from(landing, start, use_iterate)?;
                 let guesses = solved[0].trajectories().into_iter().chain(landing).collect();
-                let el = ctx.refined(
-                    &MERGED,
-                    mesh,
-                    Some(LandingStart::Linked),
-                    guesses,
-                    params,
-                    ELASTIC_STAGE,
-                    Formulation::Elastic,
-                    false,
-                )?;
+                let el =
+                    ctx.refined_merged(mesh, guesses, params, ELASTIC_STAGE, Formulation::Elastic, false)?;
                 let el = if converged(&el.report.status) {
                     el
                 } else {
@@ -936,16 +919,8 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
                 };
                 (el, false)
             } else {
-                let merged = ctx.refined(
-                    &MERGED,
-                    mesh,
-                    Some(LandingStart::Linked),
-                    guesses,
-                    params,
-                    MERGED_STAGE,
-                    Formulation::Original,
-                    verified,
-                )?;
+                let merged =
+                    ctx.refined_merged(mesh, guesses, params, MERGED_STAGE, Formulation::Original, verified)?;
                 (merged, verified)
             }
         };
@@ -1078,6 +1053,21 @@ impl Ctx<'_, '_> {
             give_up_stalled,
             None,
         )
+    }
+
+    /// [`Ctx::refined`] on the merged NLP, its landing linked to the
+    /// descent's touchdown.
+    fn refined_merged(
+        &mut self,
+        mesh: Mesh,
+        guesses: Vec<PhaseTrajectory>,
+        params: Statics,
+        stage: usize,
+        formulation: Formulation,
+        give_up_stalled: bool,
+    ) -> Result<Solved, CollocationError> {
+        let start = Some(LandingStart::Linked);
+        self.refined(&MERGED, mesh, start, guesses, params, stage, formulation, give_up_stalled)
     }
 
     /// Refines a sequential solution solved on its first mesh only to
