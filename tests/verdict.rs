@@ -92,6 +92,40 @@ fn the_minimum_violation_barrier_start_moves_the_iterations_not_the_answer() {
 }
 
 #[test]
+fn a_verified_first_minimum_violation_pass_is_solved_again_centred_on_its_solution() {
+    // The first minimum-violation pass carries a proximal term centred on
+    // its start, the guess law's landing, far from the nearest landing.
+    let short = |w: f64, mesh: Option<Vec<Vec<f64>>>| {
+        let mut p = problem("shuttle_landing.json");
+        p.file.limits.stop_distance_max_m = 800.0;
+        p.file.solver.elastic_proximal = w;
+        let res = solve_problem(&p, SolveOptions { mesh, ..Default::default() }).unwrap();
+        assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
+        let needed = res.violations.iter().find(|v| v.limit == "stop_distance_m").unwrap().needed;
+        let passes: Vec<_> = res.mesh_history.iter().filter(|m| m.elastic).cloned().collect();
+        (needed, passes, res)
+    };
+    // Started on a fine mesh the first pass verifies, so its mesh is
+    // solved once more, and that solve is the answer ...
+    let (refined, _, _) = short(1e-4, None);
+    let mesh = vec![vec![1.0 / 120.0; 120], vec![1.0 / 20.0; 20]];
+    let (with, passes, _) = short(1e-4, Some(mesh.clone()));
+    assert!(passes[0].feasible, "{passes:?}");
+    assert_eq!(passes.len(), 2, "{passes:?}");
+    assert_eq!(passes[1].intervals, passes[0].intervals);
+    assert!(passes[1].feasible);
+    // ... while without the term nothing pulls the first pass, and it is
+    // the answer.
+    let (without, plain, _) = short(0.0, Some(mesh));
+    assert!(plain.len() == 1 && plain[0].feasible, "{plain:?}");
+    // The same shortest stop, within the verification tolerance (1e-3 of
+    // the 1000 m scale).
+    for need in [refined, with] {
+        assert!((need - without).abs() < 1.0, "{need} m with the term, {without} m without");
+    }
+}
+
+#[test]
 fn a_landing_that_leaves_the_impact_faster_than_the_pitch_rate_box_gets_a_verdict() {
     // The HL-20 (pitch inertia 45 547 kg m^2) with its main gear 1.43 m aft
     // of the CG touches down at 15 deg: the impact map alone gives it a

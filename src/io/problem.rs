@@ -96,15 +96,21 @@ pub struct SolverSpec {
     /// first pass after a coarse one, and the thesis sweep as a whole,
     /// slower (docs/problem-file.md has the measurement).
     pub warm_mu_init: f64,
+    /// IPOPT's `mu_init` in a warm pass of the problem itself whose start
+    /// is already close: the previous pass's worst interval within
+    /// 1e-2, `solve::FINE_START_ERROR` (1e-9, where a converged pass ends). From 1e-6
+    /// such a pass spent about a dozen iterations returning to 1e-9
+    /// (docs/problem-file.md).
+    pub fine_mu_init: f64,
     /// IPOPT's `mu_init` in the first pass of a minimum-violation solve,
     /// whose start meets every constraint but the dynamics (0.1, IPOPT's
     /// own default; docs/problem-file.md).
     pub elastic_mu_init: f64,
-    /// Curvature of the proximal term in every minimum-violation pass after
-    /// the first: `w / 2 |x - x_start|^2` over the scaled trajectory
-    /// variables (not the slacks), centred on the pass's start, the
+    /// Curvature of the proximal term in every minimum-violation pass:
+    /// `w / 2 |x - x_start|^2` over the scaled trajectory variables (not
+    /// the slacks), centred on the pass's start, after the first pass the
     /// previous pass's solution on the new mesh (1e-4; 0 turns it off).
-    /// Without it such a pass wandered for about a hundred iterations along
+    /// Without it a pass wandered for one to four hundred iterations along
     /// directions in which the slacks' sum is flat (docs/problem-file.md).
     pub elastic_proximal: f64,
     /// The same proximal term in every refinement pass after the first of
@@ -140,6 +146,7 @@ impl Default for SolverSpec {
             print_level: 0,
             warm_passes: true,
             warm_mu_init: 1e-6,
+            fine_mu_init: 1e-9,
             elastic_mu_init: 0.1,
             elastic_proximal: 1e-4,
             proximal: 0.0,
@@ -869,6 +876,7 @@ impl ProblemFile {
             ("$.initial.mach", self.initial.mach),
             ("$.solver.tol", self.solver.tol),
             ("$.solver.warm_mu_init", self.solver.warm_mu_init),
+            ("$.solver.fine_mu_init", self.solver.fine_mu_init),
             ("$.solver.elastic_mu_init", self.solver.elastic_mu_init),
         ] {
             pos(at, v)?;

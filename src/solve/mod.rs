@@ -302,6 +302,11 @@ pub fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTraj
         .collect()
 }
 
+/// The worst local error of a pass below which the next warm pass of the
+/// problem itself starts at `solver.fine_mu_init`: ten times the default
+/// refinement tolerance (docs/problem-file.md has the measurement).
+pub const FINE_START_ERROR: f64 = 1e-2;
+
 /// Solves one NLP and verifies it, spending iterations from `budget`.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_nlp(
@@ -319,9 +324,9 @@ pub fn solve_nlp(
 ) -> Result<Solved, CollocationError> {
     let t0 = Instant::now();
     let mut transcribed = build(problem, kinds, mesh, start, guesses, params, formulation)?;
-    // A pass after the first starts from the last one's solution; a
-    // proximal term centred there gives the directions in which the
-    // objective is flat a curvature of their own (docs/problem-file.md).
+    // A proximal term centred on the pass's start (a pass after the first
+    // starts from the last one's solution) gives the directions in which
+    // the objective is flat a curvature of their own (docs/problem-file.md).
     let w = match formulation {
         Formulation::Elastic => problem.file.solver.elastic_proximal,
         Formulation::Original => problem.file.solver.proximal,
@@ -351,8 +356,17 @@ pub fn solve_nlp(
         crate::ipopt::WarmStart { lambda: m.lambda, z_lower: m.z_lower, z_upper: m.z_upper }
     });
     let mut warm_options = options.clone();
+    // A pass of the problem itself whose start was already close (the last
+    // pass's worst interval near the tolerance) restarts where a converged
+    // pass ends; one after a coarse pass, whose point moves far, restarts
+    // higher (docs/problem-file.md).
+    let close = warm.is_some_and(|prev| {
+        formulation == Formulation::Original
+            && prev.interval_errors().iter().flatten().all(|&e| e <= FINE_START_ERROR)
+    });
+    let warm_mu = if close { options.fine_mu_init } else { options.warm_mu_init };
     for (k, v) in [
-        ("mu_init", options.warm_mu_init),
+        ("mu_init", warm_mu),
         ("warm_start_bound_push", 1e-9),
         ("warm_start_bound_frac", 1e-9),
         ("warm_start_slack_bound_push", 1e-9),
@@ -570,6 +584,9 @@ pub fn solve_refined(
     let mut progress = Progress::default();
     // Set when the next pass solves the last one's mesh again.
     let mut again = false;
+    // Set while the pass solves a verified first minimum-violation pass's
+    // mesh again, centred on its solution.
+    let mut recentring = false;
     loop {
         pass += 1;
         let t0 = Instant::now();
@@ -597,7 +614,7 @@ pub fn solve_refined(
                     budget,
                     formulation,
                     warm,
-                    pass > 1,
+                    pass > 1 || elastic,
                 )?;
                 let errors = solved.interval_errors();
                 record(
@@ -616,6 +633,28 @@ pub fn solve_refined(
             }
         };
         let errors = solved.interval_errors();
+        if std::mem::take(&mut recentring) && !solved.feasible(problem) {
+            // The first pass verified; it stays the answer.
+            return Ok(prev.take().unwrap_or(solved));
+        }
+        // A verified first minimum-violation pass carries the pull of a
+        // proximal term centred on its start (the sequential solution or
+        // the guess law's flight, far from the optimum). Solved once more
+        // on its mesh, centred on its own solution, the answer carries only
+        // the pull of that last short step, as after any refinement pass.
+        if formulation == Formulation::Elastic
+            && pass == 1
+            && solved.transcribed.nlp.proximal.is_some()
+            && budget.remaining > 0
+            && solved.feasible(problem)
+        {
+            recentring = true;
+            again = true;
+            guesses = solved.trajectories();
+            params = solved.params();
+            prev = Some(solved);
+            continue;
+        }
         if solved.feasible(problem)
             && formulation == Formulation::Original
             && solved.transcribed.nlp.proximal.is_some()
