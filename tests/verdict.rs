@@ -102,21 +102,21 @@ fn a_verified_first_minimum_violation_pass_is_solved_again_centred_on_its_soluti
         let res = solve_problem(&p, SolveOptions { mesh, ..Default::default() }).unwrap();
         assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
         let needed = res.violations.iter().find(|v| v.limit == "stop_distance_m").unwrap().needed;
-        let passes: Vec<_> = res.mesh_history.iter().filter(|m| m.elastic).cloned().collect();
-        (needed, passes, res)
+        let passes: Vec<_> = res.mesh_history.into_iter().filter(|m| m.elastic).collect();
+        (needed, passes)
     };
     // Started on a fine mesh the first pass verifies, so its mesh is
     // solved once more, and that solve is the answer ...
-    let (refined, _, _) = short(1e-4, None);
+    let (refined, _) = short(1e-4, None);
     let mesh = vec![vec![1.0 / 120.0; 120], vec![1.0 / 20.0; 20]];
-    let (with, passes, _) = short(1e-4, Some(mesh.clone()));
+    let (with, passes) = short(1e-4, Some(mesh.clone()));
     assert!(passes[0].feasible, "{passes:?}");
     assert_eq!(passes.len(), 2, "{passes:?}");
     assert_eq!(passes[1].intervals, passes[0].intervals);
     assert!(passes[1].feasible);
     // ... while without the term nothing pulls the first pass, and it is
     // the answer.
-    let (without, plain, _) = short(0.0, Some(mesh));
+    let (without, plain) = short(0.0, Some(mesh));
     assert!(plain.len() == 1 && plain[0].feasible, "{plain:?}");
     // The same shortest stop, within the verification tolerance (1e-3 of
     // the 1000 m scale).

@@ -97,10 +97,10 @@ pub struct SolverSpec {
     /// slower (docs/problem-file.md has the measurement).
     pub warm_mu_init: f64,
     /// IPOPT's `mu_init` in a warm pass of the problem itself whose start
-    /// is already close: the previous pass's worst interval within
-    /// 1e-2, `solve::FINE_START_ERROR` (1e-9, where a converged pass ends). From 1e-6
-    /// such a pass spent about a dozen iterations returning to 1e-9
-    /// (docs/problem-file.md).
+    /// is already close, every interval of the previous pass within a
+    /// local error of 1e-2 (`solve::FINE_START_ERROR`): 1e-9, where a
+    /// converged pass ends. From 1e-6 such a pass spent about a dozen
+    /// iterations returning to 1e-9 (docs/problem-file.md).
     pub fine_mu_init: f64,
     /// IPOPT's `mu_init` in the first pass of a minimum-violation solve,
     /// whose start meets every constraint but the dynamics (0.1, IPOPT's

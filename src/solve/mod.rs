@@ -357,9 +357,9 @@ pub fn solve_nlp(
     });
     let mut warm_options = options.clone();
     // A pass of the problem itself whose start was already close (the last
-    // pass's worst interval near the tolerance) restarts where a converged
-    // pass ends; one after a coarse pass, whose point moves far, restarts
-    // higher (docs/problem-file.md).
+    // pass's worst interval within ten times the tolerance) restarts where
+    // a converged pass ends; one after a coarse pass, whose point moves
+    // far, restarts higher (docs/problem-file.md).
     let close = warm.is_some_and(|prev| {
         formulation == Formulation::Original
             && prev.interval_errors().iter().flatten().all(|&e| e <= FINE_START_ERROR)
