@@ -302,7 +302,8 @@ pub fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTraj
         .collect()
 }
 
-/// The worst local error of a pass below which the next warm pass of the
+/// The worst interval of a pass (refinement's measure: its local error or
+/// its violation between the nodes) below which the next warm pass of the
 /// problem itself starts at `solver.fine_mu_init`: ten times the default
 /// refinement tolerance (docs/problem-file.md has the measurement).
 pub const FINE_START_ERROR: f64 = 1e-2;
@@ -633,7 +634,8 @@ pub fn solve_refined(
             }
         };
         let errors = solved.interval_errors();
-        if std::mem::take(&mut recentring) && !solved.feasible(problem) {
+        let verified = solved.feasible(problem);
+        if std::mem::take(&mut recentring) && !verified {
             // The first pass verified; it stays the answer.
             return Ok(prev.take().unwrap_or(solved));
         }
@@ -646,7 +648,7 @@ pub fn solve_refined(
             && pass == 1
             && solved.transcribed.nlp.proximal.is_some()
             && budget.remaining > 0
-            && solved.feasible(problem)
+            && verified
         {
             recentring = true;
             again = true;
@@ -655,14 +657,11 @@ pub fn solve_refined(
             prev = Some(solved);
             continue;
         }
-        if solved.feasible(problem)
-            && formulation == Formulation::Original
-            && solved.transcribed.nlp.proximal.is_some()
-        {
+        if verified && formulation == Formulation::Original && solved.transcribed.nlp.proximal.is_some() {
             return polish(problem, kinds, &mesh, start, solved, observer, stage, pass + 1, history, budget);
         }
         let Some(r) = refine else { return Ok(solved) };
-        if solved.feasible(problem) || pass >= passes || budget.remaining == 0 {
+        if verified || pass >= passes || budget.remaining == 0 {
             return Ok(solved);
         }
         if !again && solve_again(&solved.report.status, &errors, r.tolerance) {
