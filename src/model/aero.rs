@@ -11,7 +11,7 @@
 //! are converted here), Mach dimensionless. Sign conventions: positive
 //! deflection is trailing edge down (more lift, nose-down moment).
 
-use super::interp::{InterpError, Spline};
+use super::interp::{InterpError, Spline, SplineSet};
 use super::jet::Jet;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -144,9 +144,9 @@ pub struct Condition<const N: usize> {
 #[derive(Debug, Clone)]
 pub struct GroundEffect {
     /// (elevon deg, alpha deg, h/b) tables of dCL, dCD, dCm.
-    pub elevon: [Spline; 3],
+    pub elevon: SplineSet<3>,
     /// (body flap deg, alpha deg, h/b) tables of dCL, dCD, dCm.
-    pub bodyflap: [Spline; 3],
+    pub bodyflap: SplineSet<3>,
 }
 
 /// Reference geometry of a database.
@@ -164,11 +164,11 @@ pub struct Reference {
 #[derive(Debug, Clone)]
 pub struct Tables {
     /// Clean CL, CD, Cm over (Mach, alpha deg).
-    pub clean: [Spline; 3],
+    pub clean: SplineSet<3>,
     /// Elevon increments over (Mach, alpha deg, elevon deg).
-    pub elevon: [Spline; 3],
+    pub elevon: SplineSet<3>,
     /// Body-flap increments over (Mach, alpha deg, body flap deg).
-    pub bodyflap: [Spline; 3],
+    pub bodyflap: SplineSet<3>,
     /// Cmq over Mach, or over (Mach, alpha deg) when the file gives it so.
     pub cmq: Spline,
     /// Gear-down drag increment.
@@ -349,38 +349,47 @@ impl Tables {
         let mut edges = Edges { mach_low: c.mach.v <= mach_lo, ..Default::default() };
         let mut excess = 0.0_f64;
         let mut out = [Jet::constant(0.0); 3];
+        let clean = self.clean.eval_jet(&[c.mach, alpha]);
+        let elevon = self.elevon.eval_jet(&[c.mach, alpha, de]);
+        let bodyflap = self.bodyflap.eval_jet(&[c.mach, alpha, db]);
+        // The increments vanish at the top of their h/b grid (1.5); above
+        // it they fade to zero over one grid interval, C2, rather than
+        // continue. Below the lowest height (0.025) the table continues to
+        // the runway, which the gear reaches at every touchdown: no
+        // excursion is counted on that axis.
+        let ground = match (&self.ground_effect, c.h_over_b) {
+            (Some(ge), Some(hb)) => {
+                let fade: [Jet<N>; 3] = std::array::from_fn(|k| {
+                    let hs = ge.elevon[k].breaks(2);
+                    fade_above(hb, hs[hs.len() - 1], hs[hs.len() - 1] - hs[hs.len() - 2])
+                });
+                fade.iter().any(|f| f.v > 0.0).then(|| {
+                    (ge, fade, ge.elevon.eval_jet(&[de, alpha, hb]), ge.bodyflap.eval_jet(&[db, alpha, hb]))
+                })
+            }
+            _ => None,
+        };
         for k in 0..3 {
-            let (v, o) = self.clean[k].eval_jet(&[c.mach, alpha]);
+            let (v, o) = clean[k];
             excess = excess.max(excursion(&self.clean[k], &o, &[0, 1]));
             edges.mach_high |= o[0] > 0.0;
             edges.alpha |= o[1] != 0.0;
-            let (e, oe) = self.elevon[k].eval_jet(&[c.mach, alpha, de]);
+            let (e, oe) = elevon[k];
             excess = excess.max(excursion(&self.elevon[k], &oe, &[0, 1, 2]));
             edges.mach_high |= oe[0] > 0.0;
             edges.alpha |= oe[1] != 0.0;
             edges.elevon |= oe[2] != 0.0;
-            let (b, ob) = self.bodyflap[k].eval_jet(&[c.mach, alpha, db]);
+            let (b, ob) = bodyflap[k];
             excess = excess.max(excursion(&self.bodyflap[k], &ob, &[0, 1, 2]));
             edges.mach_high |= ob[0] > 0.0;
             edges.alpha |= ob[1] != 0.0;
             edges.bodyflap |= ob[2] != 0.0;
             out[k] = v + e + b;
-            if let (Some(ge), Some(hb)) = (&self.ground_effect, c.h_over_b) {
-                // The increments vanish at the top of their h/b grid (1.5);
-                // above it they fade to zero over one grid interval, C2,
-                // rather than continue. Below the lowest height (0.025) the
-                // table continues to the runway, which the gear reaches at
-                // every touchdown: no excursion is counted on that axis.
-                let hs = ge.elevon[k].breaks(2);
-                let (top, w) = (hs[hs.len() - 1], hs[hs.len() - 1] - hs[hs.len() - 2]);
-                let fade = fade_above(hb, top, w);
-                if fade.v > 0.0 {
-                    let (ie, oie) = ge.elevon[k].eval_jet(&[de, alpha, hb]);
-                    let (ib, oib) = ge.bodyflap[k].eval_jet(&[db, alpha, hb]);
-                    excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
-                    excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
-                    out[k] += (ie + ib) * fade;
-                }
+            if let Some((ge, fade, ie, ib)) = ground.as_ref().filter(|g| g.1[k].v > 0.0) {
+                let ((ie, oie), (ib, oib)) = (ie[k], ib[k]);
+                excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
+                excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
+                out[k] += (ie + ib) * fade[k];
             }
         }
         if c.gear_down {
@@ -425,11 +434,13 @@ impl Tables {
             span_m: num("$.reference.span_m", r.and_then(|r| r.get("span_m")))?,
         };
         let ma = ["mach", "alpha_deg"];
-        let clean = [get("CL", &ma)?, get("CD", &ma)?, get("Cm", &ma)?];
+        let clean = SplineSet::new([get("CL", &ma)?, get("CD", &ma)?, get("Cm", &ma)?]);
         let me = ["mach", "alpha_deg", "elevon_deg"];
-        let elevon = [get("dCL_elevon", &me)?, get("dCD_elevon", &me)?, get("dCm_elevon", &me)?];
+        let elevon =
+            SplineSet::new([get("dCL_elevon", &me)?, get("dCD_elevon", &me)?, get("dCm_elevon", &me)?]);
         let mb = ["mach", "alpha_deg", "bodyflap_deg"];
-        let bodyflap = [get("dCL_bodyflap", &mb)?, get("dCD_bodyflap", &mb)?, get("dCm_bodyflap", &mb)?];
+        let bodyflap =
+            SplineSet::new([get("dCL_bodyflap", &mb)?, get("dCD_bodyflap", &mb)?, get("dCm_bodyflap", &mb)?]);
         // Pitch damping over Mach (the Shuttle's constant) or over Mach and
         // alpha (a lifting body's, tabulated against alpha).
         let cmq_axes: &[&str] = match tables.get("Cmq").and_then(|t| t.get("axes")).and_then(Value::as_array)
@@ -449,16 +460,16 @@ impl Tables {
             let ge = ["elevon_deg", "alpha_deg", "h_over_b"];
             let gb = ["bodyflap_deg", "alpha_deg", "h_over_b"];
             Some(GroundEffect {
-                elevon: [
+                elevon: SplineSet::new([
                     get("dCL_ground_effect_elevon", &ge)?,
                     get("dCD_ground_effect_elevon", &ge)?,
                     get("dCm_ground_effect_elevon", &ge)?,
-                ],
-                bodyflap: [
+                ]),
+                bodyflap: SplineSet::new([
                     get("dCL_ground_effect_bodyflap", &gb)?,
                     get("dCD_ground_effect_bodyflap", &gb)?,
                     get("dCm_ground_effect_bodyflap", &gb)?,
-                ],
+                ]),
             })
         } else {
             None

@@ -364,12 +364,44 @@ impl Spline {
 
     /// Value, gradient and Hessian at `x` (first `dims()` entries used).
     pub fn eval(&self, x: &[f64]) -> SplineValue {
-        let d = self.dims();
+        let (bases, outside) = self.bases(x);
+        self.contract(&bases, outside)
+    }
+
+    /// The non-zero basis functions of every axis at `x` (a trivial one for
+    /// the axes beyond `dims()`), and how far each input lay outside.
+    fn bases(&self, x: &[f64]) -> ([Basis; 3], [f64; 3]) {
         let mut outside = [0.0; 3];
         let mut bases = [Basis { first: 0, count: 1, b: [[1.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]] }; 3];
-        for ax in 0..d {
+        for ax in 0..self.dims() {
             (bases[ax], outside[ax]) = self.axes[ax].basis_anywhere(x[ax]);
         }
+        (bases, outside)
+    }
+
+    /// The tensor product of `bases` with the coefficients. The usual
+    /// counts (cubic axes, a trivial third axis of a 2-D table) get their
+    /// own copy with constant loop bounds, which the compiler unrolls; the
+    /// sums are formed in the same order in every copy.
+    fn contract(&self, bases: &[Basis; 3], outside: [f64; 3]) -> SplineValue {
+        match (bases[0].count, bases[1].count, bases[2].count) {
+            (4, 4, 4) => self.contract_counts(bases, outside, 4, 4, 4),
+            (4, 4, 1) => self.contract_counts(bases, outside, 4, 4, 1),
+            (4, 1, 1) => self.contract_counts(bases, outside, 4, 1, 1),
+            (n0, n1, n2) => self.contract_counts(bases, outside, n0, n1, n2),
+        }
+    }
+
+    #[inline(always)]
+    fn contract_counts(
+        &self,
+        bases: &[Basis; 3],
+        outside: [f64; 3],
+        n0: usize,
+        n1: usize,
+        n2: usize,
+    ) -> SplineValue {
+        let d = self.dims();
         let stride = |ax: usize| if ax < d { self.strides[ax] } else { 0 };
         let (s0, s1, s2) = (stride(0), stride(1), stride(2));
         let mut out = SplineValue { value: 0.0, grad: [0.0; 3], hess: [[0.0; 3]; 3], outside };
@@ -380,12 +412,12 @@ impl Spline {
         // first; about an eighth of the products of the direct triple sum.
         // Order pairs (o1, o2) kept after the middle axis.
         const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (0, 2), (1, 1)];
-        for i in 0..b0.count {
+        for i in 0..n0 {
             let mut mid = [0.0; 6];
-            for j in 0..b1.count {
+            for j in 0..n1 {
                 let row = (b0.first + i) * s0 + (b1.first + j) * s1;
                 let mut last = [0.0; 3];
-                for k in 0..b2.count {
+                for k in 0..n2 {
                     let c = self.coef[row + (b2.first + k) * s2];
                     for (o, l) in last.iter_mut().enumerate() {
                         *l += c * b2.b[o][k];
@@ -417,14 +449,64 @@ impl Spline {
     /// The spline applied to jets (exact chain rule), with the distances
     /// outside the grid.
     pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> (Jet<N>, [f64; 3]) {
-        let mut p = [0.0; 3];
-        for (k, xi) in x.iter().enumerate() {
-            p[k] = xi.v;
-        }
-        let s = self.eval(&p);
-        let grad: [f64; D] = std::array::from_fn(|k| s.grad[k]);
-        let hess: [[f64; D]; D] = std::array::from_fn(|k| std::array::from_fn(|l| s.hess[k][l]));
-        (Jet::compose(x, s.value, &grad, &hess), s.outside)
+        let s = self.eval(&values(x));
+        (compose(x, &s), s.outside)
+    }
+}
+
+/// The plain values of jet inputs, padded to three.
+fn values<const N: usize, const D: usize>(x: &[Jet<N>; D]) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for (k, xi) in x.iter().enumerate() {
+        p[k] = xi.v;
+    }
+    p
+}
+
+/// A spline value carried through the jets of its inputs.
+fn compose<const N: usize, const D: usize>(x: &[Jet<N>; D], s: &SplineValue) -> Jet<N> {
+    let grad: [f64; D] = std::array::from_fn(|k| s.grad[k]);
+    let hess: [[f64; D]; D] = std::array::from_fn(|k| std::array::from_fn(|l| s.hess[k][l]));
+    Jet::compose(x, s.value, &grad, &hess)
+}
+
+/// Splines read at the same inputs (a database's CL, CD and Cm tables).
+/// When all of them share one grid the basis functions at a point are
+/// found once for the set; the values are those of evaluating each member
+/// alone, bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplineSet<const M: usize> {
+    members: [Spline; M],
+    shared: bool,
+}
+
+impl<const M: usize> SplineSet<M> {
+    /// The set of `members`, which may lie on different grids.
+    pub fn new(members: [Spline; M]) -> SplineSet<M> {
+        let shared = members.iter().all(|s| s.axes == members[0].axes);
+        SplineSet { members, shared }
+    }
+
+    /// Each member applied to the jets `x`, with its distances outside the
+    /// grid.
+    pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> [(Jet<N>, [f64; 3]); M] {
+        let p = values(x);
+        let shared = self.shared.then(|| self.members[0].bases(&p));
+        std::array::from_fn(|i| {
+            let s = &self.members[i];
+            let v = match &shared {
+                Some((bases, outside)) => s.contract(bases, *outside),
+                None => s.eval(&p),
+            };
+            (compose(x, &v), v.outside)
+        })
+    }
+}
+
+impl<const M: usize> std::ops::Index<usize> for SplineSet<M> {
+    type Output = Spline;
+    fn index(&self, i: usize) -> &Spline {
+        &self.members[i]
     }
 }
 
@@ -566,6 +648,46 @@ mod tests {
                         "hess {i}{j} at {p:?}: {} vs {fd}",
                         e.hess[i][j]
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_set_gives_each_member_s_own_values_on_a_shared_grid_and_on_separate_ones() {
+        // Three tables on one 3-D grid (one short axis, quadratic), and a
+        // set whose last member has a grid of its own; points inside,
+        // outside and on the knots, with jets that carry the chain rule.
+        let x: [f64; 5] = [0.0, 1.0, 2.0, 3.0, 4.5];
+        let y: [f64; 3] = [-1.0, 0.0, 2.0];
+        let z: [f64; 6] = [0.0, 0.5, 1.0, 2.0, 2.5, 3.0];
+        let table = |w: f64, z: &[f64]| {
+            let mut v = Vec::new();
+            for &a in &x {
+                for &b in &y {
+                    for &c in z {
+                        v.push((a * 0.5 + w * b).cos() * (c * 0.3).exp() + w * a * b * c);
+                    }
+                }
+            }
+            Spline::new(&[&x, &y, z], &v).unwrap()
+        };
+        let z2 = [0.0, 1.0, 1.5, 3.0];
+        let shared = SplineSet::new([table(0.1, &z), table(0.7, &z), table(-0.4, &z)]);
+        let separate = SplineSet::new([table(0.1, &z), table(0.7, &z), table(-0.4, &z2)]);
+        assert!(shared.shared && !separate.shared);
+        for p in [[0.3, -0.7, 0.2], [2.0, 0.0, 1.0], [-0.5, 2.6, 3.4], [4.9, 1.9, -0.2]] {
+            let jets: [Jet<2>; 3] = [
+                Jet::variable(p[0], 0),
+                Jet::variable(p[1], 1),
+                Jet::variable(p[2], 0) * Jet::variable(1.5, 1),
+            ];
+            for set in [&shared, &separate] {
+                let got = set.eval_jet(&jets);
+                for (i, (jet, outside)) in got.iter().enumerate() {
+                    let (want, want_outside) = set[i].eval_jet(&jets);
+                    assert_eq!(*outside, want_outside, "member {i} at {p:?}");
+                    assert_eq!((jet.v, jet.g, jet.h), (want.v, want.g, want.h), "member {i} at {p:?}");
                 }
             }
         }
