@@ -36,6 +36,9 @@ fn main() {
         println!("cargo:rustc-link-search=native={}", dir.display());
     }
     println!("cargo:rustc-link-lib=dylib=ipopt");
+    // Our `dmumps_c` (src/ipopt/mumps.rs) is exported from every executable,
+    // so that libipopt's calls of MUMPS bind to it first.
+    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=dmumps_c");
 
     let mut builder = bindgen::Builder::default()
         .header("src/ipopt/wrapper.h")
@@ -47,6 +50,7 @@ fn main() {
         .allowlist_function("SetIntermediateCallback")
         .allowlist_function("IpoptSolve")
         .allowlist_type("ApplicationReturnStatus")
+        .allowlist_type("DMUMPS_STRUC_C")
         .layout_tests(false)
         .generate_comments(false);
     for dir in &lib.include_paths {
@@ -57,7 +61,7 @@ fn main() {
     let generated = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || builder.generate()));
     let bindings = match generated {
         Ok(Ok(b)) => b,
-        Ok(Err(e)) => fail(&format!("bindgen could not read IpStdCInterface.h ({e})")),
+        Ok(Err(e)) => fail(&format!("bindgen could not read IpStdCInterface.h or dmumps_c.h ({e})")),
         Err(_) => fail("libclang could not be loaded by bindgen"),
     };
     let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));

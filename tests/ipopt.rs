@@ -200,3 +200,20 @@ fn linear_stats_count_the_factorisations_and_leave_no_journal_behind() {
     let plain = Solver::default().solve(&mut Hs071::default(), &mut Quiet).unwrap();
     assert_eq!(plain.linear, None);
 }
+
+#[test]
+fn mumps_calls_come_through_the_ordering_hook_with_the_file_s_strategy() {
+    use touchdown::ipopt::mumps;
+    // Ipopt 3.11 has no option for ICNTL(12); the program's own `dmumps_c`
+    // sets it. If the dynamic linker bound libipopt straight to libdmumps
+    // instead, no call would be counted and the setting would be lost.
+    for (strategy, order) in [(1, 0), (2, 0), (3, 2), (0, 6)] {
+        let before = mumps::calls();
+        let options =
+            Options { mumps_ordering_strategy: strategy, mumps_pivot_order: order, ..Options::default() };
+        let report = Solver::new(options).solve(&mut Hs071::default(), &mut Quiet).unwrap();
+        assert_hs071(&report);
+        assert!(mumps::calls() > before, "strategy {strategy}: no MUMPS call came through the hook");
+        assert_eq!(mumps::last_analysis_strategy(), Some(strategy));
+    }
+}

@@ -69,6 +69,8 @@ fn bad_problem_files_name_the_field_and_fail() {
         (r#", "solver": {"max_wall_time_s": -3}"#, "$.solver.max_wall_time_s"),
         (r#", "solver": {"warm_mu_init": 0}"#, "$.solver.warm_mu_init"),
         (r#", "solver": {"fine_mu_init": -1e-9}"#, "$.solver.fine_mu_init"),
+        (r#", "solver": {"mumps_ordering_strategy": 4}"#, "$.solver.mumps_ordering_strategy"),
+        (r#", "solver": {"mumps_ordering_strategy": 3}"#, "$.solver.mumps_ordering_strategy"),
         (r#", "solver": {"elastic_mu_init": -1e-4}"#, "$.solver.elastic_mu_init"),
         (r#", "solver": {"elastic_proximal": -1e-4}"#, "$.solver.elastic_proximal"),
         (r#", "solver": {"proximal": -1}"#, "$.solver.proximal"),

@@ -17,6 +17,8 @@
 
 #![allow(unsafe_code)]
 
+pub mod mumps;
+
 mod sys {
     #![allow(
         non_camel_case_types,
@@ -725,6 +727,7 @@ impl Solver {
         problem.set("linear_solver", &OptionValue::Str(o.linear_solver.clone()))?;
         if o.linear_solver == "mumps" {
             problem.set("mumps_pivot_order", &OptionValue::Int(o.mumps_pivot_order))?;
+            mumps::set_strategy(o.mumps_ordering_strategy);
         }
         let approx = if use_hessian { "exact" } else { "limited-memory" };
         problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;

@@ -1,1 +1,2 @@
 #include <IpStdCInterface.h>
+#include <dmumps_c.h>
