@@ -77,17 +77,18 @@ pub struct SolverSpec {
     /// Linear solver (`linear_solver`); Debian's build has `mumps`.
     pub linear_solver: String,
     /// MUMPS' fill-reducing ordering (`mumps_pivot_order`): 0 AMD, 2 AMF,
-    /// 3 SCOTCH, 4 PORD, 5 METIS, 6 QAMD, 7 automatic. Default 0, AMD on
-    /// the compressed graph of `mumps_ordering_strategy` 2; the automatic
-    /// choice picks SCOTCH for some matrices, whose random seed made two
-    /// runs of the same problem differ (seen: 55 to 68 iterations in the
-    /// same pass) (docs/problem-file.md).
+    /// 3 SCOTCH, 4 PORD, 5 METIS, 6 QAMD, 7 automatic. Default 6: MUMPS'
+    /// automatic choice picks SCOTCH for some matrices, whose random seed
+    /// made two runs of the same problem differ (seen: 55 to 68 iterations
+    /// in the same pass); QAMD is deterministic and was the fastest on the
+    /// baseline descent (docs/problem-file.md).
     pub mumps_pivot_order: i32,
     /// MUMPS' ordering strategy for symmetric matrices, ICNTL(12), which
     /// Ipopt 3.11 has no option for (src/ipopt/mumps.rs sets it): 0
     /// automatic, 1 the usual ordering, 2 the ordering of the compressed
     /// graph (rows paired by a matching first), 3 constrained (AMF only).
-    /// Default 2 (docs/problem-file.md has the measurement).
+    /// Default 0, MUMPS' own: 2 with AMD was faster on most of the thesis
+    /// grid but made one case's factorisations explode (docs/problem-file.md).
     pub mumps_ordering_strategy: i32,
     /// Exact Hessian or limited memory.
     pub hessian: HessianMode,
@@ -147,8 +148,8 @@ impl Default for SolverSpec {
             max_iter: 3000,
             mu_strategy: MuStrategy::Monotone,
             linear_solver: "mumps".into(),
-            mumps_pivot_order: 0,
-            mumps_ordering_strategy: 2,
+            mumps_pivot_order: 6,
+            mumps_ordering_strategy: 0,
             hessian: HessianMode::Exact,
             print_level: 0,
             warm_passes: true,
