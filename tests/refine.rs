@@ -96,6 +96,31 @@ fn continuation_starts_from_the_warm_files_refined_mesh() {
     let again = solve_problem(&p, SolveOptions { warm_start: Some(&first), ..Default::default() }).unwrap();
     assert!(again.feasible);
     assert_eq!(again.mesh_history.len(), 1, "the warm mesh already meets the tolerance");
+    // A sweep's continuation begins on the problem's own first mesh, so
+    // a chain of neighbours does not pass its refinements on, and refines
+    // from there to a verified solution of its own.
+    let start = &p.file.transcription.refine.start_intervals;
+    let own = solve_problem(
+        &p,
+        SolveOptions { warm_start: Some(&first), warm_on_start_mesh: true, ..Default::default() },
+    )
+    .unwrap();
+    assert!(own.feasible);
+    let pass1 = &own.mesh_history[0];
+    assert_eq!(
+        (pass1.intervals["derotation"], pass1.intervals["braking"]),
+        (start.derotation, start.braking)
+    );
+    assert_ne!(
+        start.derotation, last.intervals["derotation"],
+        "the two starts must differ for this to test anything"
+    );
+    assert!(
+        (own.objective.unwrap() - first.objective.unwrap()).abs() <= 1e-6 * first.objective.unwrap().abs(),
+        "{:?} against {:?}",
+        own.objective,
+        first.objective
+    );
 }
 
 #[test]

@@ -81,14 +81,16 @@ pub struct SweepFile {
 
 /// Where a sweep case starts.
 ///
-/// Cold starts are the default because they measured faster: on the
-/// thesis grid 77.5 t / 100 m^2 / XLD 1.5 took 2025 s from its neighbour
-/// and 218 s from the guess law, with the same verdict and violation
-/// (3.8184 deg/s); 32.5 t / 100 m^2 / XLD 2 took 215 s and 41 s. A warm
-/// start begins on the neighbour's refined mesh, and along a chain of
-/// neighbours every refinement is inherited, so the meshes, and the cost of
-/// each iteration, grow. Cold cases also wait for no other case, so every
-/// worker is busy.
+/// A cold start is the default because each case's answer then depends on
+/// its own problem file alone: `touchdown solve problems/case_NNN.json`
+/// gives the same result, and a case waits for no other. The neighbour's
+/// start is faster where neighbours are close: a warm case begins on its
+/// own first mesh from the neighbour's verified trajectory (an earlier
+/// build began on the neighbour's refined mesh, and along a chain the
+/// inherited meshes grew: 77.5 t / 100 m^2 / XLD 1.5 took 2025 s warm and
+/// 218 s cold). On the thesis grid it took 10 213 IPOPT iterations in
+/// place of 16 331, with the same verdicts (docs/thesis.md), so
+/// `problems/sweep_thesis.json` asks for it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Continuation {
@@ -96,7 +98,8 @@ pub enum Continuation {
     #[default]
     None,
     /// From the neighbour one step back along the axis of the smallest
-    /// relative step, when it has a verified trajectory.
+    /// relative step, when it has a verified trajectory, on the case's
+    /// own first mesh.
     Neighbour,
 }
 
@@ -106,6 +109,16 @@ impl Continuation {
         match self {
             Continuation::None => "none",
             Continuation::Neighbour => "neighbour",
+        }
+    }
+
+    /// What the fingerprint records of the start: the name, and for a warm
+    /// start the mesh it begins on (a case solved when warm starts began on
+    /// the neighbour's refined mesh is not reused).
+    fn fingerprint_tag(self) -> &'static str {
+        match self {
+            Continuation::None => "none",
+            Continuation::Neighbour => "neighbour on the case's own first mesh",
         }
     }
 }
@@ -377,7 +390,7 @@ impl Sweep {
             "{}|{}|{}|touchdown {}",
             super::canonical_json(&p),
             method.as_str(),
-            self.file.continuation.as_str(),
+            self.file.continuation.fingerprint_tag(),
             env!("CARGO_PKG_VERSION")
         );
         Ok(super::digest(text.as_bytes()))

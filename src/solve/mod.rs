@@ -104,6 +104,10 @@ impl IterationSink for Iterations<'_> {
 pub struct SolveOptions<'a> {
     /// Start from this results file instead of the guess law.
     pub warm_start: Option<&'a Results>,
+    /// With refinement on, begin a warm start on the problem's own first
+    /// mesh instead of the warm file's (a sweep's continuation: along a
+    /// chain of neighbours the inherited meshes would only grow).
+    pub warm_on_start_mesh: bool,
     /// Mesh (interval fractions per phase) instead of the problem's uniform one.
     pub mesh: Option<Mesh>,
     /// Receives IPOPT's iteration log and the mesh passes.
@@ -822,9 +826,11 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
             Some(m) if ks == LANDING && m.len() == 4 => m[2..].to_vec(),
             Some(m) if m.len() == 4 => m[..2].to_vec(),
             _ => match refine {
-                // Refining from a warm start begins on the warm file's mesh.
+                // Refining from a warm start begins on the warm file's mesh,
+                // unless the caller asks for the problem's own.
                 Some(r) => opts
                     .warm_start
+                    .filter(|_| !opts.warm_on_start_mesh)
                     .and_then(|w| warm_mesh(w, ks, scheme))
                     .unwrap_or_else(|| uniform_mesh(&r.start_intervals, ks)),
                 None => default_mesh(problem, ks),

@@ -17,8 +17,8 @@
 //! step back along the axis of the smallest relative step
 //! ([`Sweep::source`]; the sources form a tree rooted at the first case)
 //! when that neighbour has a verified trajectory (verdict `feasible`, or
-//! `infeasible` with its verified nearest landing), otherwise from the
-//! guess law; it then waits for its source. Solves are bounded by
+//! `infeasible` with its verified nearest landing), on its own first mesh,
+//! otherwise from the guess law; it then waits for its source. Solves are bounded by
 //! iterations, not seconds, so `--jobs 1` and `--jobs 2` give identical
 //! results. Across shards a source in another shard is not waited for.
 //!
@@ -146,7 +146,14 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
         Method::Shooting => crate::shooting::solve_shooting(&p),
         _ => {
             let warm = job.warm_start.as_deref().map(Results::read).transpose()?;
-            let opts = crate::solve::SolveOptions { warm_start: warm.as_ref(), ..Default::default() };
+            // A continuation start begins on the case's own first mesh; a
+            // retry of an undecided cold case on its neighbour's (as measured
+            // when the retries were built).
+            let opts = crate::solve::SolveOptions {
+                warm_start: warm.as_ref(),
+                warm_on_start_mesh: job.retry_from.is_none(),
+                ..Default::default()
+            };
             crate::solve::solve_problem(&p, opts)?
         }
     };
