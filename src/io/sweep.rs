@@ -81,16 +81,17 @@ pub struct SweepFile {
 
 /// Where a sweep case starts.
 ///
-/// A cold start is the default because each case's answer then depends on
-/// its own problem file alone: `touchdown solve problems/case_NNN.json`
-/// gives the same result, and a case waits for no other. The neighbour's
-/// start is faster where neighbours are close: a warm case begins on its
-/// own first mesh from the neighbour's verified trajectory (an earlier
-/// build began on the neighbour's refined mesh, and along a chain the
-/// inherited meshes grew: 77.5 t / 100 m^2 / XLD 1.5 took 2025 s warm and
-/// 218 s cold). On the thesis grid it took 10 213 IPOPT iterations in
-/// place of 16 331, with the same verdicts (docs/thesis.md), so
-/// `problems/sweep_thesis.json` asks for it.
+/// Cold starts are the default: each case's answer then depends on its own
+/// problem file alone (`touchdown solve problems/case_NNN.json` gives it),
+/// no case waits for another, and they measured faster. A warm case begins
+/// on its own first mesh from the neighbour's verified trajectory (it once
+/// began on the neighbour's refined mesh, and along a chain the inherited
+/// meshes grew: 77.5 t / 100 m^2 / XLD 1.5 took 2025 s warm, 218 s cold).
+/// On the thesis grid the warm sweep then took 10 213 IPOPT iterations in
+/// place of 16 331, with the same verdicts, but 961 s of case time against
+/// 883 s and 546 s wall against 450 s: a warm case skips the sequential
+/// start, whose iterations are the cheap ones, and workers wait for their
+/// sources (docs/thesis.md).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Continuation {
