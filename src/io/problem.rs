@@ -87,8 +87,9 @@ pub struct SolverSpec {
     /// Ipopt 3.11 has no option for (src/ipopt/mumps.rs sets it): 0
     /// automatic, 1 the usual ordering, 2 the ordering of the compressed
     /// graph (rows paired by a matching first), 3 constrained (AMF only).
-    /// Default 0, MUMPS' own: 2 with AMD was faster on most of the thesis
-    /// grid but made one case's factorisations explode (docs/problem-file.md).
+    /// Default 0, MUMPS' own: 2 with AMD was faster on a 12-case part of
+    /// the thesis grid, but on the whole grid one case's factorisations
+    /// exploded (docs/problem-file.md).
     pub mumps_ordering_strategy: i32,
     /// Exact Hessian or limited memory.
     pub hessian: HessianMode,

@@ -18,9 +18,9 @@
 //! ([`Sweep::source`]; the sources form a tree rooted at the first case)
 //! when that neighbour has a verified trajectory (verdict `feasible`, or
 //! `infeasible` with its verified nearest landing), on its own first mesh,
-//! otherwise from the guess law; it then waits for its source. Solves are bounded by
-//! iterations, not seconds, so `--jobs 1` and `--jobs 2` give identical
-//! results. Across shards a source in another shard is not waited for.
+//! otherwise from the guess law; it then waits for its source. Solves are
+//! bounded by iterations, not seconds, so `--jobs 1` and `--jobs 2` give
+//! identical results. Across shards a source in another shard is not waited for.
 //!
 //! A worker is this program run as `touchdown worker` with the arguments of
 //! [`Job::args`]; it calls [`run_job`].
