@@ -92,8 +92,9 @@ pub unsafe extern "C" fn dmumps_c(id: *mut DMUMPS_STRUC_C) {
     // `job` and `icntl` are plain fields of it, written before MUMPS runs.
     unsafe {
         if ANALYSIS_JOBS.contains(&(*id).job) {
-            (*id).icntl[11] = STRATEGY.load(Ordering::Relaxed);
-            LAST_ANALYSIS.store((*id).icntl[11], Ordering::Relaxed);
+            let strategy = STRATEGY.load(Ordering::Relaxed);
+            (*id).icntl[11] = strategy;
+            LAST_ANALYSIS.store(strategy, Ordering::Relaxed);
         }
     }
     match next() {

@@ -385,11 +385,14 @@ impl Tables {
             edges.alpha |= ob[1] != 0.0;
             edges.bodyflap |= ob[2] != 0.0;
             out[k] = v + e + b;
-            if let Some((ge, fade, ie, ib)) = ground.as_ref().filter(|g| g.1[k].v > 0.0) {
-                let ((ie, oie), (ib, oib)) = (ie[k], ib[k]);
-                excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
-                excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
-                out[k] += (ie + ib) * fade[k];
+            // Each table fades at the top of its own h/b grid.
+            if let Some((ge, fade, ie, ib)) = ground.as_ref() {
+                if fade[k].v > 0.0 {
+                    let ((ie, oie), (ib, oib)) = (ie[k], ib[k]);
+                    excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
+                    excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
+                    out[k] += (ie + ib) * fade[k];
+                }
             }
         }
         if c.gear_down {
