@@ -446,10 +446,56 @@ impl Spline {
         out
     }
 
+    /// The value alone from `bases`: the sums of [`Spline::contract`]'s
+    /// value, formed in the same order, so the result is the same to the
+    /// bit at about a fifth of the products.
+    fn contract_value(&self, bases: &[Basis; 3]) -> f64 {
+        match (bases[0].count, bases[1].count, bases[2].count) {
+            (4, 4, 4) => self.contract_value_counts(bases, 4, 4, 4),
+            (4, 4, 1) => self.contract_value_counts(bases, 4, 4, 1),
+            (4, 1, 1) => self.contract_value_counts(bases, 4, 1, 1),
+            (n0, n1, n2) => self.contract_value_counts(bases, n0, n1, n2),
+        }
+    }
+
+    #[inline(always)]
+    fn contract_value_counts(&self, bases: &[Basis; 3], n0: usize, n1: usize, n2: usize) -> f64 {
+        let d = self.dims();
+        let stride = |ax: usize| if ax < d { self.strides[ax] } else { 0 };
+        let (s0, s1, s2) = (stride(0), stride(1), stride(2));
+        let [b0, b1, b2] = bases;
+        let mut value = 0.0;
+        for i in 0..n0 {
+            let mut m00 = 0.0;
+            for j in 0..n1 {
+                let row = (b0.first + i) * s0 + (b1.first + j) * s1;
+                let mut last = 0.0;
+                for k in 0..n2 {
+                    last += self.coef[row + (b2.first + k) * s2] * b2.b[0][k];
+                }
+                m00 += b1.b[0][j] * last;
+            }
+            value += b0.b[0][i] * m00;
+        }
+        value
+    }
+
+    /// What [`Spline::contract`] gives jets of `N` slots: a plain value
+    /// (`N` = 0, as in re-integration and the guess law) needs neither
+    /// gradient nor Hessian, which are left at zero.
+    fn contract_for<const N: usize>(&self, bases: &[Basis; 3], outside: [f64; 3]) -> SplineValue {
+        if N == 0 {
+            SplineValue { value: self.contract_value(bases), grad: [0.0; 3], hess: [[0.0; 3]; 3], outside }
+        } else {
+            self.contract(bases, outside)
+        }
+    }
+
     /// The spline applied to jets (exact chain rule), with the distances
     /// outside the grid.
     pub fn eval_jet<const N: usize, const D: usize>(&self, x: &[Jet<N>; D]) -> (Jet<N>, [f64; 3]) {
-        let s = self.eval(&values(x));
+        let (bases, outside) = self.bases(&values(x));
+        let s = self.contract_for::<N>(&bases, outside);
         (compose(x, &s), s.outside)
     }
 }
@@ -495,8 +541,11 @@ impl<const M: usize> SplineSet<M> {
         std::array::from_fn(|i| {
             let s = &self.members[i];
             let v = match &shared {
-                Some((bases, outside)) => s.contract(bases, *outside),
-                None => s.eval(&p),
+                Some((bases, outside)) => s.contract_for::<N>(bases, *outside),
+                None => {
+                    let (bases, outside) = s.bases(&p);
+                    s.contract_for::<N>(&bases, outside)
+                }
             };
             (compose(x, &v), v.outside)
         })
@@ -691,6 +740,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn plain_values_are_the_full_evaluation_s_values_to_the_bit() {
+        // The value-only contraction (jets without slots) against the value
+        // of the one that also forms the gradient and Hessian, on 1-, 2-
+        // and 3-D tables (a short axis among them), inside, outside and on
+        // the knots.
+        let (x, y, v) = table_2d();
+        let two = Spline::new(&[&x, &y], &v).unwrap();
+        let one = Spline::new(&[&x], &v[..x.len()]).unwrap();
+        let z = [0.0, 1.0, 3.0];
+        let v3: Vec<f64> =
+            v.iter().flat_map(|&a| z.iter().map(move |&c| a * (1.0 + 0.2 * c) - c * c)).collect();
+        let three = Spline::new(&[&x, &y, &z], &v3).unwrap();
+        let set = SplineSet::new([three.clone(), three.clone(), three.clone()]);
+        let mut differ = 0;
+        for p in [[0.3, -0.7, 0.2], [1.5, 2.0, 1.0], [-0.6, 3.4, 3.5], [4.3, -1.2, -0.1], [2.2, 0.4, 2.7]] {
+            let plain = |k: usize| Jet::<0>::constant(p[k]);
+            let (a, _) = one.eval_jet(&[plain(0)]);
+            assert_eq!(a.v.to_bits(), one.eval(&p).value.to_bits(), "1-D at {p:?}");
+            let (b, _) = two.eval_jet(&[plain(0), plain(1)]);
+            assert_eq!(b.v.to_bits(), two.eval(&p).value.to_bits(), "2-D at {p:?}");
+            let (c, out) = three.eval_jet(&[plain(0), plain(1), plain(2)]);
+            let full = three.eval(&p);
+            assert_eq!((c.v.to_bits(), out), (full.value.to_bits(), full.outside), "3-D at {p:?}");
+            for (m, _) in set.eval_jet(&[plain(0), plain(1), plain(2)]) {
+                assert_eq!(m.v.to_bits(), full.value.to_bits(), "set at {p:?}");
+            }
+            // The points are not all where the table is flat.
+            differ += usize::from(full.grad[0] != 0.0);
+        }
+        assert!(differ >= 4);
     }
 
     #[test]
