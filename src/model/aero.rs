@@ -283,6 +283,18 @@ impl Aero {
             Aero::Tables(t) => t.coefficients(c),
         }
     }
+
+    /// The lift coefficient alone, the same to the bit as
+    /// [`Aero::coefficients`]' `cl` at the same condition clear of the
+    /// ground: the guess law searches alpha for a lift, and drag and
+    /// pitching moment would cost twice as much again.
+    pub fn lift<const N: usize>(&self, c: &Condition<N>) -> Jet<N> {
+        match self {
+            Aero::Polynomial(p) => sum_monomials(&p.cl, c),
+            Aero::Tables(t) if c.h_over_b.is_none() => t.lift(c),
+            Aero::Tables(t) => t.coefficients(c).cl,
+        }
+    }
 }
 
 /// Width of the Mach band above the table's first breakpoint over which the
@@ -338,6 +350,19 @@ fn fade_above<const N: usize>(x: Jet<N>, top: f64, w: f64) -> Jet<N> {
 }
 
 impl Tables {
+    /// [`Tables::coefficients`]' `cl` away from the ground: the three lift
+    /// tables alone, summed in the same order.
+    fn lift<const N: usize>(&self, c: &Condition<N>) -> Jet<N> {
+        let mach_lo = self.clean[0].breaks(0)[0];
+        let mach = smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND);
+        let alpha = c.alpha * DEG_PER_RAD;
+        let (de, db) = (c.elevon * DEG_PER_RAD, c.bodyflap * DEG_PER_RAD);
+        let (v, _) = self.clean[0].eval_jet(&[mach, alpha]);
+        let (e, _) = self.elevon[0].eval_jet(&[mach, alpha, de]);
+        let (b, _) = self.bodyflap[0].eval_jet(&[mach, alpha, db]);
+        v + e + b
+    }
+
     fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
         let mach_lo = self.clean[0].breaks(0)[0];
         let c = &Condition { mach: smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND), ..*c };
@@ -859,6 +884,38 @@ mod tests {
         assert!(out.cl.g[0] > 0.5 * inside.cl.g[0], "{} vs {}", out.cl.g[0], inside.cl.g[0]);
         assert!((out.excursion - 1.0 / 35.0).abs() < 1e-12, "{}", out.excursion);
         assert!(at(0.99, 10.0, 21.0).edges.mach_high && at(0.99, 10.0, 21.0).edges.elevon);
+    }
+
+    #[test]
+    fn the_lift_alone_is_the_coefficients_lift_to_the_bit() {
+        // Conditions inside the data, in the low-Mach band, beyond alpha
+        // and the elevon's range; with one slot (the guess law's alpha
+        // search) and without.
+        let aero = Aero::Tables(Box::new(load()));
+        for (mach, alpha, de, db) in
+            [(0.5, 8.0, -5.0, 3.0), (0.205, 14.0, 2.0, -10.0), (0.9, 27.0, 22.0, 0.0)]
+        {
+            let c = Condition {
+                mach: Jet::<1>::constant(mach),
+                alpha: Jet::variable(f64::to_radians(alpha), 0),
+                elevon: Jet::constant(f64::to_radians(de)),
+                bodyflap: Jet::constant(f64::to_radians(db)),
+                h_over_b: None,
+                gear_down: true,
+            };
+            let (lift, full) = (aero.lift(&c), aero.coefficients(&c).cl);
+            assert_eq!((lift.v.to_bits(), lift.g[0].to_bits()), (full.v.to_bits(), full.g[0].to_bits()));
+            assert_eq!(lift.h[0][0].to_bits(), full.h[0][0].to_bits(), "at {mach} {alpha}");
+            let plain = Condition {
+                mach: Jet::<0>::constant(mach),
+                alpha: Jet::constant(c.alpha.v),
+                elevon: Jet::constant(c.elevon.v),
+                bodyflap: Jet::constant(c.bodyflap.v),
+                h_over_b: None,
+                gear_down: false,
+            };
+            assert_eq!(aero.lift(&plain).v.to_bits(), aero.coefficients(&plain).cl.v.to_bits());
+        }
     }
 
     #[test]

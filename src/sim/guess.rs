@@ -127,15 +127,14 @@ impl GuessLaw {
     /// law's alpha range).
     fn alpha_for_cl(&self, model: &Model, mach: f64, db: f64, de: f64, cl_req: f64) -> f64 {
         let cl = |a: f64| {
-            let c = model.aero.coefficients(&Condition {
+            model.aero.lift(&Condition {
                 mach: Jet::<1>::constant(mach),
                 alpha: Jet::variable(a, 0),
                 elevon: Jet::constant(de),
                 bodyflap: Jet::constant(db),
                 h_over_b: None,
                 gear_down: false,
-            });
-            c.cl
+            })
         };
         let [lo, hi] = self.alpha_range;
         let (clo, chi) = (cl(lo).v, cl(hi).v);
