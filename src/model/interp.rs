@@ -26,6 +26,10 @@
 //! edge coincides with a limit an iterate may cross. [`Spline::eval`]
 //! reports how far each input lay outside the grid, so that results can say
 //! when a solution touched or left the data.
+//!
+//! Jets without slots (re-integration in verification, the guess law's
+//! flight) get the value alone: the same sums in the same order, so the
+//! same number to the bit, without the gradient and Hessian they would drop.
 
 use super::jet::Jet;
 use nalgebra::DMatrix;
