@@ -452,7 +452,7 @@ impl Spline {
 
     /// The value alone from `bases`: the sums of [`Spline::contract`]'s
     /// value, formed in the same order, so the result is the same to the
-    /// bit at about a fifth of the products.
+    /// bit at about a quarter of the products.
     fn contract_value(&self, bases: &[Basis; 3]) -> f64 {
         match (bases[0].count, bases[1].count, bases[2].count) {
             (4, 4, 4) => self.contract_value_counts(bases, 4, 4, 4),
