@@ -350,13 +350,19 @@ fn fade_above<const N: usize>(x: Jet<N>, top: f64, w: f64) -> Jet<N> {
 }
 
 impl Tables {
-    /// [`Tables::coefficients`]' `cl` away from the ground: the three lift
-    /// tables alone, summed in the same order.
-    fn lift<const N: usize>(&self, c: &Condition<N>) -> Jet<N> {
+    /// The tables' inputs at a condition: the Mach number held below the
+    /// first breakpoint ([`smooth_hold_low`]), then alpha, elevon and body
+    /// flap in degrees; with the breakpoint.
+    fn inputs<const N: usize>(&self, c: &Condition<N>) -> ([Jet<N>; 4], f64) {
         let mach_lo = self.clean[0].breaks(0)[0];
         let mach = smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND);
-        let alpha = c.alpha * DEG_PER_RAD;
-        let (de, db) = (c.elevon * DEG_PER_RAD, c.bodyflap * DEG_PER_RAD);
+        ([mach, c.alpha * DEG_PER_RAD, c.elevon * DEG_PER_RAD, c.bodyflap * DEG_PER_RAD], mach_lo)
+    }
+
+    /// [`Tables::coefficients`]' `cl` away from the ground: the three lift
+    /// tables alone, at the same inputs, summed in the same order.
+    fn lift<const N: usize>(&self, c: &Condition<N>) -> Jet<N> {
+        let ([mach, alpha, de, db], _) = self.inputs(c);
         let (v, _) = self.clean[0].eval_jet(&[mach, alpha]);
         let (e, _) = self.elevon[0].eval_jet(&[mach, alpha, de]);
         let (b, _) = self.bodyflap[0].eval_jet(&[mach, alpha, db]);
@@ -364,11 +370,8 @@ impl Tables {
     }
 
     fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
-        let mach_lo = self.clean[0].breaks(0)[0];
-        let c = &Condition { mach: smooth_hold_low(c.mach, mach_lo, MACH_HOLD_BAND), ..*c };
-        let alpha = c.alpha * DEG_PER_RAD;
-        let de = c.elevon * DEG_PER_RAD;
-        let db = c.bodyflap * DEG_PER_RAD;
+        let ([mach, alpha, de, db], mach_lo) = self.inputs(c);
+        let c = &Condition { mach, ..*c };
         // Below the lowest Mach the hold applies, so a Mach input outside
         // the grid lies above it.
         let mut edges = Edges { mach_low: c.mach.v <= mach_lo, ..Default::default() };
