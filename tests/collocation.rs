@@ -164,6 +164,30 @@ fn baseline_descent_refines_to_the_fine_mesh_answer() {
 }
 
 #[test]
+fn skipping_predicted_wrong_inertia_keeps_the_baseline_descent_s_answer_with_fewer_factorisations() {
+    use touchdown::ipopt::mumps;
+    let run = |skip: bool| {
+        let mut p = problem("shuttle_descent.json");
+        p.file.solver.skip_unperturbed = skip;
+        let (ran, skipped) = (mumps::factorisations(), mumps::skipped_factorisations());
+        let res = solve_problem(&p, SolveOptions::default()).unwrap();
+        (res, mumps::factorisations() - ran, mumps::skipped_factorisations() - skipped)
+    };
+    let (on, ran_on, skipped_on) = run(true);
+    let (off, ran_off, skipped_off) = run(false);
+    // Both answers verified by re-integration, and the same optimum: the
+    // skipped matrices are the ones IPOPT would have rejected, or the step
+    // is taken with a perturbation that converges to the same point.
+    assert!(on.feasible && off.feasible, "{:?} / {:?}", on.verification, off.verification);
+    let (a, b) = (on.objective.unwrap(), off.objective.unwrap());
+    assert!((a - b).abs() <= 1e-9 * b, "objective {a} with skipping, {b} without");
+    assert_eq!(skipped_off, 0);
+    assert!(skipped_on > 0, "nothing skipped");
+    // Measured 91 against 119 (2026-12-21).
+    assert!(ran_on < ran_off, "MUMPS ran {ran_on} factorisations with skipping, {ran_off} without");
+}
+
+#[test]
 fn baseline_landing_solves_and_verifies_and_stops_on_the_runway() {
     let p = problem("shuttle_landing.json");
     let res = solve_problem(&p, SolveOptions::default()).unwrap();

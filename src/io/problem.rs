@@ -91,6 +91,11 @@ pub struct SolverSpec {
     /// the thesis grid, but on the whole grid one case's factorisations
     /// exploded (docs/problem-file.md).
     pub mumps_ordering_strategy: i32,
+    /// Skip the first factorisation of an iteration that follows one with a
+    /// perturbed Hessian, as a predicted wrong inertia (src/ipopt/mumps.rs;
+    /// default on: the unperturbed matrix nearly always has the wrong
+    /// inertia again, docs/problem-file.md).
+    pub skip_unperturbed: bool,
     /// Exact Hessian or limited memory.
     pub hessian: HessianMode,
     /// IPOPT's console output level (0 = silent).
@@ -151,6 +156,7 @@ impl Default for SolverSpec {
             linear_solver: "mumps".into(),
             mumps_pivot_order: 6,
             mumps_ordering_strategy: 0,
+            skip_unperturbed: true,
             hessian: HessianMode::Exact,
             print_level: 0,
             warm_passes: true,

@@ -527,6 +527,7 @@ extern "C" fn intermediate<P: Nlp>(
         return 0;
     }
     ctx.iterations = iter_count;
+    mumps::iteration_ended(regularization_size > 0.0);
     if regularization_size > 0.0 {
         ctx.regularized += 1;
     }
@@ -728,6 +729,7 @@ impl Solver {
         if o.linear_solver == "mumps" {
             problem.set("mumps_pivot_order", &OptionValue::Int(o.mumps_pivot_order))?;
             mumps::set_strategy(o.mumps_ordering_strategy);
+            mumps::set_skip_unperturbed(o.skip_unperturbed);
         }
         let approx = if use_hessian { "exact" } else { "limited-memory" };
         problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;
@@ -772,6 +774,7 @@ impl Solver {
         };
         let mut g = vec![0.0; m];
         let mut objective = f64::NAN;
+        let factorised = mumps::factorisations();
         let t0 = Instant::now();
         // SAFETY: x, g and the multiplier arrays have lengths n, m, m, n, n
         // as IPOPT expects; ctx outlives the call and is only reached
@@ -792,8 +795,14 @@ impl Solver {
         // Dropping the problem closes its journal.
         drop(problem);
         let linear = journal.and_then(|path| {
-            let stats = LinearStats::read(&path).ok();
+            let mut stats = LinearStats::read(&path).ok();
             let _ = std::fs::remove_file(&path);
+            // IPOPT's journal also reports the factorisations the MUMPS
+            // entry point skipped (src/ipopt/mumps.rs); the count is the
+            // ones MUMPS ran.
+            if let Some(s) = stats.as_mut().filter(|_| o.linear_solver == "mumps") {
+                s.factorizations = mumps::factorisations() - factorised;
+            }
             stats
         });
         if let Some(message) = ctx.panic {
