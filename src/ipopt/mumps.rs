@@ -1,5 +1,7 @@
-//! MUMPS's ordering strategy for IPOPT's KKT matrices, a control Ipopt
-//! 3.11 leaves at MUMPS's default.
+//! The program's own MUMPS entry point, between libipopt and libdmumps:
+//! it sets the ordering strategy for IPOPT's KKT matrices, a control Ipopt
+//! 3.11 leaves at MUMPS's default, and skips the factorisations IPOPT would
+//! reject for their inertia.
 //!
 //! IPOPT factorises the symmetric indefinite matrix
 //! `[W + D, J'; J, -dc I]` whose constraint block is zero on the diagonal
@@ -30,13 +32,14 @@
 //! 100 m² / XLD 2, 381 iterations followed a perturbed one, and in 372 of
 //! them the unperturbed matrix had the wrong inertia again (372 of the
 //! pass's 1034 factorisations). With [`set_skip_unperturbed`] on, the
-//! first factorisation of an iteration that follows a perturbed one is
-//! not run: MUMPS is reported to have found every pivot negative, which
-//! IPOPT treats as wrong inertia and answers with its perturbed trial.
-//! Where the prediction holds, IPOPT sees what it would have seen, so the
-//! iterates are the same to the bit; where it fails, the step is taken
-//! with a small perturbation, as IPOPT itself does throughout once it
-//! deems the Hessian degenerate. Should IPOPT go on to solve with a
+//! first factorisation of an iteration is not run when the iteration
+//! before took a perturbed step and IPOPT rejected a factorisation there
+//! that MUMPS ran: MUMPS is reported to have found every pivot negative,
+//! which IPOPT treats as wrong inertia and answers with its perturbed
+//! trial (`Instance::decide` has the rule). Where the prediction holds,
+//! IPOPT sees what it would have seen, so the iterates are the same to the
+//! bit; where it fails, the step is taken with a small perturbation, as
+//! IPOPT itself does throughout once it deems the Hessian degenerate. Should IPOPT go on to solve with a
 //! matrix whose report it did not check, the skipped factorisation is run
 //! before the solve ([`lazy_factorisations`] counts those).
 
