@@ -91,10 +91,11 @@ pub struct SolverSpec {
     /// the thesis grid, but on the whole grid one case's factorisations
     /// exploded (docs/problem-file.md).
     pub mumps_ordering_strategy: i32,
-    /// Skip the first factorisation of an iteration that follows one with a
-    /// perturbed Hessian, as a predicted wrong inertia (src/ipopt/mumps.rs;
-    /// default on: the unperturbed matrix nearly always has the wrong
-    /// inertia again, docs/problem-file.md).
+    /// Skip the first factorisation of an iteration, as a predicted wrong
+    /// inertia, when the iteration before took a step with a perturbed
+    /// Hessian and rejected a factorisation (src/ipopt/mumps.rs; default
+    /// on: the unperturbed matrix nearly always has the wrong inertia
+    /// again, docs/problem-file.md).
     pub skip_unperturbed: bool,
     /// Exact Hessian or limited memory.
     pub hessian: HessianMode,

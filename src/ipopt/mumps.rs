@@ -39,9 +39,10 @@
 //! trial (`Instance::decide` has the rule). Where the prediction holds,
 //! IPOPT sees what it would have seen, so the iterates are the same to the
 //! bit; where it fails, the step is taken with a small perturbation, as
-//! IPOPT itself does throughout once it deems the Hessian degenerate. Should IPOPT go on to solve with a
-//! matrix whose report it did not check, the skipped factorisation is run
-//! before the solve ([`lazy_factorisations`] counts those).
+//! IPOPT itself does throughout once it deems the Hessian degenerate.
+//! Should IPOPT go on to solve with a matrix whose report it did not
+//! check, the skipped factorisation is run before the solve
+//! ([`lazy_factorisations`] counts those).
 
 use super::sys::DMUMPS_STRUC_C;
 use std::os::raw::{c_char, c_void};
