@@ -41,8 +41,7 @@
 //! bit; where it fails, the step is taken with a small perturbation, as
 //! IPOPT itself does throughout once it deems the Hessian degenerate.
 //! Should IPOPT go on to solve with a matrix whose report it did not
-//! check, the skipped factorisation is run before the solve
-//! ([`lazy_factorisations`] counts those).
+//! check, the skipped factorisation is run before the solve.
 
 use super::sys::DMUMPS_STRUC_C;
 use std::os::raw::{c_char, c_void};
@@ -80,10 +79,9 @@ static ITERATIONS: AtomicU64 = AtomicU64::new(0);
 /// Whether the iteration that ended last took a perturbed step.
 static LAST_PERTURBED: AtomicBool = AtomicBool::new(false);
 
-/// Factorisations run by MUMPS, skipped, and run late (before a solve).
+/// Factorisations run by MUMPS, and skipped.
 static FACTORISATIONS: AtomicU64 = AtomicU64::new(0);
 static SKIPPED: AtomicU64 = AtomicU64::new(0);
-static LAZY: AtomicU64 = AtomicU64::new(0);
 
 /// What the skipping needs to know of one MUMPS instance (IPOPT keeps one
 /// for its problem and one for the restoration phase).
@@ -159,11 +157,6 @@ pub fn factorisations() -> u64 {
 /// Factorisations skipped as predicted wrong inertia in this process.
 pub fn skipped_factorisations() -> u64 {
     SKIPPED.load(Ordering::Relaxed)
-}
-
-/// Skipped factorisations that were run after all, before a solve.
-pub fn lazy_factorisations() -> u64 {
-    LAZY.load(Ordering::Relaxed)
 }
 
 /// What the entry point does with one call.
@@ -301,7 +294,6 @@ pub unsafe extern "C" fn dmumps_c(id: *mut DMUMPS_STRUC_C) {
             }
         }
         Action::FactorFirst => {
-            LAZY.fetch_add(1, Ordering::Relaxed);
             FACTORISATIONS.fetch_add(1, Ordering::Relaxed);
             // SAFETY: as above; the instance still holds the matrix IPOPT
             // passed with the skipped call, so this is that factorisation.
