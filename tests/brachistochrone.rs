@@ -58,6 +58,7 @@ fn build(method: Scheme, n: usize) -> TrajectoryNlp {
         cost_weight: 1.0,
         params: vec![],
         hull_states: vec![],
+        hull_free_start: vec![],
     };
     let layout = PhaseLayout::of(method, n, &Brachistochrone);
     let phase = Phase::<_, 2>::new(spec, Brachistochrone, layout, vec![], &[1.0, 8.0, 3.0, 1.0]).unwrap();

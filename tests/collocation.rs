@@ -319,5 +319,12 @@ fn a_design_variable_s_columns_match_finite_differences_on_a_merged_grid() {
             .filter(|n| n.contains(".interpolant[") && n.contains("q_degps"))
             .count();
         assert_eq!(rows, 2 * (3 + 2), "{param:?}");
+        // And the surfaces' in the derotation: two surfaces, two rows per
+        // interval (2).
+        let surfaces = (0..touchdown::nlp::Nlp::num_constraints(&t.nlp))
+            .filter_map(|r| touchdown::nlp::Nlp::constraint_name(&t.nlp, r))
+            .filter(|n| n.starts_with("derotation.interpolant["))
+            .count();
+        assert_eq!(surfaces, 2 * 2 * 2, "{param:?}");
     }
 }

@@ -215,13 +215,14 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
     // With every slack at zero the minimum-violation optimum is a feasible
     // point of the problem itself: its cost there is no lower than the plain
     // optimum on the same mesh, and near it (the cost weighs 1e-4 in the
-    // minimum-violation objective, so IPOPT's tolerance leaves it ~0.3 %
-    // above).
+    // minimum-violation objective, so IPOPT's tolerance leaves it above:
+    // 0.3 %, and 1.04 % since the derotation's surfaces have interpolant
+    // rows).
     let plain = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Original);
     assert!(plain.report.status.is_success());
     let j_plain = plain.report.objective / plain.transcribed.nlp.objective_scale;
     let j_elastic = original_objective(&p, &s).unwrap();
-    assert!(j_elastic >= j_plain * (1.0 - 1e-8) && j_elastic <= 1.01 * j_plain, "{j_elastic} vs {j_plain}");
+    assert!(j_elastic >= j_plain * (1.0 - 1e-8) && j_elastic <= 1.02 * j_plain, "{j_elastic} vs {j_plain}");
     assert!(
         j_elastic != s.report.objective / s.transcribed.nlp.objective_scale,
         "the cost, not the elastic objective"

@@ -104,6 +104,7 @@ fn make_elastic(spec: &mut PhaseSpec, kind: PhaseKind, problem: &Problem) {
             // A physical bound stays, far outside any limit.
             spec.state_bounds[air_ix::Q] = (-1.0, 1.0);
             spec.hull_states.clear();
+            spec.hull_free_start.clear();
             let q_max = l.q_max_degps.to_radians();
             let clearance = if l.gear_clearance { 0.0 } else { -INF };
             spec.path_names = ELASTIC_AIR_PATH.iter().map(|s| s.to_string()).collect();
@@ -222,6 +223,7 @@ pub fn phase_spec(
         cost_weight: 1.0,
         params: Vec::new(),
         hull_states: Vec::new(),
+        hull_free_start: Vec::new(),
     };
     let q_max = l.q_max_degps.to_radians();
     let weight = model.vehicle.mass_kg * 9.80665;
@@ -245,6 +247,7 @@ pub fn phase_spec(
             // rows keep the whole cubic within the limit (docs/model.md,
             // "Scales and the verification rule").
             spec.hull_states = vec![air_ix::Q];
+            spec.hull_free_start = vec![air_ix::Q];
             spec.path_names = AIR_PATH.iter().map(|s| s.to_string()).collect();
             let clearance = if l.gear_clearance { 0.0 } else { -INF };
             spec.path_bounds = vec![deg(l.alpha_deg), (-INF, l.mach_max), (-INF, l.nz_max), (clearance, INF)];
@@ -281,6 +284,16 @@ pub fn phase_spec(
         PhaseKind::Derotation => {
             spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), (0.0, 0.6), (-0.5, 0.5), db, de];
             spec.initial_bounds[derot_ix::X] = (0.0, 0.0);
+            // The surfaces ride their travel limits in the derotation, and
+            // their cubic between the nodes bulged past them: in the thesis
+            // sweep a minimum-violation landing was refined pass after pass
+            // for a body flap beyond its travel between the nodes, the
+            // violation moving one interval each time (77.5 t / 100 m² /
+            // XLD 2: eight passes; with these rows two). A deflection's
+            // rate is its control, so the cubic is the deflection itself
+            // and the rows bound it exactly (docs/model.md, "Scales and
+            // the verification rule").
+            spec.hull_states = vec![derot_ix::DB, derot_ix::DE];
             if let Some(LandingStart::Fixed(s)) = start {
                 spec.initial_bounds = s.iter().map(|&v| (v, v)).collect();
                 // The pitch and pitch-rate boxes only keep iterates finite;

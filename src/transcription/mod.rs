@@ -264,6 +264,9 @@ pub struct PhaseSpec {
     /// States whose Hermite-Simpson interpolant (not only its points) is
     /// held within `state_bounds` (see [`phase`]).
     pub hull_states: Vec<usize>,
+    /// Those of `hull_states` whose first interval's rows are left free
+    /// when the state is fixed at the phase's start (see [`phase`]).
+    pub hull_free_start: Vec<usize>,
 }
 
 impl PhaseSpec {

@@ -481,15 +481,21 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
         for k in 0..self.layout.intervals {
             for (h, &i) in s.hull_states.iter().enumerate().take(self.layout.hull) {
                 let (lo, hi) = s.state_bounds[i];
-                // A state fixed at the phase's start leaves its first
-                // interval's rows free: there the first inner coefficient,
-                // `x_0 + h f_0 / 3`, bounds the initial rate of change times
-                // the whole first interval, which on a coarse first mesh
-                // held back the initial pitch-up (10 t / 300 m² / XLD 1.5:
-                // 1468 iterations, against 246 with the rows free). The
-                // dense check still judges that interval's motion, and
-                // refinement shrinks it.
-                let fixed_start = k == 0 && s.initial_bounds[i].0 == s.initial_bounds[i].1;
+                // A state of `hull_free_start` fixed at the phase's start
+                // leaves its first interval's rows free: there the first
+                // inner coefficient, `x_0 + h f_0 / 3`, bounds the initial
+                // rate of change times the whole first interval, which on a
+                // coarse first mesh held back the initial pitch-up (10 t /
+                // 300 m² / XLD 1.5: 1468 iterations, against 246 with the
+                // rows free). The dense check still judges that interval's
+                // motion, and refinement shrinks it. Only where that pays:
+                // the one free interval is where an optimum pressed by the
+                // other rows puts its bulge (a derotation's body flap, free
+                // there, went past its travel and out of the aerodynamic
+                // data in every refined pass).
+                let fixed_start = k == 0
+                    && s.hull_free_start.contains(&i)
+                    && s.initial_bounds[i].0 == s.initial_bounds[i].1;
                 for side in 0..2 {
                     let r = self.layout.hull_row(k, h, side);
                     (b.g_lower[r], b.g_upper[r]) = if fixed_start {
@@ -896,6 +902,7 @@ mod tests {
             cost_weight: 1.0,
             params: vec![],
             hull_states,
+            hull_free_start: vec![],
         };
         let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
         let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
@@ -987,9 +994,10 @@ mod tests {
     }
 
     #[test]
-    fn a_state_fixed_at_the_start_leaves_the_first_interval_s_rows_free() {
+    fn a_listed_state_fixed_at_the_start_leaves_the_first_interval_s_rows_free() {
         let mut spec = nlp_with(Scheme::HermiteSimpson, vec![1]).phases[0].spec().clone();
         spec.initial_bounds[1] = (1.0, 1.0);
+        spec.hull_free_start = vec![1];
         let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
         let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
         let p = TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap();
@@ -1003,6 +1011,15 @@ mod tests {
         }
         // The start itself stays fixed.
         assert_eq!((b.x_lower[2], b.x_upper[2]), (1.0, 1.0));
+        // A fixed state not listed keeps every row bounded.
+        let mut spec = p.phases[0].spec().clone();
+        spec.hull_free_start.clear();
+        let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
+        let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
+        let b = TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap().bounds();
+        for r in 8..12 {
+            assert_eq!((b.g_lower[r], b.g_upper[r]), (-3.0, 3.0), "row {r}");
+        }
     }
 
     #[test]
