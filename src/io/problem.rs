@@ -592,7 +592,11 @@ pub struct PhaseFractions {
 pub struct RefineSpec {
     /// Refine (default); `false` solves once on `intervals`/`fractions`.
     pub enabled: bool,
-    /// Uniform start mesh of the refinement.
+    /// Uniform start mesh of the refinement (glide 50, flare 20,
+    /// derotation 20, braking 10). Its solutions only place the next mesh
+    /// and start the next pass, so they need not be accurate: from half
+    /// the former 100 and 40 the thesis sweep's first descent passes took
+    /// 79 s of case time in place of 188 s (docs/problem-file.md).
     pub start_intervals: Intervals,
     /// Local-error tolerance, in state scales (1e-3).
     pub tolerance: f64,
@@ -606,7 +610,7 @@ impl Default for RefineSpec {
     fn default() -> Self {
         RefineSpec {
             enabled: true,
-            start_intervals: Intervals { glide: 100, flare: 40, derotation: 20, braking: 10 },
+            start_intervals: Intervals { glide: 50, flare: 20, derotation: 20, braking: 10 },
             tolerance: 1e-3,
             max_passes: 10,
             max_intervals: 20_000,

@@ -942,6 +942,13 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
                 // grid that cost 155 to 330 iterations and always came back
                 // infeasible). All slacks at zero would send the verdict back
                 // to the problem itself, started from that optimum.
+                // It starts on the first mesh, not the refined descent's:
+                // its optimum moves far from the sequential solution, and its
+                // first pass cost 64 to 253 iterations at the refined size
+                // (thesis sweep, 100 t / 100 m² / XLD 2: 121 iterations,
+                // 17.7 s; on the first mesh 79 iterations, 2.3 s, and three
+                // refinement passes 4.6 s, to a nose-contact rate within
+                // 0.1 % of the other answer).
                 skipped.push(format!(
                     "{}, so it was solved in its minimum-violation form from the refined sequential solution",
                     why(&first, problem)
@@ -954,8 +961,14 @@ pub fn solve_problem(problem: &Problem, opts: SolveOptions) -> Result<Results, C
                 let start = Some(LandingStart::Fixed(solved[0].after_touchdown(problem)));
                 let (landing, _, _) = ctx.start_from(landing, start, use_iterate)?;
                 let guesses = solved[0].trajectories().into_iter().chain(landing).collect();
-                let el =
-                    ctx.refined_merged(mesh, guesses, params, ELASTIC_STAGE, Formulation::Elastic, false)?;
+                let el = ctx.refined_merged(
+                    first.mesh(),
+                    guesses,
+                    params,
+                    ELASTIC_STAGE,
+                    Formulation::Elastic,
+                    false,
+                )?;
                 let el = if converged(&el.report.status) {
                     el
                 } else {
