@@ -596,7 +596,7 @@ pub struct RefineSpec {
     /// derotation 20, braking 10). Its solutions only place the next mesh
     /// and start the next pass, so they need not be accurate: from half
     /// the former 100 and 40 the thesis sweep's first descent passes took
-    /// 79 s of case time in place of 188 s (docs/problem-file.md).
+    /// 77 s of case time in place of 231 s (docs/problem-file.md).
     pub start_intervals: Intervals,
     /// Local-error tolerance, in state scales (1e-3).
     pub tolerance: f64,
