@@ -289,7 +289,8 @@ pub fn phase_spec(
             // sweep a minimum-violation landing was refined pass after pass
             // for a body flap beyond its travel between the nodes, the
             // violation moving one interval each time (77.5 t / 100 m² /
-            // XLD 2: eight passes; with these rows two). A deflection's
+            // XLD 2 on the refined descent's mesh: eight passes; with these
+            // rows two). A deflection's
             // rate is its control, so the cubic is the deflection itself
             // and the rows bound it exactly (docs/model.md, "Scales and
             // the verification rule").

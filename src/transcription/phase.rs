@@ -490,9 +490,10 @@ impl<M: PointModel, const N: usize> PhaseNlp for Phase<M, N> {
                 // rows free). The dense check still judges that interval's
                 // motion, and refinement shrinks it. Only where that pays:
                 // the one free interval is where an optimum pressed by the
-                // other rows puts its bulge (a derotation's body flap, free
-                // there, went past its travel and out of the aerodynamic
-                // data in every refined pass).
+                // other rows puts its bulge (with a derotation's body flap
+                // free there, an HL-20 minimum-violation landing bulged past
+                // its travel in that interval on every pass and ended
+                // outside the aerodynamic data, undecided).
                 let fixed_start = k == 0
                     && s.hull_free_start.contains(&i)
                     && s.initial_bounds[i].0 == s.initial_bounds[i].1;
