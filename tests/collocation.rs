@@ -183,7 +183,7 @@ fn skipping_predicted_wrong_inertia_keeps_the_baseline_descent_s_answer_with_few
     assert!((a - b).abs() <= 1e-9 * b, "objective {a} with skipping, {b} without");
     assert_eq!(skipped_off, 0);
     assert!(skipped_on > 0, "nothing skipped");
-    // Measured 91 against 119 (2026-12-21).
+    // Measured 91 against 119 on the former 100/40 start mesh (2026-12-21).
     assert!(ran_on < ran_off, "MUMPS ran {ran_on} factorisations with skipping, {ran_off} without");
 }
 

@@ -905,6 +905,11 @@ mod tests {
             hull_states,
             hull_free_start: vec![],
         };
+        nlp_of(spec)
+    }
+
+    /// The double integrator's one-phase NLP on `spec`.
+    fn nlp_of(spec: PhaseSpec) -> TrajectoryNlp {
         let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
         let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
         TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap()
@@ -999,9 +1004,7 @@ mod tests {
         let mut spec = nlp_with(Scheme::HermiteSimpson, vec![1]).phases[0].spec().clone();
         spec.initial_bounds[1] = (1.0, 1.0);
         spec.hull_free_start = vec![1];
-        let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
-        let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
-        let p = TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap();
+        let p = nlp_of(spec);
         let b = p.bounds();
         // Rows 8 and 9 are the first interval's, 10 and 11 the second's.
         for r in [8, 9] {
@@ -1015,9 +1018,7 @@ mod tests {
         // A fixed state not listed keeps every row bounded.
         let mut spec = p.phases[0].spec().clone();
         spec.hull_free_start.clear();
-        let layout = PhaseLayout::for_spec(&spec, &DoubleIntegrator);
-        let phase = Phase::<_, 3>::new(spec, DoubleIntegrator, layout, vec![], &[0.1, 0.2, 0.3]).unwrap();
-        let b = TrajectoryNlp::new(vec![Box::new(phase)], vec![], vec![], 1.0).unwrap().bounds();
+        let b = nlp_of(spec).bounds();
         for r in 8..12 {
             assert_eq!((b.g_lower[r], b.g_upper[r]), (-3.0, 3.0), "row {r}");
         }
