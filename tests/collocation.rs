@@ -261,7 +261,7 @@ fn warm_start_from_a_results_file_reproduces_the_solution_quickly() {
     // pushed 1e-2 inside (`slack_bound_push`): at most 2e-2 is all the warm
     // start's first infeasibility is, and why a primal-only start saves few
     // iterations (refinement passes also carry the multipliers, with
-    // pushes of 1e-9).
+    // pushes of 1e-9 and the bound multipliers floored at 1e-3).
     assert!(w.1 <= 2.1e-2 && w.1 < 0.05 * c.1, "first primal infeasibility: warm {} vs cold {}", w.1, c.1);
     // Objectives as IPOPT sees them (scaled): the cold solve's last one is
     // the optimum.

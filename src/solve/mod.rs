@@ -312,6 +312,10 @@ pub fn warm_guesses(warm: &Results, kinds: &[PhaseKind]) -> Result<Vec<PhaseTraj
 /// refinement tolerance (docs/problem-file.md has the measurement).
 pub const FINE_START_ERROR: f64 = 1e-2;
 
+/// The floor of the carried bound multipliers in a warm pass
+/// (`warm_start_mult_bound_push`, IPOPT's default; see [`solve_nlp`]).
+pub const WARM_MULT_FLOOR: f64 = 1e-3;
+
 /// Solves one NLP and verifies it, spending iterations from `budget`.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_nlp(
@@ -351,6 +355,13 @@ pub fn solve_nlp(
     // A pass that starts from the previous pass's solution also starts from
     // its multipliers, carried onto the new mesh, with a small barrier
     // parameter and no push off the bounds (unless the file says otherwise).
+    // The bound multipliers keep IPOPT's own floor of 1e-3: a variable or
+    // slack that sits on its bound at the new mesh's start with a carried
+    // multiplier near zero (a new point, a limit inactive before) asks the
+    // first Newton step for a move of about mu / z off that bound, so with
+    // a floor of 1e-9 the fraction to the boundary cut the whole step to
+    // 1e-4 or less for ten iterations, or sent it to restoration
+    // (docs/problem-file.md has the measurement).
     let warm_start = warm.map(|prev| {
         let old = Multipliers {
             lambda: prev.report.lambda.clone(),
@@ -376,7 +387,7 @@ pub fn solve_nlp(
         ("warm_start_bound_frac", 1e-9),
         ("warm_start_slack_bound_push", 1e-9),
         ("warm_start_slack_bound_frac", 1e-9),
-        ("warm_start_mult_bound_push", 1e-9),
+        ("warm_start_mult_bound_push", WARM_MULT_FLOOR),
     ] {
         warm_options.raw.entry(k.into()).or_insert(crate::ipopt::OptionValue::Num(v));
     }
