@@ -359,9 +359,9 @@ pub fn solve_nlp(
     // slack that sits on its bound at the new mesh's start with a carried
     // multiplier near zero (a new point, a limit inactive before) asks the
     // first Newton step for a move of about mu / z off that bound, so with
-    // a floor of 1e-9 the fraction to the boundary cut the whole step to
-    // 1e-4 or less for ten iterations, or sent it to restoration
-    // (docs/problem-file.md has the measurement).
+    // a floor of 1e-9 the fraction to the boundary cut the first step to
+    // 1e-7 or less and sent the pass to restoration (docs/problem-file.md
+    // has the measurement).
     let warm_start = warm.map(|prev| {
         let old = Multipliers {
             lambda: prev.report.lambda.clone(),
