@@ -328,3 +328,34 @@ fn a_design_variable_s_columns_match_finite_differences_on_a_merged_grid() {
         assert_eq!(surfaces, 2 * 2 * 2, "{param:?}");
     }
 }
+
+#[test]
+fn warm_passes_floor_the_carried_bound_multipliers_and_take_fewer_iterations() {
+    // 55 t on a 200 m² wing at XLD 1, from the thesis grid: its second
+    // merged pass starts on a mesh three times finer than the first's.
+    // With the carried bound multipliers floored at 1e-9 that pass took 241
+    // iterations, with IPOPT's floor of 1e-3 (the default) 32, to the same
+    // optimum (2026-12-21).
+    let tmp = tempfile::tempdir().unwrap();
+    let aero = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
+    let run = |solver: &str| {
+        let file = tmp.path().join("case.json");
+        let text = format!(
+            r#"{{"schema": "touchdown.problem/1", "name": "case", "mode": "merged", "aero": {:?},
+                "vehicle": {{"mass_kg": 55000, "wing_area_m2": 200, "xld": 1.0}}, "solver": {solver}}}"#,
+            aero.display().to_string()
+        );
+        std::fs::write(&file, text).unwrap();
+        solve_problem(&Problem::load(&file).unwrap(), SolveOptions::default()).unwrap()
+    };
+    let floored = run("{}");
+    let bare = run(r#"{"raw": {"warm_start_mult_bound_push": 1e-9}}"#);
+    assert!(floored.feasible && bare.feasible, "{:?} / {:?}", floored.verification, bare.verification);
+    let (a, b) = (floored.objective.unwrap(), bare.objective.unwrap());
+    assert!((a - b).abs() <= 1e-8 * b, "objective {a} with the floor, {b} without");
+    let later = |r: &touchdown::io::results::Results| -> i64 {
+        r.mesh_history.iter().filter(|m| m.stage == 2 && m.pass > 1).map(|m| m.iterations).sum()
+    };
+    let (with, without) = (later(&floored), later(&bare));
+    assert!(2 * with < without, "later merged passes: {with} iterations with the floor, {without} without");
+}
