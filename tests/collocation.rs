@@ -337,16 +337,9 @@ fn warm_passes_floor_the_carried_bound_multipliers_and_take_fewer_iterations() {
     // iterations, with IPOPT's floor of 1e-3 (the default) 32, to the same
     // optimum (2026-12-21).
     let tmp = tempfile::tempdir().unwrap();
-    let aero = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
     let run = |solver: &str| {
-        let file = tmp.path().join("case.json");
-        let text = format!(
-            r#"{{"schema": "touchdown.problem/1", "name": "case", "mode": "merged", "aero": {:?},
-                "vehicle": {{"mass_kg": 55000, "wing_area_m2": 200, "xld": 1.0}}, "solver": {solver}}}"#,
-            aero.display().to_string()
-        );
-        std::fs::write(&file, text).unwrap();
-        solve_problem(&Problem::load(&file).unwrap(), SolveOptions::default()).unwrap()
+        let p = common::thesis_case(tmp.path(), [55000.0, 200.0, 1.0], solver);
+        solve_problem(&p, SolveOptions::default()).unwrap()
     };
     let floored = run("{}");
     let bare = run(r#"{"raw": {"warm_start_mult_bound_push": 1e-9}}"#);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{landing_parts, solve_once};
+use common::{landing_parts, solve_once, thesis_case};
 use std::path::PathBuf;
 use touchdown::io::problem::{LandingTerm, Problem};
 use touchdown::io::results::{Results, Verdict};
@@ -319,15 +319,7 @@ fn a_merged_case_certified_infeasible_on_its_first_mesh_goes_to_its_minimum_viol
     // 32.5 t on a 100 m² wing at XLD 2, from the thesis grid: the merged
     // NLP on the first mesh ends with IPOPT's infeasibility certificate.
     let tmp = tempfile::tempdir().unwrap();
-    let aero = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
-    let file = tmp.path().join("case.json");
-    let text = format!(
-        r#"{{"schema": "touchdown.problem/1", "name": "case", "mode": "merged", "aero": {:?},
-            "vehicle": {{"mass_kg": 32500, "wing_area_m2": 100, "xld": 2.0}}}}"#,
-        aero.display().to_string()
-    );
-    std::fs::write(&file, text).unwrap();
-    let p = Problem::load(&file).unwrap();
+    let p = thesis_case(tmp.path(), [32500.0, 100.0, 2.0], "{}");
     let res = solve_problem(&p, SolveOptions::default()).unwrap();
     assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
     let v = res.violations.iter().find(|v| v.limit == "nose_contact_q_degps").expect("names nose contact");

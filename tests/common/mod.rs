@@ -247,3 +247,23 @@ pub fn solve_once(
     )
     .unwrap()
 }
+
+/// The thesis grid's merged case of `mass_kg`, `wing_area_m2` and `xld`
+/// with the `solver` object `solver` (JSON), written into `dir` and loaded
+/// as the sweep writes its cases.
+pub fn thesis_case(
+    dir: &std::path::Path,
+    [mass_kg, wing_area_m2, xld]: [f64; 3],
+    solver: &str,
+) -> touchdown::io::problem::Problem {
+    let aero = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
+    let file = dir.join("case.json");
+    let text = format!(
+        r#"{{"schema": "touchdown.problem/1", "name": "case", "mode": "merged", "aero": {:?},
+            "vehicle": {{"mass_kg": {mass_kg}, "wing_area_m2": {wing_area_m2}, "xld": {xld}}},
+            "solver": {solver}}}"#,
+        aero.display().to_string()
+    );
+    std::fs::write(&file, text).unwrap();
+    touchdown::io::problem::Problem::load(&file).unwrap()
+}
