@@ -4,7 +4,7 @@
 
 use crate::io::compare::{Comparison, Row, Total, COMPARISON_SCHEMA};
 use crate::io::problem::{Mode, Problem};
-use crate::io::results::{Method, Results, Status};
+use crate::io::results::{CaseStatus, Method, Results};
 use crate::io::sweep::{CaseFailure, Sweep};
 use crate::io::{schema_of, write_json_atomic, FileError};
 use crate::report::binding;
@@ -26,7 +26,7 @@ pub fn row(case: &str, res: &Results) -> Row {
     Row {
         case: case.into(),
         method: res.method,
-        status: res.status.clone(),
+        status: CaseStatus::Ended(res.status.clone()),
         error: None,
         feasible: res.feasible,
         verdict: res.verdict.unwrap_or_default(),
@@ -52,7 +52,7 @@ pub fn failed_row(case: &str, method: Method, error: &str, wall: f64) -> Row {
     Row {
         case: case.into(),
         method,
-        status: Status::Failed,
+        status: CaseStatus::Failed,
         error: Some(error.into()),
         wall_time_s: wall,
         ..Default::default()

@@ -1,7 +1,11 @@
 //! Golden test of the transcription engine: the brachistochrone from
 //! (0, 10) to (10, 5) under g = 9.80665, minimum time 1.8016 s.
 
-use touchdown::ipopt::{Quiet, Solver, Status};
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
+use touchdown::io::results::{IpoptCode, Status};
+use touchdown::ipopt::{Quiet, Solver};
 use touchdown::model::jet::Jet;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::nlp::{Nlp, INF};
@@ -56,7 +60,6 @@ fn build(method: Scheme, n: usize) -> TrajectoryNlp {
         path_bounds: vec![],
         path_scale: vec![],
         cost_weight: 1.0,
-        params: vec![],
         hull_states: vec![],
         hull_free_start: vec![],
     };
@@ -78,7 +81,7 @@ fn build(method: Scheme, n: usize) -> TrajectoryNlp {
 fn solve(method: Scheme, n: usize) -> (f64, TrajectoryNlp) {
     let mut nlp = build(method, n);
     let report = Solver::default().solve(&mut nlp, &mut Quiet).unwrap();
-    assert_eq!(report.status, Status::SolveSucceeded, "{method:?} {n}");
+    assert_eq!(report.status, Status::Ipopt(IpoptCode::SolveSucceeded), "{method:?} {n}");
     (report.objective, nlp)
 }
 

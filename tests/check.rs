@@ -1,5 +1,8 @@
 //! The derivative checker catches what it must catch.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::Hs071;

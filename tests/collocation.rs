@@ -2,11 +2,14 @@
 //! the whole NLP, solutions verified by re-integration, and the two
 //! schemes converging to each other.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::path::PathBuf;
 use touchdown::io::problem::{Problem, Scheme};
-use touchdown::io::results::Status;
+use touchdown::io::results::{IpoptCode, Status};
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
 use touchdown::ocp::{Formulation, Statics};
 use touchdown::solve::{solve_problem, SolveOptions};
@@ -139,7 +142,7 @@ const FINE_DESCENT: (f64, f64, f64, f64) =
 fn baseline_descent_refines_to_the_fine_mesh_answer() {
     let p = problem("shuttle_descent.json");
     let res = solve_problem(&p, SolveOptions::default()).unwrap();
-    assert_eq!(res.status, Status::SolveSucceeded);
+    assert_eq!(res.status, Status::Ipopt(IpoptCode::SolveSucceeded));
     assert!(res.feasible, "not verified: {:?}", res.verification);
     let v = res.verification.as_ref().unwrap();
     assert!(v.max_local_error <= 1e-3 && v.max_constraint_violation <= 1e-6);
@@ -209,7 +212,7 @@ fn schemes_agree_and_converge_as_the_mesh_doubles() {
         p.file.transcription.intervals.derotation = n;
         p.file.transcription.intervals.braking = n;
         let res = solve_problem(&p, SolveOptions { no_refine: true, ..Default::default() }).unwrap();
-        assert_eq!(res.status, Status::SolveSucceeded, "{method:?} {n}");
+        assert_eq!(res.status, Status::Ipopt(IpoptCode::SolveSucceeded), "{method:?} {n}");
         (res.objective.unwrap(), res.stop.unwrap().distance_m)
     };
     let (j_ref, d_ref) = solve(Scheme::HermiteSimpson, 160);
@@ -347,7 +350,11 @@ fn warm_passes_floor_the_carried_bound_multipliers_and_take_fewer_iterations() {
     let (a, b) = (floored.objective.unwrap(), bare.objective.unwrap());
     assert!((a - b).abs() <= 1e-8 * b, "objective {a} with the floor, {b} without");
     let later = |r: &touchdown::io::results::Results| -> i64 {
-        r.mesh_history.iter().filter(|m| m.stage == 2 && m.pass > 1).map(|m| m.iterations).sum()
+        r.mesh_history
+            .iter()
+            .filter(|m| m.stage == touchdown::solve::Stage::Merged && m.pass > 1)
+            .map(|m| m.iterations)
+            .sum()
     };
     let (with, without) = (later(&floored), later(&bare));
     assert!(2 * with < without, "later merged passes: {with} iterations with the floor, {without} without");

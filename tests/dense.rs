@@ -2,6 +2,9 @@
 //! nodes meet every bound but whose control interpolant does not is not
 //! verified, and refinement then meshes it until it is.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{landing_parts, solve_once};
@@ -42,7 +45,7 @@ fn a_lift_off_between_the_nodes_fails_verification_though_every_node_meets_its_b
     let local = s.checks.iter().map(|c| c.max_local_error).fold(0.0, f64::max);
     assert!(local <= LOCAL_TOLERANCE, "local error {local}: the nodes alone would verify");
     assert!(s.dense() > DENSE_TOLERANCE, "dense {}", s.dense());
-    assert!(!s.feasible(&p), "a violation between the nodes must fail the verdict");
+    assert!(!s.verified, "a violation between the nodes must fail the verdict");
     let f = &s.checks[0].dense[0];
     assert_eq!(
         (f.constraint.as_str(), f.phase.as_str(), f.unit.as_str()),

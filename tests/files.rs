@@ -2,6 +2,9 @@
 //! `$.problem`, a results file survives writing and reading, and every
 //! shipped output reads with the typed readers.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use touchdown::io::compare::Comparison;
 use touchdown::io::problem::{AeroSource, Problem, ProblemFile};

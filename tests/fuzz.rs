@@ -4,6 +4,9 @@
 //! building of the NLP on a tiny mesh, without a solve. No input may panic,
 //! and every rejection must name the file and a JSON path.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use touchdown::io::problem::{Problem, ProblemFile};

@@ -1,14 +1,17 @@
 //! The safe IPOPT wrapper on HS071 and friends.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{Hs071, Infeasible, HS071_F, HS071_X};
 use touchdown::ipopt::{
-    Flow, HessianMode, Iteration, OptionValue, Options, Quiet, SolveError, Solver, Status,
+    Flow, HessianMode, IpoptCode, Iteration, OptionValue, Options, Quiet, SolveError, Solver, Status, Stop,
 };
 
 fn assert_hs071(report: &touchdown::ipopt::SolveReport) {
-    assert_eq!(report.status, Status::SolveSucceeded);
+    assert_eq!(report.status, Status::Ipopt(IpoptCode::SolveSucceeded));
     assert!((report.objective - HS071_F).abs() < 1e-6, "objective {}", report.objective);
     for (x, e) in report.x.iter().zip(HS071_X) {
         assert!((x - e).abs() < 1e-3, "x = {:?}", report.x);
@@ -78,7 +81,7 @@ fn evaluation_error_makes_ipopt_back_off_and_still_converge() {
 #[test]
 fn infeasible_problem_is_a_status_not_an_error() {
     let report = Solver::default().solve(&mut Infeasible, &mut Quiet).unwrap();
-    assert_eq!(report.status, Status::InfeasibleProblemDetected);
+    assert_eq!(report.status, Status::Ipopt(IpoptCode::InfeasibleProblemDetected));
     assert!(report.constraint_violation > 0.1);
 }
 
@@ -94,7 +97,7 @@ fn sink_receives_the_log_and_can_stop_the_solve() {
         }
     };
     let report = Solver::default().solve(&mut Hs071::default(), &mut sink).unwrap();
-    assert_eq!(report.status, Status::UserRequestedStop);
+    assert_eq!(report.status, Status::Ipopt(IpoptCode::UserRequestedStop));
     assert_eq!(seen, vec![0, 1, 2, 3]);
     assert_eq!(report.iterations, 3);
 }
@@ -153,7 +156,7 @@ fn options_round_trip_through_json_and_reject_unknown_fields() {
 fn wall_time_limit_is_its_own_status() {
     let options = Options { max_wall_time_s: Some(0.0), ..Options::default() };
     let report = Solver::new(options).solve(&mut Hs071::default(), &mut Quiet).unwrap();
-    assert_eq!(report.status, Status::MaximumWallTimeExceeded);
+    assert_eq!(report.status, Status::Stopped(Stop::MaximumWallTimeExceeded));
 }
 
 #[test]

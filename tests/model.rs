@@ -1,6 +1,9 @@
 //! The model and simulator end to end: the guess law flies the baseline
 //! to a stop, and bad problem files give clear errors.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use touchdown::io::problem::Problem;

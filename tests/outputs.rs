@@ -1,6 +1,9 @@
 //! Outputs are checked before any work: a results file never replaces its
 //! own input, and an unwritable place is found before the solve, not after.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -5,6 +5,9 @@
 //! drag; the gear-drag switch by its effect on both; and the wind by the
 //! direction of its effect on the roll.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 use touchdown::io::problem::Problem;
 use touchdown::io::results::{Results, Verdict};

@@ -1,5 +1,8 @@
 //! Figures are drawn from files: results, sweep summaries, comparisons.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::Path;
 use touchdown::io::compare::{Comparison, Row, COMPARISON_SCHEMA};
 use touchdown::io::results::Method;

@@ -3,6 +3,9 @@
 //! runs the binary and checks that its outputs exist and parse. A README
 //! line without a variant, or a variant whose line left the README, fails.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use touchdown::io::results::{Method, Status};
@@ -63,6 +66,19 @@ fn small_shooting_problem(dir: &Path) -> PathBuf {
     p
 }
 
+/// A sweep file `NAME.json` in `dir` over the baseline landing with the
+/// grid `grid` (JSON); returns its path.
+fn landing_sweep(dir: &std::path::Path, name: &str, grid: &str) -> String {
+    let path = dir.join(format!("{name}.json"));
+    let base = root().join("problems/shuttle_landing.json");
+    let text = format!(
+        r#"{{"schema": "touchdown.sweep/1", "name": "{name}", "base": "{}", "grid": {grid}}}"#,
+        base.display()
+    );
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
 #[test]
 fn every_readme_command_runs_and_writes_files_that_parse() {
     let tmp = tempfile::tempdir().unwrap();
@@ -70,27 +86,9 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
     let small = small_shooting_problem(tmp.path()).display().to_string();
     let coarse_merged = coarse_merged_problem(tmp.path()).display().to_string();
-    let sweep = tmp.path().join("sweep.json");
-    std::fs::write(
-        &sweep,
-        format!(
-            r#"{{"schema": "touchdown.sweep/1", "name": "s", "base": "{}", "grid": {{"mass_kg": [85230, 90000]}}}}"#,
-            root().join("problems/shuttle_landing.json").display()
-        ),
-    )
-    .unwrap();
-    let sweep = sweep.display().to_string();
+    let sweep = landing_sweep(tmp.path(), "s", r#"{"mass_kg": [85230, 90000]}"#);
     // The wind sweep's axis on the landing (seconds, not minutes).
-    let wind_sweep = tmp.path().join("wind.json");
-    std::fs::write(
-        &wind_sweep,
-        format!(
-            r#"{{"schema": "touchdown.sweep/1", "name": "w", "base": "{}", "grid": {{"environment.wind.headwind_mps": [-5, 0]}}}}"#,
-            root().join("problems/shuttle_landing.json").display()
-        ),
-    )
-    .unwrap();
-    let wind_sweep = wind_sweep.display().to_string();
+    let wind_sweep = landing_sweep(tmp.path(), "w", r#"{"environment.wind.headwind_mps": [-5, 0]}"#);
 
     // The quick start's main command (with a temporary output).
     let text = run(&s(&["solve", "problems/shuttle_sequential.json", "--out", &t("seq.json")]));
@@ -214,12 +212,16 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
         }
     }
 
-    // Their outputs.
-    assert!(results(&tmp.path().join("descent.json")).touchdown.is_some());
-    assert!(results(&tmp.path().join("merged.json")).stop.is_some());
-    assert_eq!(results(&tmp.path().join("shoot.json")).method, Method::Shooting);
-    assert_eq!(results(&tmp.path().join("guess.json")).status, Status::Simulated);
-    let merged_run = results(&tmp.path().join("merged.json"));
+    check_outputs(tmp.path());
+}
+
+/// The files the README's commands wrote into `dir`, each as it should be.
+fn check_outputs(dir: &std::path::Path) {
+    assert!(results(&dir.join("descent.json")).touchdown.is_some());
+    assert!(results(&dir.join("merged.json")).stop.is_some());
+    assert_eq!(results(&dir.join("shoot.json")).method, Method::Shooting);
+    assert_eq!(results(&dir.join("guess.json")).status, Status::Simulated);
+    let merged_run = results(&dir.join("merged.json"));
     let names: Vec<&str> = merged_run.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(
         names,
@@ -227,22 +229,22 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
         "the merged problem flies all four phases"
     );
     // The HL-20 lands verified, and with a smaller area than its own.
-    let hl20 = results(&tmp.path().join("hl20.json"));
+    let hl20 = results(&dir.join("hl20.json"));
     assert!(hl20.feasible && hl20.verdict == Some(touchdown::io::results::Verdict::Feasible));
-    let hreq = touchdown::io::requirement::RequirementFile::read(&tmp.path().join("hl20_req.json")).unwrap();
+    let hreq = touchdown::io::requirement::RequirementFile::read(&dir.join("hl20_req.json")).unwrap();
     let s_min = hreq.points[0].value.unwrap();
     assert!(hreq.points[0].verdict == touchdown::io::results::Verdict::Feasible && s_min < 26.6, "{s_min}");
-    let c = touchdown::io::compare::Comparison::read(&tmp.path().join("cmp/comparison.json")).unwrap();
+    let c = touchdown::io::compare::Comparison::read(&dir.join("cmp/comparison.json")).unwrap();
     assert_eq!(c.rows.len(), 2);
-    let sw = touchdown::io::sweep::Summary::read(&tmp.path().join("sweep/summary.json")).unwrap();
+    let sw = touchdown::io::sweep::Summary::read(&dir.join("sweep/summary.json")).unwrap();
     assert_eq!(sw.finished, 2);
-    let merged = touchdown::io::sweep::Summary::read(&tmp.path().join("part1/summary.json")).unwrap();
+    let merged = touchdown::io::sweep::Summary::read(&dir.join("part1/summary.json")).unwrap();
     assert_eq!(merged.finished, 2, "the merge of the two slices");
-    let req = touchdown::io::requirement::RequirementFile::read(&tmp.path().join("req.json")).unwrap();
+    let req = touchdown::io::requirement::RequirementFile::read(&dir.join("req.json")).unwrap();
     assert_eq!(req.points.len(), 2, "one point per mass of the sweep");
     assert!(req.points.iter().all(|p| p.verdict == touchdown::io::results::Verdict::Feasible));
     for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg", "req_curves.png"] {
-        assert!(tmp.path().join("fig").join(f).exists(), "{f}");
+        assert!(dir.join("fig").join(f).exists(), "{f}");
     }
 }
 

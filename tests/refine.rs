@@ -1,10 +1,13 @@
 //! Error-driven mesh refinement.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::path::PathBuf;
 use touchdown::io::problem::{Intervals, Problem};
-use touchdown::io::results::Status;
+use touchdown::io::results::{IpoptCode, Status, Stop};
 use touchdown::solve::{
     refine_from, solve_again, solve_problem, split_mesh, Progress, SolveOptions, NEAR_FEASIBLE_STALL,
 };
@@ -52,7 +55,16 @@ fn refined_mesh_meets_the_tolerance_with_fewer_intervals_than_any_uniform_mesh_t
         // The problem's own solve on that mesh (a mesh that does not verify
         // goes on to the minimum-violation passes of the verdict).
         let own = &r.mesh_history[0];
-        assert!(r.mesh_history[1..].iter().all(|m| m.elastic || m.stage >= 5), "{:?}", r.mesh_history);
+        assert!(
+            r.mesh_history[1..].iter().all(|m| m.elastic
+                || matches!(
+                    m.stage,
+                    touchdown::solve::Stage::MovedTouchdown
+                        | touchdown::solve::Stage::FromMinimumViolation(_)
+                )),
+            "{:?}",
+            r.mesh_history
+        );
         if own.feasible {
             smallest = Some(2 * n);
             break;
@@ -183,14 +195,14 @@ fn refinement_gives_up_after_two_passes_that_do_not_beat_the_best() {
 fn a_pass_short_of_ipopts_tolerance_on_a_fine_enough_mesh_is_solved_again() {
     let fine = vec![vec![2e-4, 7.2e-4], vec![3.4e-4]];
     let coarse = vec![vec![2e-4, 1.2e-3], vec![3.4e-4]];
-    assert!(solve_again(&Status::SolvedToAcceptableLevel, &fine, 1e-3));
-    assert!(solve_again(&Status::Stalled, &fine, 1e-3));
+    assert!(solve_again(&Status::Ipopt(IpoptCode::SolvedToAcceptableLevel), &fine, 1e-3));
+    assert!(solve_again(&Status::Stopped(Stop::Stalled), &fine, 1e-3));
     // A coarse mesh is refined instead; a converged or a hopeless solve is
     // not repeated.
-    assert!(!solve_again(&Status::SolvedToAcceptableLevel, &coarse, 1e-3));
-    assert!(!solve_again(&Status::SolveSucceeded, &fine, 1e-3));
-    assert!(!solve_again(&Status::InfeasibleProblemDetected, &fine, 1e-3));
-    assert!(!solve_again(&Status::IterationBudgetExhausted, &fine, 1e-3));
+    assert!(!solve_again(&Status::Ipopt(IpoptCode::SolvedToAcceptableLevel), &coarse, 1e-3));
+    assert!(!solve_again(&Status::Ipopt(IpoptCode::SolveSucceeded), &fine, 1e-3));
+    assert!(!solve_again(&Status::Ipopt(IpoptCode::InfeasibleProblemDetected), &fine, 1e-3));
+    assert!(!solve_again(&Status::Stopped(Stop::IterationBudgetExhausted), &fine, 1e-3));
 }
 
 #[test]
@@ -198,16 +210,16 @@ fn a_minimum_violation_pass_that_stalls_nearly_feasible_is_refined_and_no_other_
     use touchdown::ocp::Formulation::{Elastic, Original};
     // The elastic NLP has a feasible point, so a stall close to it is slow
     // progress on a coarse mesh: refining is the way on.
-    assert!(refine_from(Elastic, &Status::Stalled, 1.3e-4));
-    assert!(refine_from(Elastic, &Status::Stalled, NEAR_FEASIBLE_STALL));
-    assert!(!refine_from(Elastic, &Status::Stalled, 2.0 * NEAR_FEASIBLE_STALL));
+    assert!(refine_from(Elastic, &Status::Stopped(Stop::Stalled), 1.3e-4));
+    assert!(refine_from(Elastic, &Status::Stopped(Stop::Stalled), NEAR_FEASIBLE_STALL));
+    assert!(!refine_from(Elastic, &Status::Stopped(Stop::Stalled), 2.0 * NEAR_FEASIBLE_STALL));
     // The original NLP may have no feasible point at all: its stall goes to
     // the minimum-violation solve instead.
-    assert!(!refine_from(Original, &Status::Stalled, 1.3e-4));
+    assert!(!refine_from(Original, &Status::Stopped(Stop::Stalled), 1.3e-4));
     for f in [Elastic, Original] {
-        assert!(refine_from(f, &Status::SolveSucceeded, 0.0));
-        assert!(refine_from(f, &Status::SolvedToAcceptableLevel, 1e-6));
-        assert!(!refine_from(f, &Status::IterationBudgetExhausted, 1e-6));
-        assert!(!refine_from(f, &Status::RestorationFailed, 1e-6));
+        assert!(refine_from(f, &Status::Ipopt(IpoptCode::SolveSucceeded), 0.0));
+        assert!(refine_from(f, &Status::Ipopt(IpoptCode::SolvedToAcceptableLevel), 1e-6));
+        assert!(!refine_from(f, &Status::Stopped(Stop::IterationBudgetExhausted), 1e-6));
+        assert!(!refine_from(f, &Status::Ipopt(IpoptCode::RestorationFailed), 1e-6));
     }
 }

@@ -3,6 +3,9 @@
 //! of it (an independent route: no design variable, the vehicle resolved
 //! from the problem file's fields) and against other cost weights.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 use touchdown::io::problem::Problem;
 use touchdown::io::requirement::RequirementPoint;

@@ -1,8 +1,12 @@
 //! The single-shooting baseline (SPEC §5) and `touchdown compare`, on the
 //! shipped baseline with small swarm and refinement budgets.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use touchdown::io::problem::Problem;
+use touchdown::io::results::IpoptCode;
 use touchdown::io::results::{Method, Results, Status};
 use touchdown::shooting::fd::Shot;
 use touchdown::shooting::solve_shooting;
@@ -25,7 +29,7 @@ fn small_problem(dir: &Path, particles: usize, iterations: usize, local: i32) ->
 /// The verdict follows the collocation's rules from the recorded numbers.
 fn assert_judged_by_the_rules(res: &Results) {
     let v = res.verification.as_ref().expect("a verification section");
-    let rules = res.status == Status::SolveSucceeded
+    let rules = res.status == Status::Ipopt(IpoptCode::SolveSucceeded)
         && v.max_local_error <= v.local_tolerance
         && v.max_constraint_violation <= v.violation_tolerance;
     assert_eq!(res.feasible, rules, "status {}, verification {v:?}", res.status);

@@ -1,9 +1,12 @@
 //! Sweeps: worker processes, determinism across job counts, resume, and a
 //! broken case that does not stop the others.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use touchdown::io::results::Status;
+use touchdown::io::results::CaseStatus;
 use touchdown::io::sweep::Summary;
 
 fn write_sweep(dir: &Path, grid: &str) -> PathBuf {
@@ -138,7 +141,7 @@ fn a_broken_case_is_reported_and_the_others_finish() {
     assert_eq!(s.finished, 2);
     assert_eq!(s.failed, 1);
     let broken = &s.cases[1];
-    assert_eq!(broken.status, Status::Failed);
+    assert_eq!(broken.status, CaseStatus::Failed);
     assert!(broken.error.as_deref().unwrap_or("").contains("xld"), "{broken:?}");
     assert!(s.cases[0].feasible);
 }

@@ -3,11 +3,15 @@
 //! missing cases. Each must end with a summary that is right for the
 //! current sweep file and loses no finished case.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use touchdown::io::results::{Results, Status, Verdict};
+use touchdown::io::results::CaseStatus;
+use touchdown::io::results::{Results, Verdict};
 use touchdown::io::sweep::Summary;
 
 fn write_sweep(dir: &Path, file: &str, base: &str, grid: &str) -> PathBuf {
@@ -137,7 +141,7 @@ fn a_killed_worker_is_recorded_with_its_signal_and_run_again_on_resume() {
     parent.wait().unwrap();
     let s = summary(&out);
     assert_eq!((s.finished, s.failed), (1, 1));
-    assert_eq!(s.cases[0].status, Status::Crashed);
+    assert_eq!(s.cases[0].status, CaseStatus::Crashed);
     assert!(s.cases[0].error.as_deref().unwrap_or("").contains("signal 9"), "{:?}", s.cases[0].error);
     let (ok, log) = sweep_into(&sweep, &out);
     assert!(ok && log.contains("1 crashed or failed case(s) run again"), "{log}");

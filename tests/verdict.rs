@@ -2,11 +2,15 @@
 //! must move and by how much, a case that lands is `feasible` as before,
 //! and the minimum-violation problem is exact where the limits leave room.
 
+// Tests unwrap: a failure is the test failing, with its message.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{landing_parts, solve_once, thesis_case};
 use std::path::PathBuf;
 use touchdown::io::problem::{LandingTerm, Problem};
+use touchdown::io::results::{IpoptCode, Status};
 use touchdown::io::results::{Results, Verdict};
 use touchdown::model::dynamics::PhaseKind;
 use touchdown::nlp::check::{check_derivatives, CheckOptions};
@@ -14,7 +18,7 @@ use touchdown::nlp::Nlp;
 use touchdown::ocp::elastic::Limit;
 use touchdown::ocp::{build, sim_to_guess, uniform_mesh, Formulation, Statics};
 use touchdown::sim::guess::GuessLaw;
-use touchdown::solve::{original_objective, solve_problem, SolveOptions};
+use touchdown::solve::{original_objective, solve_problem, Part, SolveOptions, Stage};
 use touchdown::transcription::trajectory::Proximal;
 
 fn problem(name: &str) -> Problem {
@@ -99,6 +103,10 @@ fn a_verified_first_minimum_violation_pass_is_solved_again_centred_on_its_soluti
         let mut p = problem("shuttle_landing.json");
         p.file.limits.stop_distance_max_m = 800.0;
         p.file.solver.elastic_proximal = w;
+        let mesh = mesh.map(|m| {
+            let kinds = [PhaseKind::Derotation, PhaseKind::Braking];
+            touchdown::solve::PhaseMeshes(kinds.into_iter().zip(m).collect())
+        });
         let res = solve_problem(&p, SolveOptions { mesh, ..Default::default() }).unwrap();
         assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
         let needed = res.violations.iter().find(|v| v.limit == "stop_distance_m").unwrap().needed;
@@ -190,7 +198,7 @@ fn lands_with_the_plain_optimum(p: Problem) {
     let mesh = touchdown::solve::warm_mesh(&res, &kinds, p.file.transcription.method).unwrap();
     let (start, guesses) = landing_parts(&p);
     let plain = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Original);
-    assert!(plain.feasible(&p));
+    assert!(plain.verified);
     let j = res.objective.unwrap();
     let j_plain = original_objective(&p, &plain).unwrap();
     assert!((j - j_plain).abs() <= 1e-6 * j, "{j} vs {j_plain}");
@@ -248,7 +256,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
 #[test]
 fn the_minimum_violation_nlp_has_exact_derivatives() {
     let mut t = common::small_merged_nlp(Formulation::Elastic);
-    assert_eq!(t.slacks.len(), 14);
+    assert_eq!(t.params.slacks.len(), 14);
     let x: Vec<f64> = t
         .nlp
         .x0
@@ -265,7 +273,7 @@ fn the_minimum_violation_nlp_has_exact_derivatives() {
 fn the_proximal_term_has_exact_derivatives_and_leaves_the_slacks_free() {
     let mut t = common::small_merged_nlp(Formulation::Elastic);
     let n = t.nlp.x0.len();
-    let slack_vars: Vec<usize> = t.slacks.iter().map(|&(_, k)| t.nlp.param_index(k)).collect();
+    let slack_vars: Vec<usize> = t.params.slacks.iter().map(|&(_, k)| t.nlp.param_index(k)).collect();
     let center = t.nlp.x0.clone();
     let x: Vec<f64> =
         center.iter().enumerate().map(|(i, v)| v + 0.01 * ((i * 37 % 17) as f64 / 17.0 - 0.5)).collect();
@@ -330,13 +338,14 @@ fn a_merged_case_certified_infeasible_on_its_first_mesh_goes_to_its_minimum_viol
     // The order: sequential start and merged NLP on the first mesh, the
     // sequential solution refined, then the minimum-violation passes; the
     // merged NLP is not solved again on the refined mesh.
-    let stages: Vec<usize> = res.mesh_history.iter().map(|m| m.stage).collect();
-    let first_elastic = stages.iter().position(|&s| s == 3).expect("a minimum-violation pass");
-    assert_eq!(stages.iter().filter(|&&s| s == 2).count(), 1, "{stages:?}");
-    let merged = res.mesh_history.iter().find(|m| m.stage == 2).unwrap();
-    assert_eq!(merged.status, touchdown::io::results::Status::InfeasibleProblemDetected);
-    assert!(stages[..first_elastic].iter().filter(|&&s| s == 0).count() >= 2, "{stages:?}");
-    assert!(stages[first_elastic..].iter().all(|&s| s == 3), "{stages:?}");
+    let stages: Vec<Stage> = res.mesh_history.iter().map(|m| m.stage).collect();
+    let elastic = Stage::MinimumViolation(Part::First);
+    let first_elastic = stages.iter().position(|&s| s == elastic).expect("a minimum-violation pass");
+    assert_eq!(stages.iter().filter(|&&s| s == Stage::Merged).count(), 1, "{stages:?}");
+    let merged = res.mesh_history.iter().find(|m| m.stage == Stage::Merged).unwrap();
+    assert_eq!(merged.status, Status::Ipopt(IpoptCode::InfeasibleProblemDetected));
+    assert!(stages[..first_elastic].iter().filter(|&&s| s == Stage::Problem).count() >= 2, "{stages:?}");
+    assert!(stages[first_elastic..].iter().all(|&s| s == elastic), "{stages:?}");
     let last = res.mesh_history.last().unwrap();
     assert!(last.elastic && last.feasible, "the nearest landing verified: {last:?}");
     assert!(

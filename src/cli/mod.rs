@@ -198,7 +198,7 @@ impl Observer for SolveView {
         if let Some(s) = &self.spinner {
             s.set_message(format!(
                 "solving {} pass {}",
-                print::pass_name(p.stage, p.intervals, p.elastic),
+                MeshPass::name(p.stage, p.intervals, p.elastic),
                 p.pass
             ));
         }
@@ -290,12 +290,12 @@ pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result
             row(BenchRow::new(&p.file.name, &format!("x{s}"), intervals, &res))?;
         }
         let res = solve_problem(&base, Default::default())?;
-        let last_stage = res.mesh_history.last().map_or(0, |l| l.stage);
+        let last_stage = res.mesh_history.last().map(|l| l.stage);
         let last: Vec<String> = res
             .mesh_history
             .iter()
             .rev()
-            .find(|m| m.stage == last_stage)
+            .find(|m| Some(m.stage) == last_stage)
             .map(|m| m.intervals.iter().map(|(k, n)| format!("{}{n}", &k[..1])).collect())
             .unwrap_or_default();
         row(BenchRow::new(&base.file.name, "refined", last.join(" "), &res))?;
@@ -457,7 +457,8 @@ pub fn requirement(
             .with_context(|| format!("--at {a}: every value must be a positive number"))?;
         fixed.push((f.trim().to_string(), values));
     }
-    let (name, points, axis) = touchdown::requirement::load_points(path, param, &fixed)?;
+    let touchdown::requirement::Points { name, points, own_values: axis } =
+        touchdown::requirement::load_points(path, param, &fixed)?;
     let range = match (range, axis) {
         (Some(r), _) => {
             if r.len() != 2 || !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] < r[1]) {

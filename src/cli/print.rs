@@ -15,7 +15,7 @@ use touchdown::solve::PassStart;
 pub fn iteration_header(p: &PassStart) -> String {
     format!(
         "{} pass {}: {} intervals\n{:>4} {:>14} {:>9} {:>9} {:>8} {:>9}",
-        pass_name(p.stage, p.intervals, p.elastic),
+        MeshPass::name(p.stage, p.intervals, p.elastic),
         p.pass,
         intervals(p.intervals),
         "iter",
@@ -43,23 +43,6 @@ pub fn iteration(it: &Iteration) -> String {
     )
 }
 
-/// What a mesh pass solved, in words: the part of the flight (from its
-/// phases), and why the solve ran it (the `stage` of [`MeshPass`]).
-pub fn pass_name(stage: usize, intervals: &BTreeMap<String, usize>, elastic: bool) -> String {
-    let part = match intervals.len() {
-        4 => "merged",
-        _ if intervals.contains_key("glide") => "descent",
-        _ => "landing",
-    };
-    let why = match stage {
-        _ if elastic => " (minimum violation)",
-        5 | 6 => " (from the moved touchdown)",
-        7 | 8 => " (re-solved from the minimum-violation solution)",
-        _ => "",
-    };
-    format!("{part}{why}")
-}
-
 /// `glide 140, flare 40`, in flight order.
 fn intervals(iv: &BTreeMap<String, usize>) -> String {
     let order = |k: &str| ["glide", "flare", "derotation", "braking"].iter().position(|p| *p == k);
@@ -72,7 +55,7 @@ fn intervals(iv: &BTreeMap<String, usize>) -> String {
 pub fn pass_line(m: &MeshPass) -> String {
     format!(
         "{} pass {}: {} intervals, local error {:.2e}, between nodes {:.2e}, {} in {} iterations, {:.2} s{}{}",
-        pass_name(m.stage, &m.intervals, m.elastic),
+        MeshPass::name(m.stage, &m.intervals, m.elastic),
         m.pass,
         intervals(&m.intervals),
         m.max_local_error,
@@ -295,7 +278,7 @@ pub fn sweep_summary(summary: &Summary) -> String {
             c.index,
             config(c),
             c.verdict.as_str(),
-            c.status.as_str(),
+            c.status,
             decided(c)
         );
     }

@@ -82,7 +82,7 @@ impl BenchRow {
             factor_reals: h.iter().filter_map(|m| m.factor_reals).max().unwrap_or(0),
             callback_share: st.eval_time_s / st.wall_time_s.max(1e-12),
             cpu: h.iter().filter_map(|m| m.cpu).fold(CpuTimes::default(), CpuTimes::plus),
-            passes: h.iter().map(|m| (format!("{}.{}", m.stage, m.pass), m.iterations)).collect(),
+            passes: h.iter().map(|m| (format!("{}.{}", m.stage.number(), m.pass), m.iterations)).collect(),
             objective: res.objective,
             verified: res.feasible,
         }

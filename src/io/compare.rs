@@ -3,7 +3,7 @@
 //! of work: NLP callbacks for collocation (each evaluates the model at every
 //! collocation point), whole-trajectory simulations for shooting.
 
-use super::results::{Method, Status, Verdict, Violation};
+use super::results::{CaseStatus, Method, Verdict, Violation};
 use super::FileError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -19,7 +19,7 @@ pub struct Row {
     /// `collocation` or `shooting`.
     pub method: Method,
     /// Solver status (`failed` when the run produced no results).
-    pub status: Status,
+    pub status: CaseStatus,
     /// Why a run produced no results.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,

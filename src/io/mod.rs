@@ -15,6 +15,7 @@ pub mod compare;
 pub mod problem;
 pub mod requirement;
 pub mod results;
+pub mod status;
 pub mod sweep;
 
 use serde::de::DeserializeOwned;

@@ -225,9 +225,13 @@ pub enum AeroSource {
     },
 }
 
+/// The aerodynamic database of a problem file that names none, relative
+/// to the problem file.
+pub const DEFAULT_AERO: &str = "aero/shuttle_subsonic.json";
+
 impl Default for AeroSource {
     fn default() -> Self {
-        AeroSource::File("aero/shuttle_subsonic.json".into())
+        AeroSource::File(DEFAULT_AERO.into())
     }
 }
 
@@ -852,27 +856,26 @@ impl ProblemFile {
         Ok(parsed)
     }
 
-    /// Checks every value against its valid range.
+    /// Checks every value against its valid range: the first value out of
+    /// range, by its JSON path and the reason.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        let err = |at: &str, reason: String| Err((at.to_string(), reason));
         if self.schema != PROBLEM_SCHEMA {
-            return err("$.schema", format!("expected \"{PROBLEM_SCHEMA}\", found {:?}", self.schema));
+            return fail("$.schema", format!("expected \"{PROBLEM_SCHEMA}\", found {:?}", self.schema));
         }
         self.vehicle.resolve().map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
-        let pos = |at: &str, v: f64| -> Result<(), (String, String)> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                err(at, format!("{v} must be a positive number"))
-            }
-        };
-        let rng = |at: &str, r: [f64; 2]| -> Result<(), (String, String)> {
-            if range_ok(r) {
-                Ok(())
-            } else {
-                err(at, format!("[{}, {}] must be finite with the lower bound below the upper", r[0], r[1]))
-            }
-        };
+        self.check_values()?;
+        self.check_initial()?;
+        self.check_mesh()?;
+        self.check_shooting()?;
+        self.check_solver()?;
+        self.check_environment()?;
+        self.check_size()?;
+        self.check_starts()
+    }
+
+    /// The limits' ranges, and every value that must be positive or
+    /// non-negative.
+    fn check_values(&self) -> Checked {
         let l = &self.limits;
         rng("$.limits.alpha_deg", l.alpha_deg)?;
         rng("$.limits.elevon_range_deg", l.elevon_range_deg)?;
@@ -911,21 +914,26 @@ impl ProblemFile {
             ("$.solver.proximal", self.solver.proximal),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return err(at, format!("{v} must be a non-negative number"));
+                return fail(at, format!("{v} must be a non-negative number"));
             }
         }
+        Ok(())
+    }
+
+    /// The descent's start and its parameters' ranges.
+    fn check_initial(&self) -> Checked {
         let floor = self.environment.runway_elevation_m + self.descent.h_flare_m;
         if !self.initial.altitude_m.is_finite() || self.initial.altitude_m <= floor {
-            return err(
+            return fail(
                 "$.initial.altitude_m",
                 format!("{} must lie above the runway plus the flare altitude", self.initial.altitude_m),
             );
         }
         if self.initial.altitude_m > 30_000.0 {
-            return err("$.initial.altitude_m", "the atmosphere model covers up to 30 km".into());
+            return fail("$.initial.altitude_m", "the atmosphere model covers up to 30 km".into());
         }
         if !(self.initial.gamma_deg.is_finite() && self.initial.gamma_deg.abs() < 89.0) {
-            return err("$.initial.gamma_deg", format!("{} must lie in (-89, 89)", self.initial.gamma_deg));
+            return fail("$.initial.gamma_deg", format!("{} must lie in (-89, 89)", self.initial.gamma_deg));
         }
         for (at, r) in [
             ("$.descent.h_flare_range_m", self.descent.h_flare_range_m),
@@ -935,6 +943,12 @@ impl ProblemFile {
                 rng(at, r)?;
             }
         }
+        Ok(())
+    }
+
+    /// The mesh: the interval counts, the refinement's settings and the
+    /// fractions.
+    fn check_mesh(&self) -> Checked {
         let iv = &self.transcription.intervals;
         for (at, n) in [
             ("$.transcription.intervals.glide", iv.glide),
@@ -943,18 +957,18 @@ impl ProblemFile {
             ("$.transcription.intervals.braking", iv.braking),
         ] {
             if !(2..=100_000).contains(&n) {
-                return err(at, format!("{n} intervals: expected 2 to 100000"));
+                return fail(at, format!("{n} intervals: expected 2 to 100000"));
             }
         }
         let r = &self.transcription.refine;
         if !(r.tolerance.is_finite() && r.tolerance > 0.0) {
-            return err(
+            return fail(
                 "$.transcription.refine.tolerance",
                 format!("{} must be a positive number", r.tolerance),
             );
         }
         if r.max_passes == 0 {
-            return err("$.transcription.refine.max_passes", "must be at least 1".into());
+            return fail("$.transcription.refine.max_passes", "must be at least 1".into());
         }
         let sv = &r.start_intervals;
         for (at, n) in [
@@ -964,7 +978,7 @@ impl ProblemFile {
             ("$.transcription.refine.start_intervals.braking", sv.braking),
         ] {
             if !(1..=100_000).contains(&n) {
-                return err(at, format!("{n} intervals: expected 1 to 100000"));
+                return fail(at, format!("{n} intervals: expected 1 to 100000"));
             }
         }
         let fr = &self.transcription.fractions;
@@ -976,10 +990,15 @@ impl ProblemFile {
         ] {
             if let Some(f) = f {
                 if f.is_empty() || f.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                    return err(at, "expected a non-empty list of positive numbers".into());
+                    return fail(at, "expected a non-empty list of positive numbers".into());
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The shooting baseline's settings.
+    fn check_shooting(&self) -> Checked {
         let sh = &self.shooting;
         for (at, v) in [
             ("$.shooting.penalty", sh.penalty),
@@ -996,52 +1015,64 @@ impl ProblemFile {
             pos(at, v)?;
         }
         if sh.fd_step >= 0.1 {
-            return err("$.shooting.fd_step", format!("{} must be below 0.1 (a unit-box step)", sh.fd_step));
+            return fail("$.shooting.fd_step", format!("{} must be below 0.1 (a unit-box step)", sh.fd_step));
         }
         if sh.particles == 0 {
-            return err("$.shooting.particles", "must be at least 1".into());
+            return fail("$.shooting.particles", "must be at least 1".into());
         }
         if !(2..=500).contains(&sh.landing_knots) {
-            return err("$.shooting.landing_knots", format!("{}: expected 2 to 500", sh.landing_knots));
+            return fail("$.shooting.landing_knots", format!("{}: expected 2 to 500", sh.landing_knots));
         }
         if sh.local_max_iter < 0 {
-            return err("$.shooting.local_max_iter", "must be non-negative".into());
+            return fail("$.shooting.local_max_iter", "must be non-negative".into());
         }
         rng("$.shooting.gamma0_range_deg", sh.gamma0_range_deg)?;
         rng("$.shooting.landing_time_range_s", sh.landing_time_range_s)?;
         if sh.landing_time_range_s[0] <= 0.0 {
-            return err("$.shooting.landing_time_range_s", "the shortest duration must be positive".into());
+            return fail("$.shooting.landing_time_range_s", "the shortest duration must be positive".into());
         }
+        Ok(())
+    }
+
+    /// IPOPT's settings.
+    fn check_solver(&self) -> Checked {
         if self.solver.max_iter < 0 {
-            return err("$.solver.max_iter", "must be non-negative".into());
+            return fail("$.solver.max_iter", "must be non-negative".into());
         }
         if !(0..=7).contains(&self.solver.mumps_pivot_order) || self.solver.mumps_pivot_order == 1 {
-            return err(
+            return fail(
                 "$.solver.mumps_pivot_order",
                 format!("{}: expected 0, 2, 3, 4, 5, 6 or 7", self.solver.mumps_pivot_order),
             );
         }
         let strategy = self.solver.mumps_ordering_strategy;
         if !(0..=3).contains(&strategy) {
-            return err("$.solver.mumps_ordering_strategy", format!("{strategy}: expected 0, 1, 2 or 3"));
+            return fail("$.solver.mumps_ordering_strategy", format!("{strategy}: expected 0, 1, 2 or 3"));
         }
         if strategy == 3 && self.solver.mumps_pivot_order != 2 {
-            return err(
+            return fail(
                 "$.solver.mumps_ordering_strategy",
                 "3 (constrained ordering) needs mumps_pivot_order 2 (AMF)".into(),
             );
         }
         if self.solver.iteration_budget == 0 {
-            return err("$.solver.iteration_budget", "must be at least 1".into());
+            return fail("$.solver.iteration_budget", "must be at least 1".into());
         }
         if let Some(t) = self.solver.max_wall_time_s {
             pos("$.solver.max_wall_time_s", t)?;
         }
+        Ok(())
+    }
+
+    /// The initial Mach number against the data's edge, the runway and the
+    /// wind.
+    fn check_environment(&self) -> Checked {
+        let l = &self.limits;
         // The initial Mach number must lie inside the aerodynamic database
         // (`limits.mach_max` is its edge by default): the guess law would
         // otherwise fly outside the data from the first step.
         if self.initial.mach > l.mach_max {
-            return err(
+            return fail(
                 "$.initial.mach",
                 format!(
                     "{} lies above limits.mach_max = {} (the aerodynamic database's edge)",
@@ -1053,14 +1084,14 @@ impl ProblemFile {
         // initial altitude the runway is outside the model or the flight.
         let rw = self.environment.runway_elevation_m;
         if !(rw.is_finite() && (-500.0..=10_000.0).contains(&rw)) {
-            return err(
+            return fail(
                 "$.environment.runway_elevation_m",
                 format!("{rw} m: expected -500 to 10000 m (the atmosphere model's troposphere)"),
             );
         }
         let w = &self.environment.wind;
         if !(w.headwind_mps.is_finite() && w.headwind_mps.abs() <= 50.0) {
-            return err(
+            return fail(
                 "$.environment.wind.headwind_mps",
                 format!("{} m/s: expected -50 to 50 m/s (negative: a tailwind)", w.headwind_mps),
             );
@@ -1068,36 +1099,46 @@ impl ProblemFile {
         if let Some(sh) = &w.shear {
             let h = sh.reference_height_m;
             if !(h.is_finite() && (0.5..=1000.0).contains(&h)) {
-                return err(
+                return fail(
                     "$.environment.wind.shear.reference_height_m",
                     format!("{h} m: expected 0.5 to 1000 m"),
                 );
             }
             let z0 = sh.roughness_m;
             if !(z0.is_finite() && z0 > 0.0 && z0 < 0.1 * h) {
-                return err(
+                return fail(
                     "$.environment.wind.shear.roughness_m",
                     format!("{z0} m: expected above 0 and below a tenth of the reference height ({h} m)"),
                 );
             }
             let p = sh.exponent;
             if !(p.is_finite() && p > 0.0 && p <= 1.0) {
-                return err("$.environment.wind.shear.exponent", format!("{p}: expected above 0, at most 1"));
+                return fail(
+                    "$.environment.wind.shear.exponent",
+                    format!("{p}: expected above 0, at most 1"),
+                );
             }
         }
+        Ok(())
+    }
+
+    /// The NLP's size.
+    fn check_size(&self) -> Checked {
+        let r = &self.transcription.refine;
+        let (iv, sv) = (&self.transcription.intervals, &r.start_intervals);
         // The NLP's size is bounded before anything is allocated: about
         // 18 kB per interval (measured: 400 000 intervals took 7 GB), so the
         // default 20 000 is ~0.4 GB; raise `refine.max_intervals` to allow
         // more, up to the hard limit.
         if r.max_intervals > MAX_INTERVALS_HARD {
-            return err(
+            return fail(
                 "$.transcription.refine.max_intervals",
                 format!("{}: at most {MAX_INTERVALS_HARD} (about 18 GB)", r.max_intervals),
             );
         }
         let fixed: usize = [iv.glide, iv.flare, iv.derotation, iv.braking].iter().sum();
         if fixed > r.max_intervals {
-            return err(
+            return fail(
                 "$.transcription.intervals",
                 format!(
                     "{fixed} intervals in all exceed transcription.refine.max_intervals = {} (the size limit; \
@@ -1108,11 +1149,18 @@ impl ProblemFile {
         }
         let start: usize = [sv.glide, sv.flare, sv.derotation, sv.braking].iter().sum();
         if r.max_intervals < start {
-            return err(
+            return fail(
                 "$.transcription.refine.max_intervals",
                 format!("{} is below the start mesh's {start} intervals", r.max_intervals),
             );
         }
+        Ok(())
+    }
+
+    /// A landing's touchdown state and the descent's start deflections
+    /// against the limits.
+    fn check_starts(&self) -> Checked {
+        let l = &self.limits;
         let ld = &self.landing.touchdown;
         for (at, v, [lo, hi]) in [
             ("$.landing.touchdown.theta_deg", ld.theta_deg, l.touchdown.theta_range_deg),
@@ -1121,7 +1169,7 @@ impl ProblemFile {
             ("$.landing.touchdown.vz_mps", ld.vz_mps, l.touchdown.vz_range_mps),
         ] {
             if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return err(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+                return fail(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
             }
         }
         for (at, v, [lo, hi]) in [
@@ -1129,10 +1177,35 @@ impl ProblemFile {
             ("$.initial.bodyflap_deg", self.initial.bodyflap_deg, l.bodyflap_range_deg),
         ] {
             if let Some(v) = v.filter(|v| !(v.is_finite() && (lo..=hi).contains(v))) {
-                return err(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+                return fail(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
             }
         }
         Ok(())
+    }
+}
+
+/// A check's outcome: the JSON path and the reason of the first failure.
+type Checked = Result<(), (String, String)>;
+
+fn fail(at: &str, reason: String) -> Checked {
+    Err((at.to_string(), reason))
+}
+
+/// `v` is a positive number.
+fn pos(at: &str, v: f64) -> Checked {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        fail(at, format!("{v} must be a positive number"))
+    }
+}
+
+/// `r` is a finite range, its lower bound below its upper.
+fn rng(at: &str, r: [f64; 2]) -> Checked {
+    if range_ok(r) {
+        Ok(())
+    } else {
+        fail(at, format!("[{}, {}] must be finite with the lower bound below the upper", r[0], r[1]))
     }
 }
 

@@ -14,6 +14,7 @@
 //! (with the post-impact pitch rate and sink rate beside it); `stop` the
 //! end of the braking roll, distances from the touchdown point.
 
+pub use super::status::{CaseStatus, Failure, IpoptCode, Status, Stop};
 use super::FileError;
 use crate::model::aero::Edges;
 use crate::model::vehicle::Vehicle;
@@ -88,148 +89,6 @@ pub struct Violation {
     pub limit_value: f64,
     /// Where the limit would have to be for this landing to meet it.
     pub needed: f64,
-}
-
-/// How a solve, a simulation or a sweep case ended (`status`). Written as
-/// the snake-case strings of IPOPT's return codes, plus the outcomes that
-/// are not IPOPT's; a string this build does not know is kept as
-/// [`Status::Other`], so older and newer files still read.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(from = "String", into = "String")]
-pub enum Status {
-    /// Converged to the requested tolerance.
-    SolveSucceeded,
-    /// Converged to IPOPT's "acceptable" tolerances only.
-    SolvedToAcceptableLevel,
-    /// IPOPT's restoration phase found the constraints locally infeasible.
-    InfeasibleProblemDetected,
-    /// The search direction became too small to make progress.
-    SearchDirectionBecomesTooSmall,
-    /// The iterates diverged.
-    DivergingIterates,
-    /// The solve was stopped by the caller.
-    UserRequestedStop,
-    /// A feasible point was found (square problems).
-    FeasiblePointFound,
-    /// The iteration limit was reached.
-    MaximumIterationsExceeded,
-    /// The restoration phase failed.
-    RestorationFailed,
-    /// The linear system of a step could not be solved.
-    ErrorInStepComputation,
-    /// IPOPT's CPU-time limit was reached.
-    MaximumCpuTimeExceeded,
-    /// Fewer free variables than equality constraints.
-    NotEnoughDegreesOfFreedom,
-    /// IPOPT rejected the problem definition.
-    InvalidProblemDefinition,
-    /// IPOPT rejected an option.
-    InvalidOption,
-    /// A callback returned NaN or infinity where IPOPT could not back off.
-    InvalidNumberDetected,
-    /// IPOPT threw an unrecoverable exception.
-    UnrecoverableException,
-    /// A non-IPOPT exception was thrown.
-    NonIpoptExceptionThrown,
-    /// IPOPT ran out of memory.
-    InsufficientMemory,
-    /// IPOPT's internal error.
-    InternalError,
-    /// The opt-in wall-clock limit `solver.max_wall_time_s` was reached.
-    MaximumWallTimeExceeded,
-    /// The iterate cycled between a few points (a kink of the model); the
-    /// solve was stopped at once.
-    Cycled,
-    /// The optimality error made no progress for hundreds of iterations.
-    Stalled,
-    /// The iteration budget of the solve (every attempt and pass) was spent.
-    IterationBudgetExhausted,
-    /// The barrier parameter ran away (above 1e6) and the solve was
-    /// stopped.
-    Diverged,
-    /// A guess-law flight (`touchdown simulate`), not a solve.
-    Simulated,
-    /// A shooting stage could not fly its simulation.
-    SimulationFailed,
-    /// A sweep case whose worker reported an error.
-    Failed,
-    /// A sweep case whose worker died.
-    Crashed,
-    /// Not yet set.
-    #[default]
-    Unset,
-    /// A status string this build does not know.
-    Other(String),
-}
-
-const STATUS_NAMES: [(Status, &str); 29] = [
-    (Status::SolveSucceeded, "solve_succeeded"),
-    (Status::SolvedToAcceptableLevel, "solved_to_acceptable_level"),
-    (Status::InfeasibleProblemDetected, "infeasible_problem_detected"),
-    (Status::SearchDirectionBecomesTooSmall, "search_direction_becomes_too_small"),
-    (Status::DivergingIterates, "diverging_iterates"),
-    (Status::UserRequestedStop, "user_requested_stop"),
-    (Status::FeasiblePointFound, "feasible_point_found"),
-    (Status::MaximumIterationsExceeded, "maximum_iterations_exceeded"),
-    (Status::RestorationFailed, "restoration_failed"),
-    (Status::ErrorInStepComputation, "error_in_step_computation"),
-    (Status::MaximumCpuTimeExceeded, "maximum_cpu_time_exceeded"),
-    (Status::NotEnoughDegreesOfFreedom, "not_enough_degrees_of_freedom"),
-    (Status::InvalidProblemDefinition, "invalid_problem_definition"),
-    (Status::InvalidOption, "invalid_option"),
-    (Status::InvalidNumberDetected, "invalid_number_detected"),
-    (Status::UnrecoverableException, "unrecoverable_exception"),
-    (Status::NonIpoptExceptionThrown, "non_ipopt_exception_thrown"),
-    (Status::InsufficientMemory, "insufficient_memory"),
-    (Status::InternalError, "internal_error"),
-    (Status::MaximumWallTimeExceeded, "maximum_wall_time_exceeded"),
-    (Status::Cycled, "cycled"),
-    (Status::Stalled, "stalled"),
-    (Status::IterationBudgetExhausted, "iteration_budget_exhausted"),
-    (Status::Diverged, "diverged"),
-    (Status::Simulated, "simulated"),
-    (Status::SimulationFailed, "simulation_failed"),
-    (Status::Failed, "failed"),
-    (Status::Crashed, "crashed"),
-    (Status::Unset, ""),
-];
-
-impl Status {
-    /// The name in files.
-    pub fn as_str(&self) -> &str {
-        match self {
-            Status::Other(s) => s,
-            known => STATUS_NAMES.iter().find(|(k, _)| k == known).map_or("", |(_, n)| n),
-        }
-    }
-
-    /// Converged to the requested tolerance.
-    pub fn is_success(&self) -> bool {
-        matches!(self, Status::SolveSucceeded | Status::FeasiblePointFound)
-    }
-
-    /// A sweep case that left no results (its worker failed or died).
-    pub fn is_failure(&self) -> bool {
-        matches!(self, Status::Failed | Status::Crashed)
-    }
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl From<String> for Status {
-    fn from(s: String) -> Self {
-        STATUS_NAMES.iter().find(|(_, n)| *n == s).map_or(Status::Other(s), |(k, _)| k.clone())
-    }
-}
-
-impl From<Status> for String {
-    fn from(s: Status) -> Self {
-        s.as_str().to_string()
-    }
 }
 
 /// One phase's time histories.
@@ -469,15 +328,97 @@ impl CpuTimes {
     }
 }
 
+/// A part of a solve's answer: the problem's one NLP (or a sequential
+/// solve's descent), or a sequential solve's landing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Part {
+    /// The problem's NLP, or the descent of a sequential solve.
+    #[default]
+    First,
+    /// The landing of a sequential solve.
+    Landing,
+}
+
+/// Which NLP of a solve a mesh pass belongs to, and why the solve ran it
+/// (`docs/results.md`). Written in files as the number of each variant's
+/// docs, so that files of every build read alike.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(try_from = "u64", into = "u64")]
+pub enum Stage {
+    /// 0: the problem's NLP (the descent of a sequential solve, or of a
+    /// merged solve's sequential start).
+    #[default]
+    Problem,
+    /// 1: the landing of a sequential solve or of a merged solve's
+    /// sequential start, from the descent's touchdown.
+    Landing,
+    /// 2: the merged NLP, from its sequential start.
+    Merged,
+    /// 3 (first part) and 4 (landing): the minimum-violation form of a
+    /// part that did not verify.
+    MinimumViolation(Part),
+    /// 6: a sequential landing solved again from the touchdown of its
+    /// descent's minimum-violation solution.
+    MovedTouchdown,
+    /// 7 (first part) and 8 (landing): the problem solved again from its
+    /// minimum-violation solution, every limit of which was met.
+    FromMinimumViolation(Part),
+}
+
+impl Stage {
+    /// The number in files.
+    pub fn number(self) -> u64 {
+        let part = |p: Part| u64::from(p == Part::Landing);
+        match self {
+            Stage::Problem => 0,
+            Stage::Landing => 1,
+            Stage::Merged => 2,
+            Stage::MinimumViolation(p) => 3 + part(p),
+            Stage::MovedTouchdown => 6,
+            Stage::FromMinimumViolation(p) => 7 + part(p),
+        }
+    }
+
+    /// Why the solve ran an NLP of this stage, as a suffix of its name
+    /// (empty for the problem's own NLPs).
+    pub fn why(self) -> &'static str {
+        match self {
+            Stage::MinimumViolation(_) => " (minimum violation)",
+            Stage::MovedTouchdown => " (from the moved touchdown)",
+            Stage::FromMinimumViolation(_) => " (re-solved from the minimum-violation solution)",
+            Stage::Problem | Stage::Landing | Stage::Merged => "",
+        }
+    }
+}
+
+impl From<Stage> for u64 {
+    fn from(s: Stage) -> u64 {
+        s.number()
+    }
+}
+
+impl TryFrom<u64> for Stage {
+    type Error = String;
+    fn try_from(n: u64) -> Result<Stage, String> {
+        Ok(match n {
+            0 => Stage::Problem,
+            1 => Stage::Landing,
+            2 => Stage::Merged,
+            3 => Stage::MinimumViolation(Part::First),
+            4 => Stage::MinimumViolation(Part::Landing),
+            6 => Stage::MovedTouchdown,
+            7 => Stage::FromMinimumViolation(Part::First),
+            8 => Stage::FromMinimumViolation(Part::Landing),
+            _ => return Err(format!("stage {n} is none of 0 to 4 and 6 to 8")),
+        })
+    }
+}
+
 /// One pass of the mesh refinement.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MeshPass {
-    /// Which NLP of the solve: 0 the problem (the descent of a sequential
-    /// or merged one), 1 the landing of a sequential or merged solve, 2 the
-    /// merged NLP; 3 and 4 the minimum-violation problems of the parts that
-    /// did not verify, 5 and 6 a landing re-solved from a moved touchdown,
-    /// 7 and 8 the problem re-solved from a minimum-violation solution.
-    pub stage: usize,
+    /// Which NLP of the solve, and why it ran ([`Stage`]).
+    pub stage: Stage,
     /// Pass number from 1.
     pub pass: usize,
     /// Intervals per phase.
@@ -519,6 +460,25 @@ pub struct MeshPass {
     /// (t 3.10 s): pitch between the nodes`: what the next pass refines.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub worst: Option<String>,
+}
+
+impl MeshPass {
+    /// The part of the flight the pass solved, from its phases: `merged`
+    /// (glide to braking), `descent` or `landing`.
+    pub fn flight(intervals: &BTreeMap<String, usize>) -> &'static str {
+        match (intervals.contains_key("glide"), intervals.contains_key("braking")) {
+            (true, true) => "merged",
+            (true, false) => "descent",
+            _ => "landing",
+        }
+    }
+
+    /// The pass's NLP in words: its part of the flight and why it ran
+    /// (`merged`, `landing (minimum violation)`, ...).
+    pub fn name(stage: Stage, intervals: &BTreeMap<String, usize>, elastic: bool) -> String {
+        let why = if elastic { Stage::MinimumViolation(Part::First).why() } else { stage.why() };
+        format!("{}{why}", MeshPass::flight(intervals))
+    }
 }
 
 /// A results file.
@@ -706,19 +666,6 @@ pub struct ShootingReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn statuses_read_and_write_as_their_strings() {
-        for (s, name) in STATUS_NAMES.iter() {
-            let v = serde_json::to_value(s).unwrap();
-            assert_eq!(v, serde_json::Value::from(*name));
-            assert_eq!(&serde_json::from_value::<Status>(v).unwrap(), s);
-        }
-        let odd: Status = serde_json::from_value("cycled_forever".into()).unwrap();
-        assert_eq!(odd, Status::Other("cycled_forever".into()));
-        assert_eq!(serde_json::to_value(&odd).unwrap(), "cycled_forever");
-        assert_eq!(serde_json::to_value(Method::Shooting).unwrap(), "shooting");
-    }
 
     #[test]
     fn an_undecided_result_without_an_objective_is_written_and_read_back() {

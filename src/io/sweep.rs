@@ -3,7 +3,7 @@
 //! summaries (`touchdown.sweep-summary/1`).
 
 use super::problem::{InputError, Mode};
-use super::results::{Method, Status, TouchdownResult, Verdict, Violation};
+use super::results::{CaseStatus, Failure, Method, TouchdownResult, Verdict, Violation};
 use super::FileError;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -231,7 +231,7 @@ impl Sweep {
         // Case problems live elsewhere: the aero path is made absolute here
         // and relative to each case file when it is written.
         let aero =
-            base.get("aero").and_then(Value::as_str).unwrap_or("aero/shuttle_subsonic.json").to_string();
+            base.get("aero").and_then(Value::as_str).unwrap_or(super::problem::DEFAULT_AERO).to_string();
         let abs = std::fs::canonicalize(super::parent_dir(&base_path).join(&aero))
             .map_err(|e| input_err(&base_path, "$.aero", format!("{aero}: {e}")))?;
         let mut aero_digest = None;
@@ -466,7 +466,7 @@ pub struct CaseSummary {
     /// Field -> value.
     pub config: BTreeMap<String, f64>,
     /// Solver status, or `failed` / `crashed`.
-    pub status: Status,
+    pub status: CaseStatus,
     /// Verified feasible.
     pub feasible: bool,
     /// The verdict (`undecided` for a case that left no results).
@@ -559,7 +559,7 @@ impl Summary {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CaseFailure {
     /// `failed` (the worker reported an error) or `crashed` (it died).
-    pub status: Status,
+    pub status: Failure,
     /// The worker's last words.
     pub error: String,
     /// The worker's exit code, when it exited.

@@ -32,7 +32,7 @@ mod sys {
 }
 
 pub use crate::io::problem::{HessianMode, MuStrategy, OptionValue, SolverSpec as Options};
-pub use crate::io::results::{CpuTimes, Status};
+pub use crate::io::results::{CpuTimes, IpoptCode, Status, Stop};
 use crate::nlp::{max_violation, EvalError, Nlp};
 use std::ffi::CString;
 use std::os::raw::{c_int, c_void};
@@ -42,36 +42,6 @@ use std::time::{Duration, Instant};
 
 /// Serialises every IPOPT solve of this process (see the module docs).
 static SOLVE_LOCK: Mutex<()> = Mutex::new(());
-
-/// How a solve ended, from IPOPT's `ApplicationReturnStatus` (every code
-/// has its variant; a code this wrapper does not know becomes
-/// `Status::Other("ipopt_code_N")`). [`Status::MaximumWallTimeExceeded`]
-/// is ours: IPOPT sees a user stop.
-fn status_of(code: i64) -> Status {
-    use Status::*;
-    match code {
-        0 => SolveSucceeded,
-        1 => SolvedToAcceptableLevel,
-        2 => InfeasibleProblemDetected,
-        3 => SearchDirectionBecomesTooSmall,
-        4 => DivergingIterates,
-        5 => UserRequestedStop,
-        6 => FeasiblePointFound,
-        -1 => MaximumIterationsExceeded,
-        -2 => RestorationFailed,
-        -3 => ErrorInStepComputation,
-        -4 => MaximumCpuTimeExceeded,
-        -10 => NotEnoughDegreesOfFreedom,
-        -11 => InvalidProblemDefinition,
-        -12 => InvalidOption,
-        -13 => InvalidNumberDetected,
-        -100 => UnrecoverableException,
-        -101 => NonIpoptExceptionThrown,
-        -102 => InsufficientMemory,
-        -199 => InternalError,
-        other => Other(format!("ipopt_code_{other}")),
-    }
-}
 
 /// One IPOPT iteration, as the intermediate callback reports it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,7 +75,7 @@ pub struct Iteration {
 pub enum Flow {
     /// Go on iterating.
     Continue,
-    /// Stop now (the solve ends with [`Status::UserRequestedStop`]).
+    /// Stop now (the solve ends with [`IpoptCode::UserRequestedStop`]).
     Stop,
 }
 
@@ -652,6 +622,48 @@ impl Solver {
         self.solve_warm(nlp, sink, None)
     }
 
+    /// Sets the options of this solver on `problem` (the journal of
+    /// `linear_stats` included, whose path is returned), IPOPT's Hessian
+    /// mode, and its warm start when `warm`.
+    fn set_options(
+        &self,
+        problem: &Problem,
+        use_hessian: bool,
+        warm: bool,
+    ) -> Result<Option<std::path::PathBuf>, SolveError> {
+        let o = &self.options;
+        problem.set("print_level", &OptionValue::Int(o.print_level))?;
+        problem.set("sb", &OptionValue::Str("yes".into()))?;
+        problem.set("tol", &OptionValue::Num(o.tol))?;
+        problem.set("max_iter", &OptionValue::Int(o.max_iter))?;
+        let mu = match o.mu_strategy {
+            MuStrategy::Monotone => "monotone",
+            MuStrategy::Adaptive => "adaptive",
+        };
+        problem.set("mu_strategy", &OptionValue::Str(mu.into()))?;
+        problem.set("linear_solver", &OptionValue::Str(o.linear_solver.clone()))?;
+        if o.linear_solver == "mumps" {
+            problem.set("mumps_pivot_order", &OptionValue::Int(o.mumps_pivot_order))?;
+            mumps::set_strategy(o.mumps_ordering_strategy);
+            mumps::set_skip_unperturbed(o.skip_unperturbed);
+        }
+        let approx = if use_hessian { "exact" } else { "limited-memory" };
+        problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;
+        if warm {
+            problem.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;
+        }
+        for (name, value) in &o.raw {
+            problem.set(name, value)?;
+        }
+        let journal = o.linear_stats.then(journal_path);
+        if let Some(path) = &journal {
+            problem.set("output_file", &OptionValue::Str(path.display().to_string()))?;
+            problem.set("file_print_level", &OptionValue::Int(6))?;
+            problem.set("print_timing_statistics", &OptionValue::Str("yes".into()))?;
+        }
+        Ok(journal)
+    }
+
     /// Solves `nlp`, optionally starting from given multipliers (sets
     /// `warm_start_init_point = yes`).
     pub fn solve_warm<P: Nlp>(
@@ -716,23 +728,6 @@ impl Solver {
         }
         let problem = Problem(raw);
         let o = &self.options;
-        problem.set("print_level", &OptionValue::Int(o.print_level))?;
-        problem.set("sb", &OptionValue::Str("yes".into()))?;
-        problem.set("tol", &OptionValue::Num(o.tol))?;
-        problem.set("max_iter", &OptionValue::Int(o.max_iter))?;
-        let mu = match o.mu_strategy {
-            MuStrategy::Monotone => "monotone",
-            MuStrategy::Adaptive => "adaptive",
-        };
-        problem.set("mu_strategy", &OptionValue::Str(mu.into()))?;
-        problem.set("linear_solver", &OptionValue::Str(o.linear_solver.clone()))?;
-        if o.linear_solver == "mumps" {
-            problem.set("mumps_pivot_order", &OptionValue::Int(o.mumps_pivot_order))?;
-            mumps::set_strategy(o.mumps_ordering_strategy);
-            mumps::set_skip_unperturbed(o.skip_unperturbed);
-        }
-        let approx = if use_hessian { "exact" } else { "limited-memory" };
-        problem.set("hessian_approximation", &OptionValue::Str(approx.into()))?;
         let mut lambda = vec![0.0; m];
         let mut z_lower = vec![0.0; n];
         let mut z_upper = vec![0.0; n];
@@ -743,17 +738,8 @@ impl Solver {
             lambda.clone_from(&w.lambda);
             z_lower.clone_from(&w.z_lower);
             z_upper.clone_from(&w.z_upper);
-            problem.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;
         }
-        for (name, value) in &o.raw {
-            problem.set(name, value)?;
-        }
-        let journal = o.linear_stats.then(journal_path);
-        if let Some(path) = &journal {
-            problem.set("output_file", &OptionValue::Str(path.display().to_string()))?;
-            problem.set("file_print_level", &OptionValue::Int(6))?;
-            problem.set("print_timing_statistics", &OptionValue::Str("yes".into()))?;
-        }
+        let journal = self.set_options(&problem, use_hessian, warm.is_some())?;
         // SAFETY: problem is live; the callback matches Intermediate_CB.
         unsafe { sys::SetIntermediateCallback(problem.0, Some(intermediate::<P>)) };
 
@@ -809,9 +795,10 @@ impl Solver {
             return Err(SolveError::Panic { message });
         }
         let constraint_violation = max_violation(&bounds, &x, &g);
-        let status = match status_of(code as i64) {
-            Status::UserRequestedStop if ctx.timed_out => Status::MaximumWallTimeExceeded,
-            other => other,
+        // The wall-clock limit is ours: IPOPT sees a user stop.
+        let status = match IpoptCode::from_c(code) {
+            IpoptCode::UserRequestedStop if ctx.timed_out => Status::Stopped(Stop::MaximumWallTimeExceeded),
+            other => Status::Ipopt(other),
         };
         Ok(SolveReport {
             status,

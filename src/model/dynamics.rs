@@ -246,6 +246,14 @@ pub type Named = (&'static str, f64);
 use super::DEG_PER_RAD;
 
 impl PhaseKind {
+    /// The descent's phases, in flight order.
+    pub const DESCENT: [PhaseKind; 2] = [PhaseKind::Glide, PhaseKind::Flare];
+    /// The landing's phases, in order.
+    pub const LANDING: [PhaseKind; 2] = [PhaseKind::Derotation, PhaseKind::Braking];
+    /// Every phase of a flight, glide to stop.
+    pub const ALL: [PhaseKind; 4] =
+        [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+
     /// Phase name in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -375,6 +383,54 @@ pub struct Rhs<const N: usize, const NX: usize> {
     pub derived: Derived<N>,
 }
 
+/// The flight condition the aerodynamics see: the CG's altitude, the
+/// airspeed and the air-relative path's direction (`cos`, `sin` of its
+/// angle), the angle of attack, the attitude and pitch rate, the
+/// deflections, the main gear's height and whether it is down.
+#[derive(Clone, Copy)]
+struct AeroState<const N: usize> {
+    z: Jet<N>,
+    airspeed: Jet<N>,
+    cos_g: Jet<N>,
+    sin_g: Jet<N>,
+    alpha: Jet<N>,
+    theta: Jet<N>,
+    q: Jet<N>,
+    db: Jet<N>,
+    de: Jet<N>,
+    gear_height: Jet<N>,
+    gear_down: bool,
+}
+
+impl<const N: usize> AeroState<N> {
+    /// On the runway: the air moves along it (`gamma = 0`), so the angle of
+    /// attack is the pitch, and the gear is on the ground.
+    fn on_ground(
+        z: Jet<N>,
+        airspeed: Jet<N>,
+        theta: Jet<N>,
+        q: Jet<N>,
+        db: Jet<N>,
+        de: Jet<N>,
+        gear_down: bool,
+    ) -> Self {
+        let (one, zero) = (Jet::constant(1.0), Jet::constant(0.0));
+        AeroState {
+            z,
+            airspeed,
+            cos_g: one,
+            sin_g: zero,
+            alpha: theta,
+            theta,
+            q,
+            db,
+            de,
+            gear_height: zero,
+            gear_down,
+        }
+    }
+}
+
 /// Forces and moment of the aerodynamics at one condition.
 struct AeroForces<const N: usize> {
     fx: Jet<N>,
@@ -438,23 +494,10 @@ impl Model {
         z - self.gear_arm_of(veh, theta).1 - self.env.runway_elevation_m
     }
 
-    /// Aerodynamic forces (Earth frame) and moment about the CG.
-    #[allow(clippy::too_many_arguments)]
-    fn aero_forces<const N: usize>(
-        &self,
-        veh: &VehicleJets<N>,
-        z: Jet<N>,
-        v: Jet<N>,
-        cos_g: Jet<N>,
-        sin_g: Jet<N>,
-        alpha: Jet<N>,
-        theta: Jet<N>,
-        q: Jet<N>,
-        db: Jet<N>,
-        de: Jet<N>,
-        gear_height: Jet<N>,
-        gear_down: bool,
-    ) -> AeroForces<N> {
+    /// Aerodynamic forces (Earth frame) and moment about the CG in the
+    /// flight condition `s`.
+    fn aero_forces<const N: usize>(&self, veh: &VehicleJets<N>, s: &AeroState<N>) -> AeroForces<N> {
+        let AeroState { z, airspeed: v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down } = *s;
         let atm = air(z);
         let qbar = atm.rho * v.sq() * 0.5;
         let mach = v / atm.sound_speed;
@@ -504,7 +547,8 @@ impl Model {
         let alpha = theta - gamma_air;
         let (cos_g, sin_g) = (ax / v, vz / v);
         let gear_height = self.gear_height_of(veh, z, theta);
-        let a = self.aero_forces(veh, z, v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down);
+        let s = AeroState { z, airspeed: v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down };
+        let a = self.aero_forces(veh, &s);
         let g = gravity(z);
         let m = veh.mass;
         let weight = g * m;
@@ -542,10 +586,9 @@ impl Model {
         let [_, vx, theta, q, db, de] = *x;
         let (rx, rz) = self.gear_arm_of(veh, theta);
         let z = rz + self.env.runway_elevation_m;
-        let one = Jet::constant(1.0);
-        let zero = Jet::constant(0.0);
         let va = self.env.air_vx(vx, z);
-        let a = self.aero_forces(veh, z, va, one, zero, theta, theta, q, db, de, zero, self.gear_drag);
+        let s = AeroState::on_ground(z, va, theta, q, db, de, self.gear_drag);
+        let a = self.aero_forces(veh, &s);
         let g = gravity(z);
         let m = veh.mass;
         let weight = g * m;
@@ -572,9 +615,9 @@ impl Model {
         let zero = Jet::constant(0.0);
         let (_, rz) = self.gear_arm_of(veh, zero);
         let z = rz + self.env.runway_elevation_m;
-        let one = Jet::constant(1.0);
         let va = self.env.air_vx(vx, z);
-        let a = self.aero_forces(veh, z, va, one, zero, zero, zero, zero, db, de, zero, self.gear_drag);
+        let s = AeroState::on_ground(z, va, zero, zero, db, de, self.gear_drag);
+        let a = self.aero_forces(veh, &s);
         let g = gravity(z);
         let m = veh.mass;
         let weight = g * m;

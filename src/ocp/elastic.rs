@@ -13,10 +13,20 @@
 //! Every slack starts at the violation of the initial guess, so the start
 //! satisfies every constraint but the dynamics: the problem is well posed
 //! for any vehicle, including those the original problem cannot land.
+//!
+//! This module owns the limits ([`Limit`]) and the form's blocks: the
+//! touchdown box and the landing's limits with their slacks, the slack
+//! terms of the objective, and the slacks' start.
 
-use crate::io::problem::Limits;
+use super::{Parts, Transcribed};
+use crate::io::problem::{Limits, Problem};
 use crate::io::results::{margin_scale, Violation};
+use crate::model::dynamics::{air_ix, brake_ix, derot_ix, PhaseKind};
+use crate::model::jet::Jet;
 use crate::model::RAD_PER_DEG;
+use crate::nlp::INF;
+use crate::transcription::trajectory::{Block, BlockKind, BLOCK_N};
+use std::collections::BTreeMap;
 
 /// Factor on the original objective in the elastic one: small enough that
 /// no slack is traded for cost (a slack's term is its violation over a
@@ -156,6 +166,177 @@ impl Limit {
     /// own tolerance.
     pub fn violated(self, amount: f64) -> bool {
         amount > 1e-6 * margin_scale(self.name())
+    }
+}
+
+/// The touchdown box's rows, each side with its slack (after the
+/// touchdown events).
+pub(super) fn touchdown_boxes(parts: &Parts) -> Vec<Block> {
+    let Some(fi) = parts.phase(PhaseKind::Flare).filter(|_| parts.elastic) else { return Vec::new() };
+    let p = parts.end(fi);
+    let t = &parts.problem.file.limits.touchdown;
+    let rad = |d: f64| d.to_radians();
+    let (vx, vz, th) =
+        (parts.sv(fi, p, air_ix::VX), parts.sv(fi, p, air_ix::VZ), parts.sv(fi, p, air_ix::THETA));
+    // (name, state, slack below, slack above, limits, row scale)
+    let boxes = [
+        ("touchdown.vx", vx, None, Some(Limit::TouchdownVxMax), (-INF, t.vx_max_mps), 10.0),
+        (
+            "touchdown.vz",
+            vz,
+            Some(Limit::TouchdownVzMin),
+            Some(Limit::TouchdownVzMax),
+            (t.vz_range_mps[0], t.vz_range_mps[1]),
+            1.0,
+        ),
+        (
+            "touchdown.theta",
+            th,
+            Some(Limit::TouchdownThetaMin),
+            Some(Limit::TouchdownThetaMax),
+            (rad(t.theta_range_deg[0]), rad(t.theta_range_deg[1])),
+            0.1,
+        ),
+    ];
+    let slack = |l: Option<Limit>| l.and_then(|l| parts.slack(l));
+    boxes
+        .into_iter()
+        .flat_map(|(name, state, below, above, (lo, hi), scale)| {
+            elastic_box(name, state, slack(below), slack(above), lo, hi, scale)
+        })
+        .collect()
+}
+
+/// The landing's limits with their slacks: the nose-contact rate and the
+/// stop distance.
+pub(super) fn landing_boxes(parts: &Parts) -> Vec<Block> {
+    let mut out = Vec::new();
+    if !parts.elastic {
+        return out;
+    }
+    let limits = &parts.problem.file.limits;
+    if let Some(di) = parts.phase(PhaseKind::Derotation) {
+        let nq = limits.nose_contact_q_max_degps.to_radians();
+        let q = parts.sv(di, parts.end(di), derot_ix::Q);
+        let s = parts.slack(Limit::NoseContactQ);
+        out.extend(elastic_box("nose_contact.q", q, s, s, -nq, nq, 0.02));
+    }
+    if let Some(bi) = parts.phase(PhaseKind::Braking) {
+        let x = parts.sv(bi, parts.end(bi), brake_ix::X);
+        let stop = limits.stop_distance_max_m;
+        out.extend(elastic_box(
+            "stop_distance",
+            x,
+            None,
+            parts.slack(Limit::StopDistance),
+            -INF,
+            stop,
+            1000.0,
+        ));
+    }
+    out
+}
+
+/// The objective's slack terms: each slack over its typical size.
+pub(super) fn slack_terms(parts: &Parts) -> Vec<Block> {
+    parts
+        .index
+        .slacks
+        .iter()
+        .map(|&(l, k)| {
+            let v = parts.param_var(k);
+            Block {
+                name: format!("objective.{}", l.param_name()),
+                interval: None,
+                vars: vec![v.0],
+                scales: vec![v.1],
+                kind: BlockKind::Objective { weight: 1.0 / l.scale_si() },
+                f: Box::new(|z: &[Jet<BLOCK_N>]| vec![z[0]]),
+            }
+        })
+        .collect()
+}
+
+/// Rows `lo <= v + s_below` and `v - s_above <= hi` of a state `v` and its
+/// slacks (one side or both; a shared slack serves a symmetric limit).
+fn elastic_box(
+    name: &str,
+    v: (usize, f64),
+    below: Option<(usize, f64)>,
+    above: Option<(usize, f64)>,
+    lo: f64,
+    hi: f64,
+    scale: f64,
+) -> Vec<Block> {
+    let mut out = Vec::new();
+    for (slack, sign, (l, u), side) in [(below, 1.0, (lo, INF), "min"), (above, -1.0, (-INF, hi), "max")] {
+        if let Some(s) = slack {
+            out.push(Block {
+                name: format!("{name}.{side}"),
+                interval: None,
+                vars: vec![v.0, s.0],
+                scales: vec![v.1, s.1],
+                kind: BlockKind::Constraint { lower: vec![l], upper: vec![u], scale: vec![scale] },
+                f: Box::new(move |z: &[Jet<BLOCK_N>]| vec![z[0] + z[1] * sign]),
+            });
+        }
+    }
+    out
+}
+
+/// Raises every slack of an elastic NLP to the violation of its limit at
+/// the initial point, so that the start meets every constraint but the
+/// dynamics and the linkages.
+pub(super) fn start_slacks(t: &mut Transcribed, problem: &Problem) {
+    let l = &problem.file.limits;
+    let x0 = t.nlp.x0.clone();
+    let mut need: BTreeMap<Limit, f64> = BTreeMap::new();
+    let mut raise = |lim: Limit, v: f64| {
+        let e = need.entry(lim).or_insert(0.0);
+        *e = e.max(v);
+    };
+    for (ph, &kind) in t.nlp.phases.iter().zip(&t.kinds) {
+        let tr = ph.extract(&x0);
+        let gear = problem.gear_down(kind);
+        if kind.airborne() {
+            for (x, u) in tr.x.iter().zip(&tr.u) {
+                let (_, d) = problem.model.rhs(kind, x, u, gear);
+                raise(Limit::AlphaMax, d.alpha.v - l.alpha_deg[1].to_radians());
+                raise(Limit::AlphaMin, l.alpha_deg[0].to_radians() - d.alpha.v);
+                raise(Limit::MachMax, d.mach.v - l.mach_max);
+                raise(Limit::NzMax, d.nz.v - l.nz_max);
+                if l.gear_clearance {
+                    raise(Limit::GearClearance, -d.gear_height.v);
+                }
+                raise(Limit::QMax, x[air_ix::Q].abs() - l.q_max_degps.to_radians());
+            }
+        }
+        let Some(end) = tr.x.last() else { continue };
+        let t_l = &l.touchdown;
+        match kind {
+            PhaseKind::Flare => {
+                let c = Jet::<0>::constant;
+                let ax = problem.model.env.air_vx(c(end[air_ix::VX]), c(end[air_ix::Z])).v;
+                let alpha = end[air_ix::THETA] - end[air_ix::VZ].atan2(ax);
+                raise(Limit::TouchdownVxMax, end[air_ix::VX] - t_l.vx_max_mps);
+                raise(Limit::TouchdownVzMin, t_l.vz_range_mps[0] - end[air_ix::VZ]);
+                raise(Limit::TouchdownVzMax, end[air_ix::VZ] - t_l.vz_range_mps[1]);
+                raise(Limit::TouchdownThetaMin, t_l.theta_range_deg[0].to_radians() - end[air_ix::THETA]);
+                raise(Limit::TouchdownThetaMax, end[air_ix::THETA] - t_l.theta_range_deg[1].to_radians());
+                raise(Limit::TouchdownAlphaMin, t_l.alpha_min_deg.to_radians() - alpha);
+            }
+            PhaseKind::Derotation => {
+                raise(Limit::NoseContactQ, end[derot_ix::Q].abs() - l.nose_contact_q_max_degps.to_radians())
+            }
+            PhaseKind::Braking => raise(Limit::StopDistance, end[brake_ix::X] - l.stop_distance_max_m),
+            PhaseKind::Glide => {}
+        }
+    }
+    for &(lim, k) in &t.params.slacks {
+        let v = need.get(&lim).copied().unwrap_or(0.0).max(0.0);
+        let i = t.nlp.param_index(k);
+        t.nlp.x0[i] = v / t.nlp.params[k].scale;
+        t.nlp.params[k].value = v;
     }
 }
 

@@ -90,7 +90,6 @@ impl AirPoint {
     /// A glide (`flare = false`) or flare point model; `elastic` gives it
     /// the elastic path outputs and their six slack parameters; `design`
     /// adds the design variable as the last parameter.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         model: Arc<Model>,
         flare: bool,

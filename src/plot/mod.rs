@@ -11,7 +11,9 @@
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::problem::{Limits, ProblemFile};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
-use crate::io::results::{margin_scale, PhaseResult, Results, Status, Verdict, RESULTS_SCHEMA};
+use crate::io::results::{
+    margin_scale, CaseStatus, IpoptCode, PhaseResult, Results, Status, Stop, Verdict, RESULTS_SCHEMA,
+};
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
 use plotters::coord::Shift;
@@ -439,12 +441,13 @@ fn unit_suffix(unit: &str) -> String {
 }
 
 /// IPOPT's status names, short enough to sit beside a point of the map.
-fn short_status(status: &Status) -> String {
+fn short_status(status: &CaseStatus) -> String {
+    let CaseStatus::Ended(status) = status else { return status.to_string() };
     match status {
-        Status::MaximumWallTimeExceeded => "time limit".into(),
-        Status::MaximumIterationsExceeded => "iteration limit".into(),
-        Status::InvalidNumberDetected => "invalid number".into(),
-        other => other.as_str().replace('_', " "),
+        Status::Stopped(Stop::MaximumWallTimeExceeded) => "time limit".into(),
+        Status::Ipopt(IpoptCode::MaximumIterationsExceeded) => "iteration limit".into(),
+        Status::Ipopt(IpoptCode::InvalidNumberDetected) => "invalid number".into(),
+        other => other.name().replace('_', " "),
     }
 }
 
@@ -486,7 +489,9 @@ fn map_figure(s: &Summary, across: Option<&str>) -> MapFigure {
                         .collect::<Vec<_>>()
                         .join("; ")
                 }
-                Verdict::Undecided if c.status.is_success() => "not verified".into(),
+                Verdict::Undecided if c.status.status().is_some_and(Status::is_success) => {
+                    "not verified".into()
+                }
                 Verdict::Undecided => short_status(&c.status),
             };
             (pv, val(c, &x_axis), val(c, &y_axis), c.verdict, label)

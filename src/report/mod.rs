@@ -150,7 +150,7 @@ pub fn violation_text(v: &crate::io::results::Violation) -> String {
 
 /// The results file of a guess-law flight (`status: "simulated"`).
 pub fn flight_results(problem: &Problem, flight: &crate::sim::guess::Flight) -> Results {
-    let kinds = [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
+    let kinds = PhaseKind::ALL;
     let samples: Vec<Samples> = flight
         .phases
         .iter()

@@ -15,14 +15,16 @@
 
 use crate::io::problem::{Mode, Problem};
 use crate::io::requirement::{Binding, RequirementFile, RequirementPoint, REQUIREMENT_SCHEMA};
+use crate::io::results::MeshPass;
 use crate::io::results::{Results, Verdict};
 use crate::ipopt::Quiet;
 use crate::model::dynamics::PhaseKind;
 use crate::model::vehicle::DesignParam;
 use crate::nlp::Nlp;
-use crate::ocp::{uniform_mesh, Formulation, LandingStart, Statics};
-use crate::solve::guard::Budget;
-use crate::solve::{self, solve_problem, warm_guesses, warm_mesh, CollocationError, SolveOptions, Solved};
+use crate::ocp::{uniform_mesh, LandingStart, Statics};
+use crate::solve::{
+    self, solve_problem, warm_guesses, warm_mesh, CollocationError, Request, Solve, SolveOptions, Solved,
+};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -97,17 +99,13 @@ impl Goal {
     }
 }
 
-const MERGED: [PhaseKind; 4] =
-    [PhaseKind::Glide, PhaseKind::Flare, PhaseKind::Derotation, PhaseKind::Braking];
-const LANDING: [PhaseKind; 2] = [PhaseKind::Derotation, PhaseKind::Braking];
-
 /// The phases of a requirement solve and the landing start.
 fn phases_of(problem: &Problem) -> Result<(Vec<PhaseKind>, Option<LandingStart>), RequirementError> {
     match problem.file.mode {
-        Mode::Merged => Ok((MERGED.to_vec(), Some(LandingStart::Linked))),
+        Mode::Merged => Ok((PhaseKind::ALL.to_vec(), Some(LandingStart::Linked))),
         Mode::Landing => {
             let td = problem.file.landing.touchdown.airborne_state();
-            Ok((LANDING.to_vec(), Some(LandingStart::Fixed(problem.model.after_impact(&td)))))
+            Ok((PhaseKind::LANDING.to_vec(), Some(LandingStart::Fixed(problem.model.after_impact(&td)))))
         }
         m => Err(RequirementError::Unsupported(format!(
             "a requirement is solved in mode merged (descent and landing in one NLP) or landing, not {}: \
@@ -218,41 +216,26 @@ fn point_family(name: &str, last: Option<usize>) -> String {
 
 /// The requirement NLP of `problem` (the design variable free) from a
 /// verified results file and a start value of the parameter, refined and
-/// verified.
+/// verified; returns the problem with its design, the solution and the
+/// mesh passes.
 fn solve_design(
     problem: &Problem,
     goal: &Goal,
     start: &Results,
     p0: f64,
-    history: &mut Vec<crate::io::results::MeshPass>,
-) -> Result<(Problem, Solved), RequirementError> {
+) -> Result<(Problem, Solved, Vec<MeshPass>), RequirementError> {
     let pd = problem.with_design(goal.param, goal.range, goal.maximize, goal.weight)?;
     let (kinds, landing) = phases_of(&pd)?;
     let scheme = pd.file.transcription.method;
-    let refine = pd.file.transcription.refine.enabled.then_some(&pd.file.transcription.refine);
     let mesh = warm_mesh(start, &kinds, scheme)
         .unwrap_or_else(|| uniform_mesh(&pd.file.transcription.refine.start_intervals, &kinds));
     let guesses = warm_guesses(start, &kinds)?;
     let statics = Statics { descent: solve::descent_params(start), design: Some(p0) };
-    let mut budget = Budget { remaining: pd.file.solver.iteration_budget };
     let mut quiet = Quiet;
-    let solved = solve::solve_refined(
-        &pd,
-        &kinds,
-        mesh,
-        landing,
-        guesses,
-        statics,
-        &mut quiet,
-        refine,
-        0,
-        history,
-        &mut budget,
-        Formulation::Original,
-        false,
-        None,
-    )?;
-    Ok((pd, solved))
+    let mut solve = Solve::new(&pd, &mut quiet);
+    let solved = solve.refined(Request::new(&kinds, mesh, landing, guesses).params(statics))?;
+    let history = solve.into_history();
+    Ok((pd, solved, history))
 }
 
 /// The value of `param` that gives `here` (a vehicle with `param` at `v`)
@@ -347,14 +330,13 @@ pub fn solve_point(
                 (format!("started from the verified landing at {} = {v}", goal.param.field()), r, v)
             }
         };
-        let mut history = Vec::new();
-        let (pd, solved) = solve_design(problem, goal, &start, p0, &mut history)?;
+        let (pd, solved, history) = solve_design(problem, goal, &start, p0)?;
         iterations += count(&history);
-        let Some(v) = solved.params().design.filter(|_| solved.feasible(&pd)) else {
+        let Some(v) = solved.params().design.filter(|_| solved.verified) else {
             point.notes.push(format!(
                 "{how}: the requirement NLP did not verify in {} mesh passes ({})",
                 history.len(),
-                solve::why(&solved, &pd)
+                solve::why(&solved)
             ));
             continue;
         };
@@ -447,16 +429,24 @@ pub fn run(
     Ok(out)
 }
 
+/// The points of a requirement run, as [`load_points`] reads them.
+pub struct Points {
+    /// The run's name.
+    pub name: String,
+    /// The points, the first axis varying fastest.
+    pub points: Vec<GridPoint>,
+    /// The sweep's own values of the free parameter, if its grid has them.
+    pub own_values: Option<Vec<f64>>,
+}
+
 /// The points of a requirement run: the input file (a problem, or a sweep
 /// whose grid's other vehicle axes give the points) with `at` (field ->
-/// values) added or overriding axes. Returns the run's name, the points and
-/// the sweep's own values of the free parameter, if its grid has them.
-#[allow(clippy::type_complexity)]
+/// values) added or overriding axes.
 pub fn load_points(
     path: &std::path::Path,
     param: DesignParam,
     at: &[(String, Vec<f64>)],
-) -> Result<(String, Vec<GridPoint>, Option<Vec<f64>>), RequirementError> {
+) -> Result<Points, RequirementError> {
     use crate::io::problem::{InputError, ProblemFile};
     use crate::io::sweep::{Sweep, SWEEP_SCHEMA};
     let text = crate::io::read_text(path)?;
@@ -536,7 +526,7 @@ pub fn load_points(
         }
         points = next;
     }
-    Ok((name, points, param_values))
+    Ok(Points { name, points, own_values: param_values })
 }
 
 #[cfg(test)]

@@ -19,8 +19,8 @@ pub mod stages;
 
 use crate::io::problem::{Problem, ShootingSpec};
 use crate::io::results::{
-    GuidanceHistory, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status, Verdict,
-    WorstEntry,
+    GuidanceHistory, IpoptCode, Kept, Method, Results, ShootingReport, SolverStats, StageReport, Status,
+    Verdict, WorstEntry,
 };
 use crate::ipopt::{HessianMode, Options, Quiet, Solver};
 use crate::model::dynamics::{air_ix, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX};
@@ -99,7 +99,7 @@ fn optimise(
     let swarm_point = judge(&swarm.best);
     let (status, local_y, iterations) = match &local {
         Ok(r) => (r.status.clone(), Some(r.x.clone()), r.iterations as i64),
-        Err(_) => (Status::InternalError, None, 0),
+        Err(_) => (Status::Ipopt(IpoptCode::InternalError), None, 0),
     };
     let local_point = local_y.as_deref().and_then(judge);
     // Keep IPOPT's point unless it is worse: less feasible, or as feasible
@@ -181,6 +181,45 @@ fn pipeline(problem: &Problem, sh: &mut ShootingReport) -> Results {
     }
 }
 
+/// Each stage's cost among the parameters, and a note for each stage
+/// that kept the swarm's point.
+fn stage_notes(sh: &ShootingReport, res: &mut Results) {
+    for s in &sh.stages {
+        res.parameters.insert(format!("cost_{}", s.name), s.cost);
+    }
+    for s in &sh.stages {
+        if s.kept == Kept::Swarm {
+            res.notes.push(format!(
+                "{}: the IPOPT refinement ended worse than the swarm's best ({}); the swarm's point is kept",
+                s.name, s.local_status
+            ));
+        }
+    }
+}
+
+/// Each phase re-integrated from its own samples by the collocation's
+/// rules, into `ver`: the worst local error and violation, and the drift.
+fn check_phases(
+    problem: &Problem,
+    phases: &[(&PhaseData, &Marched, &stages::HeldRhs)],
+    ver: &mut crate::io::results::Verification,
+) -> Result<(), ShootingError> {
+    for &(p, run, rhs) in phases {
+        let c = check_phase(problem, p, run, rhs)?;
+        if c.local.value >= ver.max_local_error {
+            ver.max_local_error = c.local.value;
+            ver.worst_local = c.local.clone();
+        }
+        ver.drift.insert(p.kind.name().into(), c.drift);
+        if c.violation.value >= ver.resimulated_violation {
+            ver.resimulated_violation = c.violation.value;
+            ver.worst_resimulated = c.violation.clone();
+        }
+    }
+    ver.max_constraint_violation = ver.resimulated_violation;
+    Ok(())
+}
+
 fn stages_and_trajectory(
     problem: &Problem,
     sh: &mut ShootingReport,
@@ -259,17 +298,7 @@ fn stages_and_trajectory(
     let landing = setup.fly_landing(&x_d, &ctl)?;
     sh.stages.push(st3.report);
     res.parameters.insert("landing_T_s".into(), ctl.duration);
-    for s in &sh.stages {
-        res.parameters.insert(format!("cost_{}", s.name), s.cost);
-    }
-    for s in &sh.stages {
-        if s.kept == Kept::Swarm {
-            res.notes.push(format!(
-                "{}: the IPOPT refinement ended worse than the swarm's best ({}); the swarm's point is kept",
-                s.name, s.local_status
-            ));
-        }
-    }
+    stage_notes(sh, res);
 
     // The trajectory in the results schema.
     let split = descent.y.iter().position(|y| y[air_ix::Z] < z_flare).unwrap_or(descent.y.len()).max(1);
@@ -320,20 +349,8 @@ fn stages_and_trajectory(
         (&derot, &landing.derotation, &derot_rhs),
         (&brake, &landing.braking, &brake_rhs),
     ];
-    for (p, run, rhs) in phases {
-        let c = check_phase(problem, p, run, rhs)?;
-        if c.local.value >= ver.max_local_error {
-            ver.max_local_error = c.local.value;
-            ver.worst_local = c.local.clone();
-        }
-        ver.drift.insert(p.kind.name().into(), c.drift);
-        if c.violation.value >= ver.resimulated_violation {
-            ver.resimulated_violation = c.violation.value;
-            ver.worst_resimulated = c.violation.clone();
-        }
-    }
-    ver.max_constraint_violation = ver.resimulated_violation;
-    res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SolveSucceeded);
+    check_phases(problem, &phases, &mut ver)?;
+    res.status = statuses.into_iter().find(|s| !s.is_success()).unwrap_or(Status::SUCCEEDED);
     // Shooting integrates the flight itself: its constraints were judged
     // along that integration (the violation above), so no dense term.
     res.feasible = report::verified(

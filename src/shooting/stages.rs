@@ -57,19 +57,30 @@ pub struct Marched {
 /// Right-hand side with a held command: `(t, y, command, dy)`.
 pub type HeldRhs<'a> = dyn Fn(f64, &[f64], &[f64], &mut [f64]) -> Result<(), SimError> + 'a;
 
+/// The time grid of a march: from `t0` in steps of `dt` until `t_end`;
+/// `breaks` are times a step must not straddle (profile corners).
+#[derive(Debug, Clone, Copy)]
+pub struct Clock<'a> {
+    /// Start, s.
+    pub t0: f64,
+    /// Step, s.
+    pub dt: f64,
+    /// Latest end, s.
+    pub t_end: f64,
+    /// Times a step ends at rather than straddles, s.
+    pub breaks: &'a [f64],
+}
+
 /// Fixed-step RK4 with a zero-order-hold controller and a falling terminal
-/// event. `breaks` are times a step must not straddle (profile corners).
-#[allow(clippy::too_many_arguments)]
+/// event, on the time grid `clock`.
 pub fn march(
     y0: &[f64],
-    t0: f64,
-    dt: f64,
-    t_end: f64,
-    breaks: &[f64],
+    clock: Clock,
     control: &mut dyn FnMut(f64, &[f64]) -> Vec<f64>,
     rhs: &HeldRhs,
     event: &dyn Fn(f64, &[f64]) -> f64,
 ) -> Result<Marched, SimError> {
+    let Clock { t0, dt, t_end, breaks } = clock;
     let mut out = Marched { t: vec![t0], y: vec![y0.to_vec()], ..Default::default() };
     let (mut t, mut y) = (t0, y0.to_vec());
     let mut next = vec![0.0; y.len()];
@@ -269,7 +280,13 @@ impl Setup<'_> {
         let event = |t: f64, y: &[f64]| self.gear_height(y[1], prof.at(t) + y[3].atan2(y[2]));
         let y0 = [s[0], s[1], s[2], s[3], 0.0];
         let breaks = [prof.t1, prof.t2];
-        let run = march(&y0, 0.0, self.dt[0], T_MAX, &breaks, &mut |_, _| Vec::new(), &rhs, &event)?;
+        let run = march(
+            &y0,
+            Clock { t0: 0.0, dt: self.dt[0], t_end: T_MAX, breaks: &breaks },
+            &mut |_, _| Vec::new(),
+            &rhs,
+            &event,
+        )?;
         let alpha: Vec<f64> = run.t.iter().map(|&t| prof.at(t)).collect();
         let theta: Vec<f64> = run.y.iter().zip(&alpha).map(|(y, a)| a + y[3].atan2(y[2])).collect();
         let (mut max_nz, mut max_mach, mut max_flare_vz) = (f64::NEG_INFINITY, 0.0_f64, f64::NEG_INFINITY);
@@ -403,7 +420,7 @@ impl Setup<'_> {
                 self.gear_height(y[1], y[4])
             }
         };
-        let run = march(&y0, 0.0, dt, T_MAX, &[], &mut control, &rhs, &event)?;
+        let run = march(&y0, Clock { t0: 0.0, dt, t_end: T_MAX, breaks: &[] }, &mut control, &rhs, &event)?;
         let last = run.y.last().map_or(0.0, |y| y[4]);
         if !run.hit || last.abs() > 1.4 {
             return Err(SimError::Incomplete("the controlled vehicle did not reach the runway"));
@@ -496,7 +513,8 @@ impl Setup<'_> {
         let mut y0 = x_d.to_vec();
         y0.push(0.0);
         let mut none = |_: f64, _: &[f64]| Vec::new();
-        let derotation = march(&y0, 0.0, dt, 300.0, &[], &mut none, &rhs_d, &|_, y| y[2])?;
+        let derotation =
+            march(&y0, Clock { t0: 0.0, dt, t_end: 300.0, breaks: &[] }, &mut none, &rhs_d, &|_, y| y[2])?;
         if !derotation.hit {
             return Err(SimError::Incomplete("the nose gear did not come down within 300 s"));
         }
@@ -504,7 +522,13 @@ impl Setup<'_> {
             (*derotation.t.last().unwrap_or(&0.0), derotation.y.last().cloned().unwrap_or_default());
         let rhs_b = self.braking_rhs();
         let yb = vec![yc[0], yc[1], yc[4], yc[5], yc[6]];
-        let braking = march(&yb, t_c, dt, t_c + 600.0, &[], &mut none, &rhs_b, &|_, y| y[1] - stop_speed)?;
+        let braking = march(
+            &yb,
+            Clock { t0: t_c, dt, t_end: t_c + 600.0, breaks: &[] },
+            &mut none,
+            &rhs_b,
+            &|_, y| y[1] - stop_speed,
+        )?;
         if !braking.hit {
             return Err(SimError::Incomplete("the braking roll did not stop within 600 s"));
         }
@@ -515,7 +539,7 @@ impl Setup<'_> {
     /// Normal load over weight, smallest along a landing run.
     pub fn min_load_factor(&self, run: &LandingRun) -> f64 {
         let m = self.model();
-        let w = m.vehicle.mass_kg * 9.80665;
+        let w = m.vehicle.mass_kg * crate::model::atmosphere::G0;
         let d = run.derotation.y.iter().map(|y| {
             let xj: [Jet<0>; DEROT_NX] = std::array::from_fn(|i| Jet::constant(y[i]));
             m.derotation(&xj, &[Jet::constant(0.0); 2]).derived.normal_load.v
@@ -692,14 +716,23 @@ mod tests {
             calls += 1;
             vec![-1.0]
         };
-        let m = march(&[1.0], 0.0, 0.3, 10.0, &[], &mut ctl, &rhs, &|_, y| y[0]).unwrap();
+        let m =
+            march(&[1.0], Clock { t0: 0.0, dt: 0.3, t_end: 10.0, breaks: &[] }, &mut ctl, &rhs, &|_, y| y[0])
+                .unwrap();
         assert!(m.hit);
         assert!((m.t.last().unwrap() - 1.0).abs() < 1e-10, "{:?}", m.t);
         assert!(m.y.last().unwrap()[0].abs() < 1e-10);
         assert_eq!(m.held.len(), m.t.len());
         assert_eq!(calls, 4);
         // A break point splits a step.
-        let m = march(&[5.0], 0.0, 0.3, 1.0, &[0.45], &mut |_, _| vec![-1.0], &rhs, &|_, y| y[0]).unwrap();
+        let m = march(
+            &[5.0],
+            Clock { t0: 0.0, dt: 0.3, t_end: 1.0, breaks: &[0.45] },
+            &mut |_, _| vec![-1.0],
+            &rhs,
+            &|_, y| y[0],
+        )
+        .unwrap();
         assert!(!m.hit);
         assert!(m.t.iter().any(|t| (t - 0.45).abs() < 1e-12), "{:?}", m.t);
     }

@@ -189,7 +189,7 @@ impl GuessLaw {
         let atm = air(Jet::<0>::constant(z));
         let qbar = 0.5 * atm.rho.v * va * va;
         let mach = va / atm.sound_speed.v;
-        let g = 9.80665;
+        let g = crate::model::atmosphere::G0;
         let (gamma_cmd, k_gamma) = if flare {
             let h = model.gear_height(Jet::<0>::constant(z), Jet::constant(theta)).v.max(0.0);
             let vz_ref = -h / self.tau - self.sink;
@@ -229,7 +229,7 @@ impl GuessLaw {
         let qbar = 0.5 * atm.rho.v * v * v;
         let mach = v / atm.sound_speed.v;
         let nz = self.nz_max.min(1.5);
-        let cl_req = nz * veh.mass_kg * 9.80665 / (veh.xld * qbar * veh.wing_area_m2);
+        let cl_req = nz * veh.mass_kg * crate::model::atmosphere::G0 / (veh.xld * qbar * veh.wing_area_m2);
         let alpha = self.alpha_for_cl(model, mach, 0.0, 0.0, cl_req);
         let [lo, hi] = self.elevon_range;
         let de = model.trim_elevon(mach.min(0.98), alpha, 0.0, s[1], lo, hi).unwrap_or(0.0);

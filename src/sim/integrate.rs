@@ -168,9 +168,13 @@ pub fn rk4<R: Rhs + ?Sized>(
         let h = dt.min(t_end - t);
         rk4_step(f, t, &y, h, &mut next)?;
         traj.evaluations += 4;
-        if let Some((index, s)) =
-            first_event(events, t, &y, &next, h, f, &mut f0, &mut f1, &mut traj.evaluations)?
-        {
+        if let Some((index, s)) = first_event(
+            events,
+            Step { t, y0: &y, y1: &next, h },
+            f,
+            (&mut f0, &mut f1),
+            &mut traj.evaluations,
+        )? {
             let mut ye = vec![0.0; n];
             rk4_step(f, t, &y, s * h, &mut ye)?;
             traj.evaluations += 4;
@@ -185,20 +189,27 @@ pub fn rk4<R: Rhs + ?Sized>(
     Ok(traj)
 }
 
+/// One step of an integration: from `y0` at `t` to `y1` at `t + h`.
+#[derive(Clone, Copy)]
+struct Step<'a> {
+    t: f64,
+    y0: &'a [f64],
+    y1: &'a [f64],
+    h: f64,
+}
+
 /// Checks the events over a step; returns the first crossing as (event
-/// index, fraction of the step).
-#[allow(clippy::too_many_arguments)]
+/// index, fraction of the step). The slopes at the step's ends go to
+/// `f0` and `f1` when an event needs them, and their evaluations are
+/// counted in `evals`.
 fn first_event<R: Rhs + ?Sized>(
     events: &[Event],
-    t: f64,
-    y0: &[f64],
-    y1: &[f64],
-    h: f64,
+    step: Step,
     f: &mut R,
-    f0: &mut [f64],
-    f1: &mut [f64],
+    (f0, f1): (&mut [f64], &mut [f64]),
     evals: &mut usize,
 ) -> Result<Option<(usize, f64)>, SimError> {
+    let Step { t, y0, y1, h } = step;
     let hits: Vec<usize> = (0..events.len())
         .filter(|&k| crossed(events[k].direction, (events[k].g)(t, y0), (events[k].g)(t + h, y1)))
         .collect();
@@ -315,9 +326,13 @@ pub fn dopri45<R: Rhs + ?Sized>(
             continue;
         }
         if e <= 1.0 {
-            if let Some((index, s)) =
-                first_event(events, t, &y, &next, h, f, &mut f0, &mut f1, &mut traj.evaluations)?
-            {
+            if let Some((index, s)) = first_event(
+                events,
+                Step { t, y0: &y, y1: &next, h },
+                f,
+                (&mut f0, &mut f1),
+                &mut traj.evaluations,
+            )? {
                 let mut ye = vec![0.0; n];
                 dp_step(f, t, &y, s * h, &mut ye, &mut err)?;
                 traj.evaluations += 7;

@@ -15,11 +15,10 @@
 //!   `STALL_ITERATIONS` iterations. Status `stalled`.
 //! - **Divergence**: the barrier parameter exceeds `MU_DIVERGED` (1e6).
 //!   The monotone update never raises it above its start (0.1); the
-//!   adaptive one did so after a failed attempt, at once to 1e7 and on to
-//!   1e11, where MUMPS' delayed pivots made single iterations take minutes
-//!   (32.5 t / 100 m² / XLD 2 of the thesis grid). Status `diverged`. A
-//!   rule on the primal infeasibility (ten times its start) was tried and
-//!   dropped: sound minimum-violation solves pass through such transients.
+//!   adaptive one can, after a failed attempt, and there MUMPS' delayed
+//!   pivots make single iterations take minutes. Status `diverged`. The
+//!   primal infeasibility is not judged: sound minimum-violation solves
+//!   pass through transients of many times their start.
 //! - **Budget**: the iterations of every attempt and pass of one solve
 //!   share a budget (`solver.iteration_budget`); when it is spent the solve
 //!   stops. Status `iteration_budget_exhausted`.
@@ -27,16 +26,14 @@
 //! - **Bad warm start**: with [`Guard::start_limit`] set (a pass started
 //!   from the previous pass's point and multipliers), a dual infeasibility
 //!   above it at iteration 0 stops the attempt before it spends an
-//!   iteration, for a cold start from the same point. On the baseline's
-//!   second descent pass, after a first mesh with local error 1.05, the
-//!   carried start had dual infeasibility 1e8 and needed 53 iterations,
-//!   where a cold start needed 38; other warm starts began between 1e-2
-//!   and 5e5.
+//!   iteration, for a cold start from the same point: multipliers carried
+//!   from a coarse mesh can start a pass so far from dual feasibility that
+//!   a cold start is cheaper (docs/model.md, "Warm passes").
 //!
 //! All of them count iterations, never seconds, so the same input stops at
 //! the same iterate on an idle or a loaded machine.
 
-use crate::io::results::Status;
+use crate::io::results::Stop;
 use crate::ipopt::{Flow, Iteration, IterationSink};
 
 /// Iterations without 1 % progress that make a stall.
@@ -56,32 +53,14 @@ pub struct Budget {
     pub remaining: usize,
 }
 
-/// Why the guard stopped a solve.
+/// Why the guard stopped an attempt.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stop {
-    /// The iterate cycles.
-    Cycled,
-    /// No progress.
-    Stalled,
-    /// The primal infeasibility or the barrier parameter ran away.
-    Diverged,
-    /// The budget is spent.
-    Budget,
+pub enum Trip {
+    /// One of the rules of the module docs; the attempt ends with it as
+    /// its status.
+    Stop(Stop),
     /// A warm start beyond [`Guard::start_limit`]; the caller starts cold.
     BadStart,
-}
-
-impl Stop {
-    /// The status a solve stopped for this reason ends with.
-    pub fn status(self) -> Status {
-        match self {
-            Stop::Cycled => Status::Cycled,
-            Stop::Stalled => Status::Stalled,
-            Stop::Diverged => Status::Diverged,
-            Stop::Budget => Status::IterationBudgetExhausted,
-            Stop::BadStart => Status::UserRequestedStop,
-        }
-    }
 }
 
 /// Guards one attempt (see the module docs).
@@ -93,7 +72,7 @@ pub struct Guard<'a> {
     recent: Vec<(f64, f64)>,
     repeating: usize,
     /// Why it stopped the attempt, if it did.
-    pub stopped: Option<Stop>,
+    pub stopped: Option<Trip>,
     /// Largest dual infeasibility a start may have (iteration 0).
     pub start_limit: Option<f64>,
 }
@@ -134,20 +113,20 @@ impl<'a> Guard<'a> {
 impl IterationSink for Guard<'_> {
     fn iteration(&mut self, it: &Iteration) -> Flow {
         if it.iter == 0 && self.start_limit.is_some_and(|limit| it.inf_du.is_nan() || it.inf_du > limit) {
-            self.stopped = Some(Stop::BadStart);
+            self.stopped = Some(Trip::BadStart);
             return Flow::Stop;
         }
         if self.budget.remaining == 0 {
-            self.stopped = Some(Stop::Budget);
+            self.stopped = Some(Trip::Stop(Stop::IterationBudgetExhausted));
             return Flow::Stop;
         }
         self.budget.remaining -= 1;
         if it.mu > MU_DIVERGED {
-            self.stopped = Some(Stop::Diverged);
+            self.stopped = Some(Trip::Stop(Stop::Diverged));
             return Flow::Stop;
         }
         if self.cycling(it) {
-            self.stopped = Some(Stop::Cycled);
+            self.stopped = Some(Trip::Stop(Stop::Cycled));
             return Flow::Stop;
         }
         let err = it.inf_pr.max(it.inf_du).max(it.mu);
@@ -158,7 +137,7 @@ impl IterationSink for Guard<'_> {
             self.since += 1;
         }
         if self.since >= STALL_ITERATIONS {
-            self.stopped = Some(Stop::Stalled);
+            self.stopped = Some(Trip::Stop(Stop::Stalled));
             return Flow::Stop;
         }
         self.inner.iteration(it)
@@ -187,7 +166,7 @@ mod tests {
     }
 
     /// Feeds iterations until the guard stops; returns where and why.
-    fn run(mut next: impl FnMut(i32) -> Iteration, budget: usize) -> (i32, Option<Stop>) {
+    fn run(mut next: impl FnMut(i32) -> Iteration, budget: usize) -> (i32, Option<Trip>) {
         let mut quiet = Quiet;
         let mut b = Budget { remaining: budget };
         let mut g = Guard::new(&mut quiet, &mut b);
@@ -215,7 +194,7 @@ mod tests {
             },
             10_000,
         );
-        assert_eq!(why, Some(Stop::Cycled));
+        assert_eq!(why, Some(Trip::Stop(Stop::Cycled)));
         assert!(k < 40, "stopped after {k} iterations");
     }
 
@@ -228,7 +207,7 @@ mod tests {
             g.start_limit = Some(WARM_START_INF_DU);
             let flow = g.iteration(&it(0, 1.0, 0.8, inf_du));
             assert_eq!(flow == Flow::Stop, stops, "inf_du {inf_du}");
-            assert_eq!(g.stopped == Some(Stop::BadStart), stops);
+            assert_eq!(g.stopped == Some(Trip::BadStart), stops);
             // A later iteration is never judged by the start's rule.
             if !stops {
                 assert_eq!(g.iteration(&it(1, 1.0, 0.8, 1e9)), Flow::Continue);
@@ -238,14 +217,18 @@ mod tests {
         }
         // Without the limit (a cold start) the same iterate goes on.
         let (k, why) = run(|k| it(k, 1.0, 0.8, if k == 0 { 1e8 } else { 1e-3 }), 5);
-        assert_eq!((k, why), (5, Some(Stop::Budget)));
+        assert_eq!((k, why), (5, Some(Trip::Stop(Stop::IterationBudgetExhausted))));
     }
 
     #[test]
     fn a_slow_but_steady_convergence_is_neither_a_cycle_nor_a_stall() {
         // Linear convergence at a rate of 0.985 per iteration.
         let (k, why) = run(|k| it(k, 1.0 + 0.985f64.powi(k), 1e-8, 0.985f64.powi(k)), 600);
-        assert_eq!((k, why), (600, Some(Stop::Budget)), "ran out of budget, not of patience");
+        assert_eq!(
+            (k, why),
+            (600, Some(Trip::Stop(Stop::IterationBudgetExhausted))),
+            "ran out of budget, not of patience"
+        );
     }
 
     #[test]
@@ -254,7 +237,7 @@ mod tests {
         // 7.9e6 at the next iteration.
         let (k, why) =
             run(|k| Iteration { mu: if k == 0 { 1.0 } else { 7.9e6 }, ..it(k, 26.4, 1.55, 1.5e4) }, 10_000);
-        assert_eq!((k, why), (1, Some(Stop::Diverged)));
+        assert_eq!((k, why), (1, Some(Trip::Stop(Stop::Diverged))));
     }
 
     #[test]
@@ -271,7 +254,7 @@ mod tests {
             }
         };
         let (k, why) = run(|k| it(k, 1.0 + 0.5f64.powi(k), pr(k), 0.5f64.powi(k)), 200);
-        assert_eq!((k, why), (200, Some(Stop::Budget)));
+        assert_eq!((k, why), (200, Some(Trip::Stop(Stop::IterationBudgetExhausted))));
     }
 
     #[test]
@@ -281,7 +264,7 @@ mod tests {
             |k| it(k, 2.0 + 1e-3 * f64::from((k * 7919) % 13), 1e-9, 0.1 + 1e-3 * f64::from(k % 5)),
             10_000,
         );
-        assert_eq!(why, Some(Stop::Stalled));
+        assert_eq!(why, Some(Trip::Stop(Stop::Stalled)));
         assert_eq!(k as usize, STALL_ITERATIONS);
     }
 }

@@ -26,7 +26,7 @@
 //! [`Job::args`]; it calls [`run_job`].
 
 use crate::io::problem::{InputError, Problem, ProblemFile};
-use crate::io::results::{MeshPass, Method, Results, Status, Verdict};
+use crate::io::results::{CaseStatus, Failure, MeshPass, Method, Results, Verdict};
 use crate::io::sweep::{
     Case, CaseFailure, CaseSummary, Continuation, Requirement, Summary, Sweep, SUMMARY_SCHEMA,
 };
@@ -254,7 +254,7 @@ fn case_files(sweep: &Sweep, case: &Case, out: &Path, method: Option<Method>) ->
             Ok(_) => CaseFiles::Stale,
             Err(e) => match file_fingerprint(&res) {
                 Some((fp, m)) if ours(fp.as_deref(), m) => CaseFiles::Ended(CaseFailure {
-                    status: Status::Failed,
+                    status: Failure::Failed,
                     error: e.to_string(),
                     fingerprint: fp,
                     ..Default::default()
@@ -288,7 +288,7 @@ fn summarize_case(case: &Case, source: Option<usize>, files: CaseFiles) -> Optio
         CaseFiles::Done(r) => {
             let r = *r;
             s.warm_start_from = source.or(r.retried_from.last().copied());
-            s.status = r.status.clone();
+            s.status = CaseStatus::Ended(r.status.clone());
             s.feasible = r.feasible;
             // Files written before verdicts existed: feasible or undecided.
             s.verdict = r.verdict.unwrap_or(if r.feasible { Verdict::Feasible } else { Verdict::Undecided });
@@ -304,7 +304,7 @@ fn summarize_case(case: &Case, source: Option<usize>, files: CaseFiles) -> Optio
             s.wall_time_s = r.total_time_s;
         }
         CaseFiles::Ended(f) => {
-            s.status = if f.status == Status::Unset { Status::Failed } else { f.status };
+            s.status = f.status.into();
             s.error = Some(f.error);
             s.wall_time_s = f.wall_time_s;
         }
@@ -460,7 +460,7 @@ pub fn run(
         let fp = sweep.fingerprint(case, method).map_err(bad_grid)?;
         match case_files(&sweep, case, out, Some(method)) {
             CaseFiles::Done(_) => continue,
-            CaseFiles::Ended(f) if f.status != Status::Crashed && !retry_failed => continue,
+            CaseFiles::Ended(f) if f.status != Failure::Crashed && !retry_failed => continue,
             CaseFiles::Absent => {}
             CaseFiles::Stale => {
                 stale += 1;
@@ -475,7 +475,7 @@ pub fn run(
         let text = serde_json::to_string_pretty(&value).unwrap_or_default();
         if let Err(e) = ProblemFile::parse(&text, &prob.display().to_string()) {
             let f = CaseFailure {
-                status: Status::Failed,
+                status: Failure::Failed,
                 error: e.to_string(),
                 exit: None,
                 wall_time_s: 0.0,
@@ -654,7 +654,7 @@ impl Drive<'_> {
                 }
                 if !status.is_some_and(|s| s.success()) || !res.exists() {
                     let code = status.and_then(|s| s.code());
-                    let kind = if code.is_none() { Status::Crashed } else { Status::Failed };
+                    let kind = if code.is_none() { Failure::Crashed } else { Failure::Failed };
                     let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).map(String::from);
                     let msg = match (status.and_then(signal_of), last) {
                         (Some(sig), Some(l)) => format!("{sig}; last words: {l}"),

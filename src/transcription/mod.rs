@@ -259,8 +259,6 @@ pub struct PhaseSpec {
     pub path_scale: Vec<f64>,
     /// Factor on the integral cost in the objective.
     pub cost_weight: f64,
-    /// Global indices of the static parameters the phase sees.
-    pub params: Vec<usize>,
     /// States whose Hermite-Simpson interpolant (not only its points) is
     /// held within `state_bounds` (see [`phase`]).
     pub hull_states: Vec<usize>,

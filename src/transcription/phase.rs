@@ -32,7 +32,19 @@ pub struct PhaseTrajectory {
     pub u: Vec<Vec<f64>>,
 }
 
+/// The shortest duration a guess is given, s: a phase whose samples span
+/// no time still maps onto [0, 1].
+pub const MIN_GUESS_DURATION: f64 = 1e-6;
+
 impl PhaseTrajectory {
+    /// A trajectory from samples at times `t` (s, any origin): the
+    /// duration is their span and the times are normalised onto [0, 1].
+    pub fn from_samples(t: &[f64], x: Vec<Vec<f64>>, u: Vec<Vec<f64>>) -> Self {
+        let t0 = t.first().copied().unwrap_or(0.0);
+        let duration = (t.last().copied().unwrap_or(1.0) - t0).max(MIN_GUESS_DURATION);
+        PhaseTrajectory { duration, t: t.iter().map(|t| (t - t0) / duration).collect(), x, u }
+    }
+
     /// Linear interpolation at normalised time `s` (clamped).
     pub fn at(&self, s: f64) -> (Vec<f64>, Vec<f64>) {
         let n = self.t.len();
@@ -901,7 +913,6 @@ mod tests {
             path_bounds: vec![],
             path_scale: vec![],
             cost_weight: 1.0,
-            params: vec![],
             hull_states,
             hull_free_start: vec![],
         };

@@ -84,7 +84,7 @@ fn beyond(v: f64, (lo, hi): Range) -> f64 {
 
 /// Smallest scaled violation reported: below it is the NLP's own
 /// feasibility tolerance (1e-6 of a scale), not a finding.
-const FLOOR: f64 = 1e-6;
+pub const FINDING_FLOOR: f64 = 1e-6;
 
 /// Where a constraint is checked: phase, interval and time from the
 /// phase's start.
@@ -95,10 +95,10 @@ struct At<'a> {
 }
 
 /// The finding of `value` against `range` (`scale` its size), if it lies
-/// beyond by more than [`FLOOR`] of the scale.
+/// beyond by more than [`FINDING_FLOOR`] of the scale.
 fn finding(name: &str, at: &At, value: f64, range: Range, scale: f64) -> Option<Finding> {
     let d = beyond(value, range);
-    (d / scale > FLOOR).then(|| {
+    (d / scale > FINDING_FLOOR).then(|| {
         let (unit, factor) = unit_of(name);
         Finding {
             constraint: name.to_string(),

@@ -230,22 +230,11 @@ pub fn solve_once(
     guesses: &[touchdown::transcription::phase::PhaseTrajectory],
     formulation: touchdown::ocp::Formulation,
 ) -> touchdown::solve::Solved {
-    let mut budget = touchdown::solve::guard::Budget { remaining: 3000 };
     let mut quiet = touchdown::ipopt::Quiet;
-    touchdown::solve::solve_nlp(
-        p,
-        kinds,
-        mesh,
-        start,
-        guesses,
-        touchdown::ocp::Statics::default(),
-        &mut quiet,
-        &mut budget,
-        formulation,
-        None,
-        false,
-    )
-    .unwrap()
+    let mut solve = touchdown::solve::Solve::new(p, &mut quiet).with_budget(3000);
+    let req =
+        touchdown::solve::Request::new(kinds, mesh.clone(), start, guesses.to_vec()).formulation(formulation);
+    solve.attempt(&req, None, false).unwrap()
 }
 
 /// The thesis grid's merged case of `mass_kg`, `wing_area_m2` and `xld`
