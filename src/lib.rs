@@ -11,19 +11,28 @@
 //!   -> transcription (collocation) -> nlp (the Nlp trait) -> ipopt (solve)
 //! ```
 //!
-//! The layers, from the bottom (`docs/architecture.md` draws them):
-//! - [`model`]: the physics; [`nlp`]: the NLP boundary and the derivative
-//!   checker; [`io`]: every file format;
-//! - [`ipopt`]: the FFI boundary to IPOPT, a safe, serialised solver;
-//!   [`sim`]: integrators and the guess law; [`transcription`]:
-//!   collocation; [`ocp`]: the landing problem as an NLP;
-//! - [`report`]: results files and the rules that judge them;
-//! - [`solve`]: collocation solves; [`shooting`]: the thesis' baseline;
-//! - [`sweep`]: grids in worker processes; [`requirement`]: the smallest
-//!   wing or XLD (the largest mass) that lands, solved directly;
-//!   [`compare`]: both methods side by side; [`plot`]: figures from files.
+//! ## The public API
 //!
-//! The command line (`src/main.rs`) is not part of the library.
+//! What a user of the library needs, re-exported here by name:
+//! - the files: [`Problem`] (a problem file, resolved), [`Results`] (a
+//!   results file) with its [`Verdict`] and [`Status`], and every other
+//!   format in [`io`];
+//! - the answers: [`solve_problem`] (or a [`Solve`] for more control),
+//!   [`sweep`] (grids in worker processes), [`requirement`] (the smallest
+//!   wing or lift factor, the largest mass, that lands), [`compare`] (both
+//!   methods side by side), [`shooting`] (the thesis' baseline), [`plot`]
+//!   (figures from files) and [`report`] (the rules that judge a solution);
+//! - the physics, for people who bring their own tables or vehicle:
+//!   [`model`].
+//!
+//! Beneath them, public because a user may build a problem of their own on
+//! them (and the derivative and golden tests do): [`nlp`] (the NLP boundary
+//! and the derivative checker), [`ipopt`] (the safe, serialised IPOPT
+//! solver), [`transcription`] (direct collocation of any point model),
+//! [`ocp`] (the landing problem as an NLP) and [`sim`] (integrators and the
+//! guess law). Everything else (the solve's rooms, the NLP's builders, the
+//! guard, the swarm) is internal to the crate. `docs/architecture.md` draws
+//! the layers; the command line (`src/main.rs`) is not part of the library.
 
 pub mod compare;
 pub mod io;
@@ -39,6 +48,10 @@ pub mod sim;
 pub mod solve;
 pub mod sweep;
 pub mod transcription;
+
+pub use io::problem::{Problem, ProblemFile};
+pub use io::results::{Results, Status, Verdict};
+pub use solve::{solve_problem, Solve, SolveOptions};
 
 /// Any error of the library: each module's own error, wrapped.
 #[derive(Debug, thiserror::Error)]

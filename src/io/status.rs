@@ -102,7 +102,7 @@ impl IpoptCode {
 
 /// Why touchdown stopped a solve before IPOPT ended it. Every rule but the
 /// opt-in wall-clock limit counts iterations, never seconds
-/// (`crate::solve::guard`).
+/// (`src/solve/guard.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
     /// The iterate cycled between a few points (a kink of the model).

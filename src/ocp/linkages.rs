@@ -60,16 +60,13 @@ fn glide_flare(parts: &Parts, a: usize, blocks: &mut Vec<Block>) {
 /// map of the vehicle (at the design value, in a requirement solve).
 fn impact(parts: &Parts, a: usize, blocks: &mut Vec<Block>) {
     let (pa, b) = (parts.end(a), a + 1);
-    for (ia, ib) in [
+    let pairs = [
         (air_ix::VX, derot_ix::VX),
         (air_ix::THETA, derot_ix::THETA),
         (air_ix::DB, derot_ix::DB),
         (air_ix::DE, derot_ix::DE),
-    ] {
-        let spec = parts.phases[b].spec();
-        let name = format!("impact.{}", spec.state_names[ib]);
-        blocks.push(continuity(name, parts.sv(b, 0, ib), parts.sv(a, pa, ia), spec.state_scale[ib]));
-    }
+    ];
+    continuous(parts, a, "impact", &pairs, blocks);
     let (m, dz) = (parts.model.clone(), parts.design.clone());
     let ins = [
         parts.sv(a, pa, air_ix::THETA),
@@ -94,15 +91,23 @@ fn impact(parts: &Parts, a: usize, blocks: &mut Vec<Block>) {
 /// Derotation `a` to braking at nose-gear contact: `x`, `vx`, `db`, `de`
 /// continuous.
 fn nose_contact(parts: &Parts, a: usize, blocks: &mut Vec<Block>) {
-    let (pa, b) = (parts.end(a), a + 1);
-    for (ia, ib) in [
+    let pairs = [
         (derot_ix::X, brake_ix::X),
         (derot_ix::VX, brake_ix::VX),
         (derot_ix::DB, brake_ix::DB),
         (derot_ix::DE, brake_ix::DE),
-    ] {
-        let spec = parts.phases[b].spec();
-        let name = format!("nose_contact.{}", spec.state_names[ib]);
-        blocks.push(continuity(name, parts.sv(b, 0, ib), parts.sv(a, pa, ia), spec.state_scale[ib]));
+    ];
+    continuous(parts, a, "nose_contact", &pairs, blocks);
+}
+
+/// Continuity of the states `pairs` (phase `a`'s, the next phase's) from
+/// the end of phase `a` to the start of the next, each block named
+/// `NAME.STATE` after the next phase's state.
+fn continuous(parts: &Parts, a: usize, name: &str, pairs: &[(usize, usize)], blocks: &mut Vec<Block>) {
+    let (pa, b) = (parts.end(a), a + 1);
+    let spec = parts.phases[b].spec();
+    for &(ia, ib) in pairs {
+        let row = format!("{name}.{}", spec.state_names[ib]);
+        blocks.push(continuity(row, parts.sv(b, 0, ib), parts.sv(a, pa, ia), spec.state_scale[ib]));
     }
 }

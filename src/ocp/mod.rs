@@ -3,21 +3,21 @@
 //! linkages between phases, the events, the minimum-violation form and the
 //! extra objective terms, built into one [`TrajectoryNlp`] by [`build`].
 //!
-//! The rooms: [`spec`] (each phase's description and the meshes),
-//! [`params`] (the static parameters and where they are), [`linkages`],
-//! [`events`], [`elastic`] (the minimum-violation form), [`objective`]
-//! (the extra terms), [`interpolant`] (the controls' interpolant rows) and
-//! [`points`] (the point models the transcription evaluates). The blocks'
-//! row order is a type, [`Section`].
+//! The rooms (files of this folder): `spec` (each phase's description and
+//! the meshes), `params` (the static parameters and where they are,
+//! [`ParamIndex`]), `linkages`, `events`, [`elastic`] (the
+//! minimum-violation form), `objective` (the extra terms), `interpolant`
+//! (the controls' interpolant rows) and `points` (the point models the
+//! transcription evaluates). The blocks' row order is a type, [`Section`].
 
 pub mod elastic;
 mod events;
 mod interpolant;
 mod linkages;
 mod objective;
-pub mod params;
-pub mod points;
-pub mod spec;
+mod params;
+pub(crate) mod points;
+mod spec;
 
 pub use params::ParamIndex;
 pub use spec::{default_mesh, make_elastic, phase_spec, uniform_mesh, Mesh};
@@ -109,23 +109,23 @@ impl Transcribed {
 /// by position; the per-interval blocks come last.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Section {
-    /// The linkages between phases ([`linkages`]).
+    /// The linkages between phases (`linkages`).
     Linkage,
-    /// The events at the phases' ends ([`events`]).
+    /// The events at the phases' ends (`events`).
     Event,
     /// The touchdown box of the minimum-violation form ([`elastic`]).
     TouchdownBox,
-    /// The descent's extra objective terms ([`objective`]).
+    /// The descent's extra objective terms (`objective`).
     DescentTerm,
     /// The landing's limits of the minimum-violation form ([`elastic`]).
     LandingBox,
     /// The slack terms of the minimum-violation objective ([`elastic`]).
     SlackTerm,
-    /// The landing's extra objective terms ([`objective`]).
+    /// The landing's extra objective terms (`objective`).
     LandingTerm,
-    /// A requirement solve's design term ([`objective`]).
+    /// A requirement solve's design term (`objective`).
     DesignTerm,
-    /// The controls' interpolant rows, one per interval ([`interpolant`]).
+    /// The controls' interpolant rows, one per interval (`interpolant`).
     Interpolant,
 }
 

@@ -11,11 +11,6 @@ use crate::model::dynamics::PhaseKind;
 use crate::nlp::INF;
 use crate::transcription::trajectory::Param;
 
-/// Index of `gamma0` among the parameters of an NLP with a glide.
-pub const GAMMA0: usize = 0;
-/// Index of `h_flare` among the parameters of an NLP with a glide.
-pub const H_FLARE: usize = 1;
-
 /// Where each static parameter is among the NLP's parameters.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParamIndex {

@@ -4,13 +4,14 @@
 //! solver, the shooting baseline and the guess-law simulation: named,
 //! unit-carrying time histories with the derived quantities recomputed from
 //! the model, the touchdown and stop conditions, the table edges touched
-//! and the signed margins to every limit ([`margins`]). Each method then
-//! adds its own solver statistics and verification.
+//! and the signed margins to every limit (`margins.rs`; [`binding`] names
+//! the binding one). Each method then adds its own solver statistics and
+//! verification.
 //!
 //! The verification rule ([`verified`]) and its tolerances live here too,
 //! so every method is judged by the same numbers.
 
-pub mod margins;
+mod margins;
 
 pub use margins::{binding, margin_scale};
 

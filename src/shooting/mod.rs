@@ -1,6 +1,6 @@
 //! The thesis' single-shooting baseline (thesis chapters 4-5): three
 //! black-box stages ([`stages`]), each optimised as the thesis did — a
-//! particle swarm for a global start ([`pso`]), then a gradient method on
+//! particle swarm for a global start (`pso.rs`), then a gradient method on
 //! finite differences ([`fd`]). SNOPT is not available here; the local
 //! refinement is IPOPT in its limited-memory quasi-Newton mode on forward
 //! differences, the closest this machine allows.
@@ -14,7 +14,7 @@
 //! and scales.
 
 pub mod fd;
-pub mod pso;
+pub(crate) mod pso;
 pub mod stages;
 
 use crate::io::problem::{Problem, ShootingSpec};

@@ -3,33 +3,35 @@
 //! passes and the refinement settings, and each policy rule is a method of
 //! it with a name a reader can find.
 //!
-//! The rooms, in the order a solve meets them:
-//! - [`warm`]: starts read from a results file (guesses, mesh, parameters);
-//! - [`attempt`]: one NLP built, solved by IPOPT and verified
+//! The rooms (files of this folder), in the order a solve meets them:
+//! - `warm`: starts read from a results file (guesses, mesh, parameters);
+//! - `attempt`: one NLP built, solved by IPOPT and verified
 //!   ([`Solve::attempt`], giving a [`Solved`] whose verdict is computed
 //!   once);
-//! - [`refine`]: mesh refinement of one NLP until it verifies
+//! - `refine`: mesh refinement of one NLP until it verifies
 //!   ([`Solve::refined`]), with the polish and the pass records;
-//! - [`modes`]: the four modes (descent, landing, sequential, merged) and
+//! - `modes`: the four modes (descent, landing, sequential, merged) and
 //!   the merged NLP's sequential start ([`Solve::run`]);
-//! - [`verdict`]: feasible, infeasible or undecided, with the
+//! - `verdict`: feasible, infeasible or undecided, with the
 //!   minimum-violation solves a verdict needs;
-//! - [`results`]: the results file of solved NLPs;
-//! - [`guard`]: the rules that stop an IPOPT attempt early.
+//! - `results`: the results file of solved NLPs ([`results()`]);
+//! - `guard`: the rules that stop an IPOPT attempt early.
 //!
 //! Each NLP is asked for by a [`Request`] value; which NLP of the solve it
 //! is, and why it runs, is its [`Stage`].
 
-pub mod attempt;
-pub mod guard;
-pub mod modes;
-pub mod refine;
-pub mod results;
-pub mod verdict;
-pub mod warm;
+mod attempt;
+pub(crate) mod guard;
+mod modes;
+mod refine;
+mod results;
+mod verdict;
+mod warm;
 
 pub use crate::io::results::{Part, Stage};
-pub use attempt::Solved;
+pub use attempt::{Solved, FINE_START_ERROR, WARM_MULT_FLOOR};
+pub use modes::Start;
+pub use refine::POLISH_ITERATIONS;
 pub use refine::{refine_from, solve_again, split_mesh, Progress, NEAR_FEASIBLE_STALL, STALLED_PASSES};
 pub use results::{attach_history, results};
 pub use verdict::{original_objective, why};
