@@ -91,6 +91,18 @@ fn is_sweep(path: &Path) -> Result<bool, FileError> {
 }
 
 /// Where `compare` writes without `--out`: `results/compare_STEM/`.
+/// Every file a comparison of `path` (a problem or a sweep file) reads.
+pub fn input_files(path: &Path) -> Result<Vec<PathBuf>, crate::Error> {
+    let text = crate::io::read_text(path)?;
+    let value: serde_json::Value = crate::io::parse_json(&text, path)?;
+    if crate::io::schema_of(&value).as_deref() == Some(crate::io::sweep::SWEEP_SCHEMA) {
+        Ok(crate::io::sweep::Sweep::load(path)?.input_files(path))
+    } else {
+        Ok(crate::io::problem::Problem::load(path)?.input_files())
+    }
+}
+
+/// The default output directory of a comparison of `path`.
 pub fn default_dir(path: &Path) -> PathBuf {
     Path::new("results").join(format!("compare_{}", crate::io::file_stem(path, "compare")))
 }
@@ -130,7 +142,8 @@ pub fn compare(
             crate::sweep::run(path, &dir, opts, progress)?;
             dirs.push((m, dir));
         }
-        for case in &sweep.cases {
+        for case in sweep.cases() {
+            let case = &case;
             for (m, dir) in &dirs {
                 let name = format!("case_{:03}", case.index);
                 let (_, res, err) = crate::sweep::case_paths(dir, case.index);

@@ -142,7 +142,12 @@ enum Command {
     /// Combine the output directories of sharded sweeps into one summary.
     Merge {
         /// Output directories of the shards (the first receives the summary).
+        #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// Write the summary even when cases are missing (it lists them);
+        /// without it a merge of an incomplete sweep is refused.
+        #[arg(long)]
+        partial: bool,
     },
     /// Draw the figures of results files, sweep summaries or comparisons
     /// (PNG and SVG).
@@ -192,8 +197,19 @@ enum Command {
     },
 }
 
+/// The exit code of a command line that does not parse (sysexits'
+/// `EX_USAGE`): apart from 2, which says "done, but undecided".
+const EXIT_USAGE: u8 = 64;
+
 fn main() -> ExitCode {
-    let args = Cli::parse();
+    let args = match Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_USAGE } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
     let result = match args.command {
         Command::Check { problem } => cli::check(&problem),
         Command::Simulate { problem, out } => cli::simulate(&problem, out.as_deref()),
@@ -213,7 +229,7 @@ fn main() -> ExitCode {
             out.as_deref(),
         ),
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
-        Command::Merge { dirs } => cli::merge(&dirs),
+        Command::Merge { dirs, partial } => cli::merge(&dirs, partial),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             cli::trim(&problem, &mach, bodyflap_deg, altitude_m)

@@ -108,15 +108,45 @@ fn every_shipped_output_reads_with_its_reader() {
 }
 
 #[test]
-fn a_results_file_with_a_non_finite_number_is_refused_not_written() {
+fn a_non_finite_number_is_written_as_null_with_a_note_and_only_a_judged_one_changes_the_verdict() {
+    use touchdown::io::results::Verdict;
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/shuttle_landing.json");
-    let mut r = Results::read(&shipped).unwrap();
-    r.phases[0].t[1] = f64::NAN;
+    let r = Results::read(&shipped).unwrap();
+    assert_eq!(r.verdict, Some(Verdict::Feasible));
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("r.json");
-    let e = r.write(&out).unwrap_err().to_string();
-    assert!(e.contains("$.phases[0].t[1]") && e.contains("not finite"), "{e}");
-    assert!(!out.exists(), "an unreadable file was written");
+    // Information (a time, the open-loop drift): written as null, the
+    // verdict stands, a note says where.
+    let mut info = r.clone();
+    info.phases[0].t[1] = f64::NAN;
+    info.verification.as_mut().unwrap().drift.insert("derotation".into(), f64::INFINITY);
+    let out = tmp.path().join("info.json");
+    info.write(&out).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(v["phases"][0]["t"][1].is_null() && v["verification"]["drift"]["derotation"].is_null());
+    let back = Results::read(&out).unwrap();
+    assert!(back.phases[0].t[1].is_nan());
+    assert_eq!(back.verdict, Some(Verdict::Feasible));
+    for at in ["$.phases[0].t[1]", "$.verification.drift.derotation"] {
+        assert!(
+            back.notes.iter().any(|n| n.contains(at) && n.contains("written as null")),
+            "{:?}",
+            back.notes
+        );
+    }
+    // A number the verdict rests on: the file is written, the verdict is
+    // undecided, and the note says why.
+    let mut judged = r;
+    judged.verification.as_mut().unwrap().max_local_error = f64::NAN;
+    let out = tmp.path().join("judged.json");
+    judged.write(&out).unwrap();
+    let back = Results::read(&out).unwrap();
+    assert_eq!(back.verdict, Some(Verdict::Undecided));
+    assert!(!back.feasible);
+    assert!(back
+        .notes
+        .iter()
+        .any(|n| n.contains("$.verification.max_local_error") && n.contains("rests on it")));
 }
 
 #[test]

@@ -213,8 +213,8 @@ fn random_sweep_files_never_panic_and_every_rejection_names_a_path() {
             Err(e) => check_rejection(&e.file, &e.at, &e.reason, &text),
             Ok(s) => {
                 accepted += 1;
-                for c in s.cases.iter().take(3) {
-                    let _ = s.case_problem(c, tmp.path());
+                for c in s.cases().take(3) {
+                    let _ = s.case_problem(&c, tmp.path());
                 }
             }
         }));

@@ -87,8 +87,6 @@ fn bad_problem_files_name_the_field_and_fail() {
             r#", "environment": {"wind": {"headwind_mps": 5, "shear": {"profile": "cubic"}}}"#,
             "unknown variant `cubic`",
         ),
-        (r#", "landing": {"touchdown": {"theta_deg": 40}}"#, "$.landing.touchdown.theta_deg"),
-        (r#", "landing": {"touchdown": {"elevon_deg": 90}}"#, "$.landing.touchdown.elevon_deg"),
         (r#", "initial": {"bodyflap_deg": -90}"#, "$.initial.bodyflap_deg"),
         (
             r#", "transcription": {"refine": {"max_intervals": 10}}"#,
@@ -106,6 +104,21 @@ fn bad_problem_files_name_the_field_and_fail() {
         assert!(!ok, "{patch} was accepted");
         assert!(err.contains(want), "{patch}: stderr {err:?} lacks {want:?}");
         assert!(!err.contains("panicked"), "{patch}: {err}");
+    }
+    // A landing's touchdown state is judged by the touchdown box (in a
+    // landing problem, the one mode that flies from it).
+    let landing = r#"{"schema": "touchdown.problem/1", "mode": "landing" PATCH}"#;
+    for (patch, want) in [
+        (r#", "landing": {"touchdown": {"theta_deg": 40}}"#, "$.landing.touchdown.theta_deg"),
+        (r#", "landing": {"touchdown": {"elevon_deg": 90}}"#, "$.landing.touchdown.elevon_deg"),
+        (r#", "limits": {"touchdown": {"vx_max_mps": 50}}"#, "$.landing.touchdown.vx_mps"),
+        (
+            r#", "landing": {"touchdown": {"theta_deg": 0.0, "vz_mps": -0.1}}, "limits": {"touchdown": {"alpha_min_deg": 2}}"#,
+            "$.landing.touchdown",
+        ),
+    ] {
+        let (ok, err) = run_check(Some(&landing.replace("PATCH", patch)), dir.path());
+        assert!(!ok && err.contains(want), "{patch}: {err}");
     }
     let (ok, err) = run_check(Some("[1, 2]"), dir.path());
     assert!(!ok && err.contains("$: expected a JSON object (a problem file), found an array"), "{err}");

@@ -21,8 +21,12 @@ fn run(args: &[String]) -> String {
     // end `undecided` (exit 2: finished and written, no verdict); every
     // other command must succeed.
     let coarse = args.iter().any(|a| a.ends_with("merged_problem.json"));
+    // The comparison's shooting side, on a swarm of a few particles, may
+    // end undecided too (exit 2), its collocation side feasible.
+    let shooting = args.first().is_some_and(|a| a == "compare");
     let ok = out.status.success()
-        || (coarse && out.status.code() == Some(2) && text.contains("verdict undecided"));
+        || (coarse && out.status.code() == Some(2) && text.contains("verdict undecided"))
+        || (shooting && out.status.code() == Some(2) && text.contains("runs without a verdict"));
     assert!(ok, "touchdown {}: {text}", args.join(" "));
     text
 }

@@ -192,7 +192,7 @@ fn fingerprint_over(dir: &Path, tag: &str, base: serde_json::Value) -> String {
     let sweep_path = dir.join(format!("sweep_{tag}.json"));
     std::fs::write(&sweep_path, text).unwrap();
     let sweep = touchdown::io::sweep::Sweep::load(&sweep_path).unwrap();
-    sweep.fingerprint(&sweep.cases[0], Method::Collocation).unwrap()
+    sweep.fingerprint(&sweep.case(0), Method::Collocation).unwrap()
 }
 
 #[test]
@@ -223,8 +223,8 @@ fn a_cold_sweep_does_not_reuse_a_warm_sweep_s_results() {
     let tmp = tempfile::tempdir().unwrap();
     let fp = |c: &str| {
         let sweep = touchdown::io::sweep::Sweep::load(&write_sweep_with(tmp.path(), GRID, c)).unwrap();
-        (1..sweep.cases.len())
-            .map(|i| sweep.fingerprint(&sweep.cases[i], Method::Collocation).unwrap())
+        (1..sweep.n_cases)
+            .map(|i| sweep.fingerprint(&sweep.case(i), Method::Collocation).unwrap())
             .collect::<Vec<_>>()
     };
     let (cold, warm) = (fp("none"), fp("neighbour"));
@@ -275,10 +275,10 @@ fn an_undecided_case_tries_its_neighbours_nearest_first() {
         &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/sweep_thesis.json"),
     )
     .unwrap();
-    let order = |i: usize| sweep.neighbours(&sweep.cases[i]);
+    let order = |i: usize| sweep.neighbours(&sweep.case(i));
     assert_eq!(order(36), [(27, true), (37, false), (39, false)]);
     assert_eq!(order(20), [(19, true), (29, false), (11, true), (23, false)]);
     // The warm mode's source is the nearest step back.
-    assert_eq!(sweep.neighbour(&sweep.cases[20]), Some(19));
-    assert_eq!(sweep.neighbour(&sweep.cases[0]), None);
+    assert_eq!(sweep.neighbour(&sweep.case(20)), Some(19));
+    assert_eq!(sweep.neighbour(&sweep.case(0)), None);
 }

@@ -209,6 +209,8 @@ fn merge_refuses_foreign_directories_and_keeps_a_fuller_summary() {
     // cases/ is not tracked) does not erase its summary.
     std::fs::remove_dir_all(a.join("cases")).unwrap();
     let (ok, log) = run(&["merge", a.to_str().unwrap()]);
+    assert!(!ok && log.contains("1 of 1 cases have no file") && log.contains("--partial"), "{log}");
+    let (ok, log) = run(&["merge", a.to_str().unwrap(), "--partial"]);
     assert!(!ok && log.contains("not replaced") && log.contains("1 finished"), "{log}");
     assert_eq!(std::fs::read_to_string(a.join("summary.json")).unwrap(), before);
 }
@@ -237,16 +239,17 @@ fn an_unreadable_results_file_is_counted_as_failed_and_retried() {
     let out = tmp.path().join("out");
     let sweep = write_sweep(tmp.path(), "s.json", "shuttle_landing.json", r#"{"mass_kg": [85230]}"#);
     assert!(sweep_into(&sweep, &out).0);
-    // A non-finite number is written by serde as null, which no f64 reads.
+    // A file cut short (not JSON at all, so of no known origin) is this
+    // case's, and failed: counted, not taken for another problem's.
     let case = out.join("cases/case_000.json");
-    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
-    v["phases"][0]["t"][0] = serde_json::Value::Null;
-    std::fs::write(&case, serde_json::to_string(&v).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&case).unwrap();
+    std::fs::write(&case, &text[..text.len() / 2]).unwrap();
     let (exit, log) = code(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(exit, Some(2), "{log}");
+    assert!(!log.contains("set aside"), "a truncated file is not another problem's: {log}");
     let s = summary(&out);
     assert_eq!((s.finished, s.failed), (1, 1), "counted, not dropped");
-    assert!(s.cases[0].error.as_deref().unwrap_or("").contains("$.phases[0].t[0]"), "{:?}", s.cases[0].error);
+    assert!(s.cases[0].error.as_deref().unwrap_or("").contains("cannot be read"), "{:?}", s.cases[0].error);
     let (ok, log) =
         run(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--retry-failed"]);
     assert!(ok, "{log}");

@@ -216,9 +216,12 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
     let s = solve_once(&p, &kinds, &mesh, Some(start), &guesses, Formulation::Elastic);
     assert!(s.report.status.is_success(), "{}", s.report.status);
     let slacks = s.transcribed.slack_values(&s.report.x);
-    assert_eq!(slacks.iter().map(|s| s.0).collect::<Vec<_>>(), [Limit::NoseContactQ, Limit::StopDistance]);
+    assert_eq!(
+        slacks.iter().map(|s| s.0).collect::<Vec<_>>(),
+        [Limit::NoseContactQ, Limit::StopDistance, Limit::NormalLoad]
+    );
     for (l, v) in slacks {
-        assert!(v <= 1e-6, "{}: {v}", l.name());
+        assert!(v <= 1e-6 * touchdown::io::results::margin_scale(l.name()), "{}: {v}", l.name());
     }
     // With every slack at zero the minimum-violation optimum is a feasible
     // point of the problem itself: its cost there is no lower than the plain
@@ -256,7 +259,7 @@ fn the_minimum_violation_form_of_the_baseline_meets_every_limit() {
 #[test]
 fn the_minimum_violation_nlp_has_exact_derivatives() {
     let mut t = common::small_merged_nlp(Formulation::Elastic);
-    assert_eq!(t.params.slacks.len(), 14);
+    assert_eq!(t.params.slacks.len(), 15);
     let x: Vec<f64> = t
         .nlp
         .x0

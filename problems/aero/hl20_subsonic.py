@@ -162,10 +162,21 @@ def main():
         },
         "vehicle_defaults": {
             "note": "TM-107580 mass properties (19 100 lb, Iy 33 594 slug ft^2, CG at 0.555 of the body "
-            "length); gear positions assumed (README.md)",
+            "length) and actuator rates (20 deg/s); gear positions assumed (README.md); wing area, chord "
+            "and span the reference's",
             "mass_kg": r6(19100 * LB),
             "Iy_kgm2": r6(33594 * SLUG_FT2),
             "mrp_rel_cg_m": {"forward": r6((xcg - xrp) * body_length), "up": 0.0},
+            # Assumed: the Shuttle's gear in fractions of the body length
+            # (README.md).
+            "main_gear_rel_cg_m": {"aft": 0.6138, "below": 1.3475},
+            "nose_gear_rel_cg_m": {"forward": 3.885, "below": 0.9873},
+            # Wing flaps +-30 deg, the two lower body flaps 0..60 deg, both
+            # at TM-107580's actuator rate limit of 20 deg/s.
+            "surfaces": {
+                "elevon": {"travel_deg": [-30.0, 30.0], "rate_degps": 20.0},
+                "bodyflap": {"travel_deg": [0.0, 60.0], "rate_degps": 20.0},
+            },
         },
         "tables": {
             "CL": table2(c["CL"]),

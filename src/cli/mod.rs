@@ -42,6 +42,7 @@ pub fn check(path: &Path) -> Result<()> {
     outln!("{}: valid ({} problem)", path.display(), p.file.mode.as_str())?;
     // In the problem file's own fields, every default filled in, so it can
     // be pasted back into a problem file.
+    outln!("{}", print::sources(&p))?;
     let vehicle = serde_json::json!({ "vehicle": p.model.vehicle.spec() });
     outln!("resolved vehicle:\n{}", serde_json::to_string_pretty(&vehicle)?)?;
     Ok(())
@@ -51,10 +52,18 @@ pub fn check(path: &Path) -> Result<()> {
 pub fn simulate(path: &Path, out: Option<&Path>) -> Result<()> {
     let p = Problem::load(path)?;
     if let Some(out) = out {
-        touchdown::io::check_output(out, &[path], false)?;
+        touchdown::io::check_output(out, &paths(&p.input_files()), false)?;
     }
-    let flight = GuessLaw::from_problem(&p).fly_problem(&p)?;
-    let res = touchdown::report::flight_results(&p, &flight);
+    // A landing problem's flight starts from its own touchdown state.
+    let law = GuessLaw::from_problem(&p);
+    let res = match p.file.mode {
+        Mode::Landing => {
+            let x_d = p.model.after_impact(&p.file.landing.touchdown.airborne_state());
+            let phases = law.fly_landing(&p.model, 0.0, &x_d)?;
+            touchdown::report::landing_flight_results(&p, &phases)
+        }
+        _ => touchdown::report::flight_results(&p, &law.fly_problem(&p)?),
+    };
     if let Some(td) = &res.touchdown {
         outln!(
             "touchdown at t = {:.1} s, x = {:.0} m: vx {:.2} m/s, vz {:.2} m/s, theta {:.2} deg, alpha {:.2} deg",
@@ -83,10 +92,17 @@ pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> R
     if let Some(m) = machs.iter().find(|m| !(m.is_finite() && **m > 0.0)) {
         bail!("--mach {m}: expected positive Mach numbers");
     }
+    // Beyond the tables the coefficients are the edge's held values: a
+    // trim there would be an extrapolation, not data.
+    if let Some((_, top)) = p.model.aero.data_range() {
+        if let Some(m) = machs.iter().find(|m| **m > top) {
+            bail!("--mach {m}: above the aerodynamic data's highest Mach number, {top}");
+        }
+    }
     if !(altitude_m.is_finite() && (-500.0..=30_000.0).contains(&altitude_m)) {
         bail!("--altitude-m {altitude_m}: expected -500 to 30000 m (the atmosphere model)");
     }
-    let [lo, hi] = p.file.limits.elevon_range_deg;
+    let [lo, hi] = p.model.surfaces.elevon.range_deg;
     out!("{:>9}", "alpha_deg")?;
     for m in machs {
         out!("  {:>12}", format!("de@M{m:.2}"))?;
@@ -114,6 +130,11 @@ pub fn trim(path: &Path, machs: &[f64], bodyflap_deg: f64, altitude_m: f64) -> R
     Ok(())
 }
 
+/// The paths of `files`, borrowed.
+fn paths(files: &[PathBuf]) -> Vec<&Path> {
+    files.iter().map(PathBuf::as_path).collect()
+}
+
 /// `results/STEM{suffix}.json` for a problem file.
 fn default_out(path: &Path, suffix: &str) -> PathBuf {
     let stem = touchdown::io::file_stem(path, "result");
@@ -136,7 +157,8 @@ pub fn solve(
     }
     let suffix = if method == Method::Shooting { "_shooting" } else { "" };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| default_out(path, suffix));
-    let inputs: Vec<&Path> = std::iter::once(path).chain(warm).collect();
+    let files = p.input_files();
+    let inputs: Vec<&Path> = paths(&files).into_iter().chain(warm).collect();
     touchdown::io::check_output(&out, &inputs, false)?;
     let res = if method == Method::Shooting {
         touchdown::shooting::solve_shooting(&p)
@@ -235,6 +257,18 @@ pub struct NoVerdict(pub String);
 
 /// `touchdown worker`: one sweep case, in its own process.
 pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
+    // A worker outlives no sweep: when its parent dies (killed, even by
+    // SIGKILL, which it cannot forward), the worker is handed to another
+    // parent, and it stops before it writes into a directory whose lock
+    // is gone. Its writes are atomic, so it leaves no half-written file.
+    let parent = std::os::unix::process::parent_id();
+    std::thread::spawn(move || loop {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        if std::os::unix::process::parent_id() != parent {
+            eprintln!("the sweep that started this worker has ended: stopping");
+            std::process::exit(3);
+        }
+    });
     touchdown::sweep::run_job(&job)?;
     Ok(())
 }
@@ -245,13 +279,20 @@ pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
 /// multiples of its mesh and refined from its own. One process, one solve
 /// at a time. `out` also gets the rows as JSON.
 pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result<()> {
+    if let Some(s) = scales.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+        bail!("--scales {s}: every scale must be a positive number (a multiple of the problem's mesh)");
+    }
     let defaults: Vec<PathBuf> = ["shuttle_descent", "shuttle_landing", "shuttle_merged"]
         .iter()
         .map(|n| PathBuf::from(format!("problems/{n}.json")))
         .collect();
     let problems = if problems.is_empty() { &defaults } else { problems };
     if let Some(out) = out {
-        touchdown::io::check_output(out, &problems.iter().map(PathBuf::as_path).collect::<Vec<_>>(), false)?;
+        let mut files = Vec::new();
+        for p in problems {
+            files.extend(Problem::load(p)?.input_files());
+        }
+        touchdown::io::check_output(out, &paths(&files), false)?;
     }
     outln!("{}", print::bench_header())?;
     let mut rows = Vec::new();
@@ -398,7 +439,8 @@ pub fn sweep(
     let name =
         if sw.file.name.is_empty() { touchdown::io::file_stem(path, "sweep") } else { sw.file.name.clone() };
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(name));
-    touchdown::io::check_output(&out, &[path], true)?;
+    let files = sw.input_files(path);
+    touchdown::io::check_output(&out, &paths(&files), true)?;
     let mut view = ProgressView::new();
     let opts = touchdown::sweep::RunOptions { jobs: default_jobs(jobs), shard, method, retry_failed };
     let summary = touchdown::sweep::run(path, &out, opts, &mut |p| view.report(p))?;
@@ -420,12 +462,22 @@ pub fn sweep(
 /// `touchdown compare`.
 pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<()> {
     let dir = out.map_or_else(|| touchdown::compare::default_dir(path), Path::to_path_buf);
-    touchdown::io::check_output(&dir, &[path], true)?;
+    let files = touchdown::compare::input_files(path)?;
+    touchdown::io::check_output(&dir, &paths(&files), true)?;
     let mut view = ProgressView::new();
     let c = touchdown::compare::compare(path, out, default_jobs(jobs), &mut |p| view.report(p))?;
     drop(view);
     out!("{}", print::comparison(&c))?;
     outln!("wrote {}", dir.join("comparison.json").display())?;
+    let open = c.rows.iter().filter(|r| r.verdict == Verdict::Undecided || r.status.is_failure()).count();
+    if open > 0 {
+        return Err(NoVerdict(format!(
+            "{}: {open} of {} runs without a verdict (undecided or failed)",
+            dir.join("comparison.json").display(),
+            c.rows.len()
+        ))
+        .into());
+    }
     Ok(())
 }
 
@@ -447,7 +499,23 @@ pub fn requirement(
     let param = DesignParam::from_field(field).with_context(|| {
         format!("--{}imize {field}: expected wing_area_m2, xld or mass_kg", if max { "max" } else { "min" })
     })?;
-    let mut fixed = Vec::new();
+    // The directions that mean something: the smallest wing or lift
+    // factor that lands, the largest mass, and the band of lift factors
+    // (a larger wing and a lighter vehicle only land more easily).
+    match (param, max) {
+        (DesignParam::Mass, false) => bail!(
+            "--minimize mass_kg: a lighter vehicle lands more easily, so the smallest mass that lands is the \
+             range's low end; --maximize mass_kg gives the largest mass that lands"
+        ),
+        (DesignParam::WingArea, true) => bail!(
+            "--maximize wing_area_m2: a larger wing lands more easily, so the largest wing that lands is the \
+             range's high end; --minimize wing_area_m2 gives the smallest wing that lands"
+        ),
+        _ => {}
+    }
+    // Repeated --at of one field add values (mass_kg=8000 and mass_kg=9000
+    // is mass_kg=8000,9000).
+    let mut fixed: Vec<(String, Vec<f64>)> = Vec::new();
     for a in at {
         let (f, vs) = a.split_once('=').with_context(|| format!("--at {a}: expected FIELD=V1,V2,..."))?;
         let values = vs
@@ -455,7 +523,11 @@ pub fn requirement(
             .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0))
             .collect::<Option<Vec<f64>>>()
             .with_context(|| format!("--at {a}: every value must be a positive number"))?;
-        fixed.push((f.trim().to_string(), values));
+        let field = f.trim().to_string();
+        match fixed.iter_mut().find(|(g, _)| *g == field) {
+            Some((_, old)) => old.extend(values.into_iter().filter(|v| !old.contains(v)).collect::<Vec<_>>()),
+            None => fixed.push((field, values)),
+        }
     }
     let touchdown::requirement::Points { name, points, own_values: axis } =
         touchdown::requirement::load_points(path, param, &fixed)?;
@@ -478,7 +550,9 @@ pub fn requirement(
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("results").join(format!("{name}_{field}.json")));
-    touchdown::io::check_output(&out, &[path], false)?;
+    let mut files = vec![path.to_path_buf()];
+    files.extend(points.first().map(|gp| gp.problem.input_files()).unwrap_or_default());
+    touchdown::io::check_output(&out, &paths(&files), false)?;
     let goal =
         touchdown::requirement::Goal { param, maximize: max, range, weight: touchdown::requirement::WEIGHT };
     outln!(
@@ -518,8 +592,15 @@ pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
 }
 
 /// `touchdown merge`.
-pub fn merge(dirs: &[PathBuf]) -> Result<()> {
-    let summary = touchdown::sweep::merge(dirs)?;
+pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<()> {
+    let summary = touchdown::sweep::merge(dirs, partial)?;
+    if !summary.missing.is_empty() {
+        outln!(
+            "partial: {} case(s) missing: {}",
+            summary.missing.len(),
+            touchdown::sweep::list_cases(&summary.missing)
+        )?;
+    }
     out!("{}", print::sweep_summary(&summary))?;
     if let Some(d) = dirs.first() {
         outln!("wrote {}", d.join("summary.json").display())?;

@@ -43,6 +43,23 @@ pub fn iteration(it: &Iteration) -> String {
     )
 }
 
+/// Where each resolved vehicle field and database-given limit of a problem
+/// came from, with its value.
+pub fn sources(p: &touchdown::Problem) -> String {
+    let vehicle = serde_json::to_value(p.model.vehicle.spec()).unwrap_or_default();
+    let mut echo = p.echo();
+    let mut s = String::from("where each value came from:");
+    for (field, source) in &p.sources {
+        let value = match field.split_once('.') {
+            Some((section, key)) => echo.get_mut(section).and_then(|v| v.get(key)).cloned(),
+            None => vehicle.get(field).cloned(),
+        };
+        let value = value.map_or(String::new(), |v| v.to_string());
+        let _ = write!(s, "\n  {field:<28} {value:<24} {source}");
+    }
+    s
+}
+
 /// `glide 140, flare 40`, in flight order.
 fn intervals(iv: &BTreeMap<String, usize>) -> String {
     let order = |k: &str| ["glide", "flare", "derotation", "braking"].iter().position(|p| *p == k);
@@ -78,7 +95,10 @@ pub fn summary(res: &Results) -> String {
             let _ = writeln!(s, "  no feasible landing found; the nearest found violates:");
         }
         for x in &res.violations {
-            let _ = writeln!(s, "    {}", touchdown::report::violation_text(x));
+            let text = touchdown::report::violation_text(x);
+            let more =
+                touchdown::ocp::elastic::Limit::from_name(&x.limit).and_then(|l| l.consequence(x.amount));
+            let _ = writeln!(s, "    {}", more.map_or(text.clone(), |c| format!("{text}: {c}")));
         }
     }
     let _ = writeln!(
@@ -142,9 +162,17 @@ pub fn summary(res: &Results) -> String {
         let _ = writeln!(s, "  mesh: {}", pass_line(m));
     }
     if let Some((k, m)) = touchdown::report::binding(&res.margins) {
-        let _ = writeln!(s, "  binding margin: {k} = {}", signed(m, 3));
+        let _ = writeln!(s, "  binding margin: {k} = {}", margin(&k, m));
     }
     s
+}
+
+/// A margin as printed: a limit met to the constraints' tolerance (1e-6 of
+/// the limit's typical size) is met, and prints as `0.000`, never as a
+/// small negative number beside a feasible verdict.
+fn margin(name: &str, v: f64) -> String {
+    let tol = touchdown::report::VIOLATION_TOLERANCE * touchdown::report::margin_scale(name);
+    signed(if v < 0.0 && v >= -tol { 0.0 } else { v }, 3)
 }
 
 /// A value with a sign, `0` rather than `-0.000` when it rounds to zero.
@@ -250,7 +278,7 @@ fn decided(c: &CaseSummary) -> String {
         _ => c
             .binding
             .as_ref()
-            .map(|(k, v)| format!("binding {k} {}", signed(*v, 3)))
+            .map(|(k, v)| format!("binding {k} {}", margin(k, *v)))
             .or(c.error.clone())
             .unwrap_or_default(),
     }
@@ -441,6 +469,15 @@ pub fn requirement_table(f: &RequirementFile) -> String {
 #[cfg(test)]
 mod tests {
     use super::signed;
+
+    #[test]
+    fn a_limit_met_to_the_tolerance_prints_a_zero_margin() {
+        // The normal load's typical size is 1e5 N: 0.008 N below zero is
+        // within its 0.1 N tolerance, 1 N below is not.
+        assert_eq!(super::margin("normal_load_n", -0.008), "0.000");
+        assert_eq!(super::margin("normal_load_n", -1.0), "-1.000");
+        assert_eq!(super::margin("alpha_max_deg", -0.25), "-0.250");
+    }
 
     #[test]
     fn a_margin_that_rounds_to_zero_prints_as_zero() {

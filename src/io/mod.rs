@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod finite;
 pub mod problem;
 pub mod requirement;
 pub mod results;
@@ -61,13 +62,38 @@ pub fn file_stem(path: &Path, fallback: &str) -> String {
     path.file_stem().map_or_else(|| fallback.into(), |s| s.to_string_lossy().into_owned())
 }
 
-/// Reads a whole text file.
+/// The largest file any command reads, bytes: a database of a hundred
+/// tables of a million values fits; `/dev/zero` or a stray disk image
+/// does not.
+pub const MAX_INPUT_BYTES: u64 = 512 << 20;
+
+/// Reads a whole text file: a regular file (a symlink to one is followed)
+/// of at most [`MAX_INPUT_BYTES`], never a device, a FIFO or a directory,
+/// which could be read without end.
 pub fn read_text(path: &Path) -> Result<String, FileError> {
-    std::fs::read_to_string(path).map_err(|source| FileError::Io {
+    read_bounded(path, MAX_INPUT_BYTES).map_err(|source| FileError::Io {
         path: path.display().to_string(),
         action: "cannot read",
         cause: source,
     })
+}
+
+/// [`read_text`] with the limit `limit` and a plain I/O error.
+pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    if meta.len() > limit {
+        return Err(std::io::Error::other(format!("{} bytes, more than the limit of {limit}", meta.len())));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?.take(limit + 1).read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(std::io::Error::other(format!("more than the limit of {limit} bytes")));
+    }
+    Ok(text)
 }
 
 /// The JSON path of a `serde_path_to_error` path (`$` for the root).
@@ -83,8 +109,11 @@ pub fn json_path(p: &serde_path_to_error::Path) -> String {
 /// Parses JSON text into `T`; an error names the JSON path.
 pub fn parse_json<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, FileError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de)
-        .map_err(|e| FileError::format(path, &json_path(e.path()), e.into_inner().to_string()))
+    let value = serde_path_to_error::deserialize(&mut *de)
+        .map_err(|e| FileError::format(path, &json_path(e.path()), e.into_inner().to_string()))?;
+    // Anything after the document is an error, not ignored.
+    de.end().map_err(|e| FileError::format(path, "$", format!("after the JSON document: {e}")))?;
+    Ok(value)
 }
 
 /// Reads a JSON file whose top-level `schema` must be `schema`, into `T`.
@@ -125,28 +154,50 @@ pub fn write_text_atomic(path: &Path, text: &str) -> Result<(), FileError> {
     write_atomic(path, |f| f.write_all(text.as_bytes()))
 }
 
+/// Where a write to `path` lands: `path` itself when it is new or a
+/// regular file, a symlink's final target under the same rule (the link is
+/// followed, never replaced), and nothing else: a device, a FIFO, a socket
+/// or a directory is refused, since renaming a file over it would replace
+/// it.
+pub fn write_target(path: &Path) -> std::io::Result<PathBuf> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(path.to_path_buf()),
+        Err(e) => Err(e),
+        Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(path) {
+            Ok(target) if target.is_file() => Ok(target),
+            Ok(target) => Err(std::io::Error::other(format!(
+                "a link to {}, which is not a regular file",
+                target.display()
+            ))),
+            Err(_) => Err(std::io::Error::other("a link to nothing; give the file itself")),
+        },
+        Ok(m) if m.is_file() => Ok(path.to_path_buf()),
+        Ok(m) if m.is_dir() => Err(std::io::Error::other("a directory, not a file")),
+        Ok(_) => Err(std::io::Error::other("not a regular file (a device, FIFO or socket)")),
+    }
+}
+
 fn write_atomic(
     path: &Path,
     body: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> Result<(), FileError> {
-    let dir = parent_dir(path);
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let err =
+        |source| FileError::Io { path: path.display().to_string(), action: "cannot write", cause: source };
+    let target = write_target(path).map_err(err)?;
+    let dir = parent_dir(&target);
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         std::fs::create_dir_all(dir)?;
         let mut f = std::fs::File::create(&tmp)?;
         body(&mut f)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, &target)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(|source| FileError::Io {
-        path: path.display().to_string(),
-        action: "cannot write",
-        cause: source,
-    })
+    result.map_err(err)
 }
 
 /// A 64-bit FNV-1a digest of `bytes` as 16 hex digits. It tells a stale
@@ -212,17 +263,18 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
         (Ok(x), Ok(y)) => x == y,
         _ => false,
     };
+    let out_abs = resolved(out);
     for input in inputs {
         if same(out, input) {
             return Err(err(format!("it is the input {}; give another --out", input.display())));
         }
-        if dir
-            && std::fs::canonicalize(input)
-                .ok()
-                .zip(std::fs::canonicalize(out).ok())
-                .is_some_and(|(i, o)| o.starts_with(&i))
-        {
-            return Err(err(format!("it lies inside the input {}", input.display())));
+        // Every file a command writes into a directory could be an input
+        // of it there: no input may lie inside an output directory.
+        if dir && std::fs::canonicalize(input).is_ok_and(|i| i.starts_with(&out_abs)) {
+            return Err(err(format!(
+                "the input {} lies inside it, where this command writes; give another --out",
+                input.display()
+            )));
         }
     }
     if !dir && out.is_dir() {
@@ -230,6 +282,9 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
     }
     let folder = if dir { out } else { parent_dir(out) };
     create_dir(folder)?;
+    if !dir {
+        write_target(out).map_err(|e| err(e.to_string()))?;
+    }
     let probe = folder.join(format!(".touchdown-probe.{}", std::process::id()));
     std::fs::File::create(&probe).map_err(|source| FileError::Io {
         path: folder.display().to_string(),
@@ -238,6 +293,30 @@ pub fn check_output(out: &Path, inputs: &[&Path], dir: bool) -> Result<(), FileE
     })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
+}
+
+/// `p` made absolute with every part that exists resolved (links
+/// followed): the place it names, whether or not it exists yet.
+pub fn resolved(p: &Path) -> PathBuf {
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+    };
+    let mut head = abs.clone();
+    let mut tail: Vec<std::ffi::OsString> = Vec::new();
+    loop {
+        if let Ok(c) = std::fs::canonicalize(&head) {
+            return tail.iter().rev().fold(c, |acc, part| acc.join(part));
+        }
+        match (head.file_name().map(|n| n.to_os_string()), head.parent().map(Path::to_path_buf)) {
+            (Some(name), Some(parent)) => {
+                tail.push(name);
+                head = parent;
+            }
+            _ => return abs,
+        }
+    }
 }
 
 /// Creates a directory and its parents (`cannot create` with the path).

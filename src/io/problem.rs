@@ -9,7 +9,10 @@ use crate::model::aero::{Aero, Polynomial, Tables};
 use crate::model::atmosphere::air;
 use crate::model::dynamics::{Environment, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
-use crate::model::vehicle::{Design, Vehicle, VehicleSpec};
+use crate::model::shown;
+use crate::model::vehicle::{
+    Design, Provenance, Source, Surface, SurfaceDefaults, SurfaceLimits, VehicleSpec,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -221,7 +224,7 @@ pub enum AeroSource {
     /// An analytic model.
     Polynomial {
         /// The polynomial coefficients.
-        polynomial: Polynomial,
+        polynomial: Box<Polynomial>,
     },
 }
 
@@ -312,14 +315,20 @@ pub struct Limits {
     pub nz_max: f64,
     /// Largest pitch-rate magnitude in flight, deg/s.
     pub q_max_degps: f64,
-    /// Elevon range, deg (thesis: [-40, 25]; database: [-40, 20]).
-    pub elevon_range_deg: [f64; 2],
-    /// Body-flap range, deg (thesis: [-25, 25]; database: [-11.7, 22.5]).
-    pub bodyflap_range_deg: [f64; 2],
-    /// Elevon rate limit, deg/s.
-    pub elevon_rate_degps: f64,
-    /// Body-flap rate limit, deg/s.
-    pub bodyflap_rate_degps: f64,
+    /// Elevon range, deg (default: the database's travel within its
+    /// tables' breakpoints).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elevon_range_deg: Option<[f64; 2]>,
+    /// Body-flap range, deg (default: the database's travel within its
+    /// tables' breakpoints).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bodyflap_range_deg: Option<[f64; 2]>,
+    /// Elevon rate limit, deg/s (default: the database's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elevon_rate_degps: Option<f64>,
+    /// Body-flap rate limit, deg/s (default: the database's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bodyflap_rate_degps: Option<f64>,
     /// Keep the main gear above the runway in flight.
     pub gear_clearance: bool,
     /// No climb in the flare (`vz <= 0`).
@@ -337,14 +346,14 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            alpha_deg: [-10.0, 25.0],
-            mach_max: 0.98,
+            alpha_deg: ALPHA_DEFAULT_DEG,
+            mach_max: MACH_DEFAULT,
             nz_max: 2.5,
             q_max_degps: 10.0,
-            elevon_range_deg: [-40.0, 20.0],
-            bodyflap_range_deg: [-11.7, 22.5],
-            elevon_rate_degps: 15.0,
-            bodyflap_rate_degps: 4.5,
+            elevon_range_deg: None,
+            bodyflap_range_deg: None,
+            elevon_rate_degps: None,
+            bodyflap_rate_degps: None,
             gear_clearance: true,
             flare_no_climb: true,
             touchdown: TouchdownLimits::default(),
@@ -600,7 +609,9 @@ pub struct RefineSpec {
     /// derotation 20, braking 10). Its solutions only place the next mesh
     /// and start the next pass, so they need not be accurate: from half
     /// the former 100 and 40 the thesis sweep's first descent passes took
-    /// 77 s of case time in place of 231 s (docs/problem-file.md).
+    /// 77 s of case time in place of 231 s (docs/problem-file.md). A phase
+    /// the file leaves out keeps its default here.
+    #[serde(deserialize_with = "start_intervals")]
     pub start_intervals: Intervals,
     /// Local-error tolerance, in state scales (1e-3).
     pub tolerance: f64,
@@ -610,11 +621,35 @@ pub struct RefineSpec {
     pub max_intervals: usize,
 }
 
+/// The refinement's default start mesh.
+pub const START_INTERVALS: Intervals = Intervals { glide: 50, flare: 20, derotation: 20, braking: 10 };
+
+/// `refine.start_intervals`: each phase the file gives, the rest from
+/// [`START_INTERVALS`] (not from the fixed mesh's defaults).
+fn start_intervals<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Intervals, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Given {
+        glide: Option<usize>,
+        flare: Option<usize>,
+        derotation: Option<usize>,
+        braking: Option<usize>,
+    }
+    let g = Given::deserialize(d)?;
+    let s = START_INTERVALS;
+    Ok(Intervals {
+        glide: g.glide.unwrap_or(s.glide),
+        flare: g.flare.unwrap_or(s.flare),
+        derotation: g.derotation.unwrap_or(s.derotation),
+        braking: g.braking.unwrap_or(s.braking),
+    })
+}
+
 impl Default for RefineSpec {
     fn default() -> Self {
         RefineSpec {
             enabled: true,
-            start_intervals: Intervals { glide: 50, flare: 20, derotation: 20, braking: 10 },
+            start_intervals: START_INTERVALS,
             tolerance: 1e-3,
             max_passes: 10,
             max_intervals: 20_000,
@@ -740,6 +775,9 @@ pub struct Problem {
     /// A requirement solve's free vehicle parameter (set by `touchdown
     /// requirement`, never by the file); `None` in every other solve.
     pub design: Option<DesignGoal>,
+    /// Where each resolved vehicle field and database-given limit came
+    /// from (problem, database, scaling law, default).
+    pub sources: Provenance,
 }
 
 /// A vehicle parameter made a variable of the NLP, with its range and its
@@ -769,11 +807,13 @@ impl Problem {
         maximize: bool,
         weight: f64,
     ) -> Result<Problem, InputError> {
-        let design = Design::new(param, &self.file.vehicle).map_err(|(f, r)| InputError {
-            file: self.path.display().to_string(),
-            at: format!("$.vehicle.{f}"),
-            reason: r,
-        })?;
+        let design = Design::new(param, &self.file.vehicle, &self.model.aero.vehicle_defaults()).map_err(
+            |(f, r)| InputError {
+                file: self.path.display().to_string(),
+                at: format!("$.vehicle.{f}"),
+                reason: r,
+            },
+        )?;
         let mut p = self.clone();
         p.design = Some(DesignGoal { design: std::sync::Arc::new(design), range, maximize, weight });
         Ok(p)
@@ -790,10 +830,8 @@ impl Problem {
         let mut file = self.file.clone();
         file.vehicle = param.set(&file.vehicle, value);
         let mut p = self.clone();
-        p.model.vehicle = file.vehicle.resolve().map_err(|(f, r)| InputError {
-            file: self.path.display().to_string(),
-            at: format!("$.vehicle.{f}"),
-            reason: r,
+        p.model.vehicle = file.vehicle.resolve(&self.model.aero.vehicle_defaults()).map_err(|(f, r)| {
+            InputError { file: self.path.display().to_string(), at: format!("$.vehicle.{f}"), reason: r }
         })?;
         p.file = file;
         p.design = None;
@@ -862,7 +900,7 @@ impl ProblemFile {
         if self.schema != PROBLEM_SCHEMA {
             return fail("$.schema", format!("expected \"{PROBLEM_SCHEMA}\", found {:?}", self.schema));
         }
-        self.vehicle.resolve().map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
+        self.vehicle.check_given().map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
         self.check_values()?;
         self.check_initial()?;
         self.check_mesh()?;
@@ -878,16 +916,24 @@ impl ProblemFile {
     fn check_values(&self) -> Checked {
         let l = &self.limits;
         rng("$.limits.alpha_deg", l.alpha_deg)?;
-        rng("$.limits.elevon_range_deg", l.elevon_range_deg)?;
-        rng("$.limits.bodyflap_range_deg", l.bodyflap_range_deg)?;
+        for (at, r) in [
+            ("$.limits.elevon_range_deg", l.elevon_range_deg),
+            ("$.limits.bodyflap_range_deg", l.bodyflap_range_deg),
+        ] {
+            r.map_or(Ok(()), |r| rng(at, r))?;
+        }
+        for (at, v) in [
+            ("$.limits.elevon_rate_degps", l.elevon_rate_degps),
+            ("$.limits.bodyflap_rate_degps", l.bodyflap_rate_degps),
+        ] {
+            v.map_or(Ok(()), |v| pos(at, v))?;
+        }
         rng("$.limits.touchdown.theta_range_deg", l.touchdown.theta_range_deg)?;
         rng("$.limits.touchdown.vz_range_mps", l.touchdown.vz_range_mps)?;
         for (at, v) in [
             ("$.limits.mach_max", l.mach_max),
             ("$.limits.nz_max", l.nz_max),
             ("$.limits.q_max_degps", l.q_max_degps),
-            ("$.limits.elevon_rate_degps", l.elevon_rate_degps),
-            ("$.limits.bodyflap_rate_degps", l.bodyflap_rate_degps),
             ("$.limits.touchdown.vx_max_mps", l.touchdown.vx_max_mps),
             ("$.limits.stop_distance_max_m", l.stop_distance_max_m),
             ("$.limits.nose_contact_q_max_degps", l.nose_contact_q_max_degps),
@@ -914,7 +960,7 @@ impl ProblemFile {
             ("$.solver.proximal", self.solver.proximal),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return fail(at, format!("{v} must be a non-negative number"));
+                return fail(at, format!("{} must be a non-negative number", shown(v)));
             }
         }
         Ok(())
@@ -926,14 +972,20 @@ impl ProblemFile {
         if !self.initial.altitude_m.is_finite() || self.initial.altitude_m <= floor {
             return fail(
                 "$.initial.altitude_m",
-                format!("{} must lie above the runway plus the flare altitude", self.initial.altitude_m),
+                format!(
+                    "{} must lie above the runway plus the flare altitude",
+                    shown(self.initial.altitude_m)
+                ),
             );
         }
         if self.initial.altitude_m > 30_000.0 {
             return fail("$.initial.altitude_m", "the atmosphere model covers up to 30 km".into());
         }
         if !(self.initial.gamma_deg.is_finite() && self.initial.gamma_deg.abs() < 89.0) {
-            return fail("$.initial.gamma_deg", format!("{} must lie in (-89, 89)", self.initial.gamma_deg));
+            return fail(
+                "$.initial.gamma_deg",
+                format!("{} must lie in (-89, 89)", shown(self.initial.gamma_deg)),
+            );
         }
         for (at, r) in [
             ("$.descent.h_flare_range_m", self.descent.h_flare_range_m),
@@ -964,7 +1016,7 @@ impl ProblemFile {
         if !(r.tolerance.is_finite() && r.tolerance > 0.0) {
             return fail(
                 "$.transcription.refine.tolerance",
-                format!("{} must be a positive number", r.tolerance),
+                format!("{} must be a positive number", shown(r.tolerance)),
             );
         }
         if r.max_passes == 0 {
@@ -1015,7 +1067,10 @@ impl ProblemFile {
             pos(at, v)?;
         }
         if sh.fd_step >= 0.1 {
-            return fail("$.shooting.fd_step", format!("{} must be below 0.1 (a unit-box step)", sh.fd_step));
+            return fail(
+                "$.shooting.fd_step",
+                format!("{} must be below 0.1 (a unit-box step)", shown(sh.fd_step)),
+            );
         }
         if sh.particles == 0 {
             return fail("$.shooting.particles", "must be at least 1".into());
@@ -1086,14 +1141,14 @@ impl ProblemFile {
         if !(rw.is_finite() && (-500.0..=10_000.0).contains(&rw)) {
             return fail(
                 "$.environment.runway_elevation_m",
-                format!("{rw} m: expected -500 to 10000 m (the atmosphere model's troposphere)"),
+                format!("{} m: expected -500 to 10000 m (the atmosphere model's troposphere)", shown(rw)),
             );
         }
         let w = &self.environment.wind;
         if !(w.headwind_mps.is_finite() && w.headwind_mps.abs() <= 50.0) {
             return fail(
                 "$.environment.wind.headwind_mps",
-                format!("{} m/s: expected -50 to 50 m/s (negative: a tailwind)", w.headwind_mps),
+                format!("{} m/s: expected -50 to 50 m/s (negative: a tailwind)", shown(w.headwind_mps)),
             );
         }
         if let Some(sh) = &w.shear {
@@ -1101,21 +1156,25 @@ impl ProblemFile {
             if !(h.is_finite() && (0.5..=1000.0).contains(&h)) {
                 return fail(
                     "$.environment.wind.shear.reference_height_m",
-                    format!("{h} m: expected 0.5 to 1000 m"),
+                    format!("{} m: expected 0.5 to 1000 m", shown(h)),
                 );
             }
             let z0 = sh.roughness_m;
             if !(z0.is_finite() && z0 > 0.0 && z0 < 0.1 * h) {
                 return fail(
                     "$.environment.wind.shear.roughness_m",
-                    format!("{z0} m: expected above 0 and below a tenth of the reference height ({h} m)"),
+                    format!(
+                        "{} m: expected above 0 and below a tenth of the reference height ({} m)",
+                        shown(z0),
+                        shown(h)
+                    ),
                 );
             }
             let p = sh.exponent;
             if !(p.is_finite() && p > 0.0 && p <= 1.0) {
                 return fail(
                     "$.environment.wind.shear.exponent",
-                    format!("{p}: expected above 0, at most 1"),
+                    format!("{}: expected above 0, at most 1", shown(p)),
                 );
             }
         }
@@ -1158,26 +1217,41 @@ impl ProblemFile {
     }
 
     /// A landing's touchdown state and the descent's start deflections
-    /// against the limits.
+    /// against the limits (the surfaces' once they are resolved).
     fn check_starts(&self) -> Checked {
         let l = &self.limits;
         let ld = &self.landing.touchdown;
-        for (at, v, [lo, hi]) in [
-            ("$.landing.touchdown.theta_deg", ld.theta_deg, l.touchdown.theta_range_deg),
-            ("$.landing.touchdown.elevon_deg", ld.elevon_deg, l.elevon_range_deg),
-            ("$.landing.touchdown.bodyflap_deg", ld.bodyflap_deg, l.bodyflap_range_deg),
-            ("$.landing.touchdown.vz_mps", ld.vz_mps, l.touchdown.vz_range_mps),
-        ] {
-            if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return fail(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+        // The touchdown state starts a landing problem only; it is judged by
+        // the touchdown box, as a descent's touchdown is.
+        let landing = if self.mode == Mode::Landing {
+            vec![
+                ("$.landing.touchdown.theta_deg", ld.theta_deg, Some(l.touchdown.theta_range_deg)),
+                ("$.landing.touchdown.elevon_deg", ld.elevon_deg, l.elevon_range_deg),
+                ("$.landing.touchdown.bodyflap_deg", ld.bodyflap_deg, l.bodyflap_range_deg),
+                ("$.landing.touchdown.vz_mps", ld.vz_mps, Some(l.touchdown.vz_range_mps)),
+                ("$.landing.touchdown.vx_mps", ld.vx_mps, Some([f64::MIN_POSITIVE, l.touchdown.vx_max_mps])),
+            ]
+        } else {
+            Vec::new()
+        };
+        for (at, v, range) in landing {
+            if !v.is_finite() {
+                return fail(at, format!("{} must be a finite number", shown(v)));
+            }
+            if let Some([lo, hi]) = range.filter(|[lo, hi]| !(*lo..=*hi).contains(&v)) {
+                return fail(at, format!("{} lies outside its limit range [{lo}, {hi}]", shown(v)));
             }
         }
-        for (at, v, [lo, hi]) in [
+        for (at, v, range) in [
             ("$.initial.elevon_deg", self.initial.elevon_deg, l.elevon_range_deg),
             ("$.initial.bodyflap_deg", self.initial.bodyflap_deg, l.bodyflap_range_deg),
         ] {
-            if let Some(v) = v.filter(|v| !(v.is_finite() && (lo..=hi).contains(v))) {
-                return fail(at, format!("{v} lies outside its limit range [{lo}, {hi}]"));
+            let Some(v) = v else { continue };
+            if !v.is_finite() {
+                return fail(at, format!("{} must be a finite number", shown(v)));
+            }
+            if let Some([lo, hi]) = range.filter(|[lo, hi]| !(*lo..=*hi).contains(&v)) {
+                return fail(at, format!("{} lies outside its limit range [{lo}, {hi}]", shown(v)));
             }
         }
         Ok(())
@@ -1196,7 +1270,7 @@ fn pos(at: &str, v: f64) -> Checked {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        fail(at, format!("{v} must be a positive number"))
+        fail(at, format!("{} must be a positive number", shown(v)))
     }
 }
 
@@ -1205,7 +1279,10 @@ fn rng(at: &str, r: [f64; 2]) -> Checked {
     if range_ok(r) {
         Ok(())
     } else {
-        fail(at, format!("[{}, {}] must be finite with the lower bound below the upper", r[0], r[1]))
+        fail(
+            at,
+            format!("[{}, {}] must be finite with the lower bound below the upper", shown(r[0]), shown(r[1])),
+        )
     }
 }
 
@@ -1231,6 +1308,16 @@ impl Problem {
             file.aero = AeroSource::File(std::fs::canonicalize(&p).unwrap_or(p).display().to_string());
         }
         serde_json::to_value(&file).unwrap_or_default()
+    }
+
+    /// Every file this problem reads: the problem file and its aerodynamic
+    /// database (outputs must not replace them).
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.path.clone()];
+        if let AeroSource::File(rel) = &self.file.aero {
+            files.push(crate::io::parent_dir(&self.path).join(rel));
+        }
+        files
     }
 
     /// Reads, parses, validates and resolves a problem file.
@@ -1261,16 +1348,160 @@ impl Problem {
             }
             AeroSource::Polynomial { polynomial } => Aero::Polynomial(polynomial.clone()),
         };
-        let vehicle: Vehicle = file.vehicle.resolve().map_err(|(f, r)| InputError {
-            file: name.clone(),
-            at: format!("$.vehicle.{f}"),
-            reason: r,
-        })?;
+        let db = match &file.aero {
+            AeroSource::File(rel) => format!("the aerodynamic database {rel}"),
+            AeroSource::Polynomial { .. } => "the polynomial model's vehicle_defaults".into(),
+        };
+        let bad = |at: String, reason: String| InputError { file: name.clone(), at, reason };
+        let defaults = aero.vehicle_defaults();
+        let (vehicle, mut sources) = file
+            .vehicle
+            .resolve_traced(&defaults)
+            .map_err(|(f, r)| bad(format!("$.vehicle.{f}"), r.replace("the aerodynamic database", &db)))?;
+        let mut file = file;
+        let (surfaces, limit_sources) =
+            resolve_limits(&mut file.limits, &aero, &db).map_err(|(at, r)| bad(at, r))?;
+        sources.extend(limit_sources);
+        file.check_starts().map_err(|(at, r)| bad(at, r))?;
+        if file.mode == Mode::Landing {
+            // The touchdown's angle of attack, against the air at the
+            // touchdown's height.
+            let s = file.landing.touchdown.airborne_state();
+            let c = Jet::<0>::constant;
+            use crate::model::dynamics::air_ix as a;
+            let vx_air = file.environment.air_vx(c(s[a::VX]), c(s[a::Z])).v;
+            let alpha = (s[a::THETA] - s[a::VZ].atan2(vx_air)).to_degrees();
+            let min = file.limits.touchdown.alpha_min_deg;
+            if alpha < min {
+                return Err(bad(
+                    "$.landing.touchdown".into(),
+                    format!("its angle of attack {alpha:.4} deg lies below limits.touchdown.alpha_min_deg = {min}"),
+                ));
+            }
+        }
         Ok(Problem {
-            model: Model { vehicle, aero, env: file.environment, gear_drag: file.landing.gear_drag },
+            model: Model {
+                vehicle,
+                aero,
+                env: file.environment,
+                gear_drag: file.landing.gear_drag,
+                surfaces,
+            },
             file,
             path: path.to_path_buf(),
             design: None,
+            sources,
         })
     }
+}
+
+/// The default of `limits.alpha_deg`, deg: the thesis' range within the
+/// Shuttle database's data, and the mission's limit for any database that
+/// covers it.
+pub const ALPHA_DEFAULT_DEG: [f64; 2] = [-10.0, 25.0];
+/// The default of `limits.mach_max`.
+pub const MACH_DEFAULT: f64 = 0.98;
+
+/// Fills the limits whose defaults the database gives: each surface's
+/// range (the database's travel within its tables' breakpoints) and rate;
+/// and the default angle-of-attack range and Mach limit held within the
+/// tables' data. Returns the surfaces and where each value came from; an
+/// error names the limit and `db` when neither the problem nor the
+/// database gives a value.
+fn resolve_limits(
+    l: &mut Limits,
+    aero: &Aero,
+    db: &str,
+) -> Result<(SurfaceLimits, crate::model::vehicle::Provenance), (String, String)> {
+    let defaults = aero.vehicle_defaults();
+    let coverage = aero.surface_coverage_deg();
+    let mut sources = Vec::new();
+    let mut surface = |name: &'static str,
+                       range: &mut Option<[f64; 2]>,
+                       rate: &mut Option<f64>,
+                       given: Option<SurfaceDefaults>,
+                       data: Option<(f64, f64)>|
+     -> Result<Surface, (String, String)> {
+        let (range_field, rate_field) = match name {
+            "elevon" => ("limits.elevon_range_deg", "limits.elevon_rate_degps"),
+            _ => ("limits.bodyflap_range_deg", "limits.bodyflap_rate_degps"),
+        };
+        let missing = |what: &str| {
+            (
+                format!("$.{}", if what == "travel_deg" { range_field } else { rate_field }),
+                format!("not set, and {db} gives no vehicle_defaults.surfaces.{name}.{what}"),
+            )
+        };
+        let r = match (*range, given) {
+            (Some(r), _) => {
+                sources.push((range_field, Source::Problem));
+                r
+            }
+            (None, Some(g)) => {
+                let r = match data {
+                    Some((lo, hi)) => [g.travel_deg[0].max(lo), g.travel_deg[1].min(hi)],
+                    None => g.travel_deg,
+                };
+                if !range_ok(r) {
+                    return Err((
+                        format!("$.{range_field}"),
+                        format!(
+                            "not set, and {db}'s travel [{}, {}] deg and its tables' breakpoints {:?} do not overlap",
+                            g.travel_deg[0], g.travel_deg[1], data
+                        ),
+                    ));
+                }
+                let source = if r == g.travel_deg {
+                    Source::Database
+                } else {
+                    Source::Within("its tables' breakpoints")
+                };
+                sources.push((range_field, source));
+                r
+            }
+            (None, None) => return Err(missing("travel_deg")),
+        };
+        let rt = match (*rate, given) {
+            (Some(v), _) => {
+                sources.push((rate_field, Source::Problem));
+                v
+            }
+            (None, Some(g)) if g.rate_degps.is_finite() && g.rate_degps > 0.0 => {
+                sources.push((rate_field, Source::Database));
+                g.rate_degps
+            }
+            _ => return Err(missing("rate_degps")),
+        };
+        *range = Some(r);
+        *rate = Some(rt);
+        Ok(Surface { range_deg: r, rate_degps: rt })
+    };
+    let elevon = surface(
+        "elevon",
+        &mut l.elevon_range_deg,
+        &mut l.elevon_rate_degps,
+        defaults.elevon,
+        coverage.map(|c| c[0]),
+    )?;
+    let bodyflap = surface(
+        "bodyflap",
+        &mut l.bodyflap_range_deg,
+        &mut l.bodyflap_rate_degps,
+        defaults.bodyflap,
+        coverage.map(|c| c[1]),
+    )?;
+    // The default angle of attack and Mach limits never lie outside the
+    // data: beyond it no solution verifies.
+    if let Some((alpha, mach)) = aero.data_range() {
+        let (lo, hi) = (alpha[0].to_degrees(), alpha[1].to_degrees());
+        if l.alpha_deg == ALPHA_DEFAULT_DEG && (lo > l.alpha_deg[0] || hi < l.alpha_deg[1]) {
+            l.alpha_deg = [l.alpha_deg[0].max(lo), l.alpha_deg[1].min(hi)];
+            sources.push(("limits.alpha_deg", Source::Within("the data's angles of attack (default)")));
+        }
+        if l.mach_max == MACH_DEFAULT && mach < l.mach_max {
+            l.mach_max = mach;
+            sources.push(("limits.mach_max", Source::Within("the data's Mach numbers (default)")));
+        }
+    }
+    Ok((SurfaceLimits { elevon, bodyflap }, sources))
 }

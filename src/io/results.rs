@@ -82,12 +82,15 @@ pub struct Violation {
     /// The limit, by the name of its margin (`stop_distance_m`, ...).
     pub limit: String,
     /// By how much, in the limit's unit (positive).
+    #[serde(with = "super::finite::num")]
     pub amount: f64,
     /// The unit (`m`, `deg`, `m/s`, `deg/s`, or empty).
     pub unit: String,
     /// The limit's value in the problem.
+    #[serde(with = "super::finite::num")]
     pub limit_value: f64,
     /// Where the limit would have to be for this landing to meet it.
+    #[serde(with = "super::finite::num")]
     pub needed: f64,
 }
 
@@ -97,12 +100,16 @@ pub struct PhaseResult {
     /// Phase name: `glide`, `flare`, `derotation`, `braking`.
     pub name: String,
     /// Times, s.
+    #[serde(with = "super::finite::list")]
     pub t: Vec<f64>,
     /// State histories by name.
+    #[serde(with = "super::finite::series")]
     pub states: BTreeMap<String, Vec<f64>>,
     /// Control histories by name.
+    #[serde(with = "super::finite::series")]
     pub controls: BTreeMap<String, Vec<f64>>,
     /// Derived quantities by name.
+    #[serde(with = "super::finite::series")]
     pub derived: BTreeMap<String, Vec<f64>>,
 }
 
@@ -110,22 +117,31 @@ pub struct PhaseResult {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TouchdownResult {
     /// Time from the start, s.
+    #[serde(with = "super::finite::num")]
     pub time_s: f64,
     /// Downrange of the CG, m.
+    #[serde(with = "super::finite::num")]
     pub x_m: f64,
     /// Horizontal speed, m/s.
+    #[serde(with = "super::finite::num")]
     pub vx_mps: f64,
     /// Vertical speed before the impact, m/s.
+    #[serde(with = "super::finite::num")]
     pub vz_mps: f64,
     /// Pitch, deg.
+    #[serde(with = "super::finite::num")]
     pub theta_deg: f64,
     /// Angle of attack, deg.
+    #[serde(with = "super::finite::num")]
     pub alpha_deg: f64,
     /// Pitch rate before the impact, deg/s.
+    #[serde(with = "super::finite::num")]
     pub q_degps: f64,
     /// Pitch rate after the impact, deg/s.
+    #[serde(with = "super::finite::num")]
     pub q_after_impact_degps: f64,
     /// CG vertical speed after the impact, m/s.
+    #[serde(with = "super::finite::num")]
     pub vz_after_impact_mps: f64,
 }
 
@@ -133,34 +149,20 @@ pub struct TouchdownResult {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StopResult {
     /// Distance from touchdown to the stop, m.
+    #[serde(with = "super::finite::num")]
     pub distance_m: f64,
     /// Time from touchdown to the stop, s.
+    #[serde(with = "super::finite::num")]
     pub time_s: f64,
     /// Derotation duration, s.
+    #[serde(with = "super::finite::num")]
     pub derotation_time_s: f64,
     /// Distance covered during derotation, m.
+    #[serde(with = "super::finite::num")]
     pub derotation_distance_m: f64,
     /// Pitch rate at nose-gear contact, deg/s.
+    #[serde(with = "super::finite::num")]
     pub nose_contact_q_degps: f64,
-}
-
-/// An objective that may be missing: NaN is written as `null` and `null`
-/// read as NaN, so that an undecided result whose solve never evaluated
-/// its objective is still written, with its verdict and its reason.
-mod objective_or_null {
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            s.serialize_f64(*v)
-        } else {
-            s.serialize_none()
-        }
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
 }
 
 /// Solver statistics.
@@ -172,15 +174,19 @@ pub struct SolverStats {
     pub iterations: i64,
     /// Objective; `null` when the solve ended before it had one (an IPOPT
     /// exception before the first iteration), read back as NaN.
-    #[serde(with = "objective_or_null")]
+    #[serde(with = "super::finite::num")]
     pub objective: f64,
     /// Worst constraint violation of the NLP (scaled units).
+    #[serde(with = "super::finite::num")]
     pub constraint_violation: f64,
     /// Problem set-up (transcription, guess), s.
+    #[serde(with = "super::finite::num")]
     pub setup_time_s: f64,
     /// IPOPT wall time, s.
+    #[serde(with = "super::finite::num")]
     pub wall_time_s: f64,
     /// Time in our callbacks, s.
+    #[serde(with = "super::finite::num")]
     pub eval_time_s: f64,
     /// Number of variables.
     pub variables: usize,
@@ -200,6 +206,7 @@ pub struct WorstEntry {
     /// Quantity.
     pub quantity: String,
     /// Value (scaled error or violation).
+    #[serde(with = "super::finite::num")]
     pub value: f64,
 }
 
@@ -210,39 +217,45 @@ pub struct WorstEntry {
 pub struct Verification {
     /// Worst local error: each interval re-integrated from its own start
     /// node, compared at its end, divided by the state's scale.
+    #[serde(with = "super::finite::num")]
     pub max_local_error: f64,
     /// Where it occurred.
     pub worst_local: WorstEntry,
     /// Tolerance the local error is judged by.
+    #[serde(with = "super::finite::num")]
     pub local_tolerance: f64,
     /// Worst constraint violation of the collocation solution, in the
     /// constraints' scales.
+    #[serde(with = "super::finite::num")]
     pub max_constraint_violation: f64,
     /// Tolerance the violation is judged by.
+    #[serde(with = "super::finite::num")]
     pub violation_tolerance: f64,
     /// Whole-horizon drift per phase: the phase re-integrated open loop
     /// from its first node, worst scaled deviation from the nodes.
+    #[serde(with = "super::finite::map")]
     pub drift: BTreeMap<String, f64>,
     /// Worst constraint violation of the open-loop re-simulated
     /// trajectory, in the constraints' scales.
+    #[serde(with = "super::finite::num")]
     pub resimulated_violation: f64,
     /// Where it occurred.
     pub worst_resimulated: WorstEntry,
     /// How far the solution reached outside the aerodynamic data: the
     /// largest distance of a table input beyond its grid, as a fraction of
     /// that axis' span (0 inside the data).
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub outside_data: f64,
     /// Where it did (the quantity names the edges passed).
     #[serde(default)]
     pub worst_outside: WorstEntry,
     /// Tolerance `outside_data` is judged by.
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub outside_tolerance: f64,
     /// Worst violation between the nodes: each interval's re-integration
     /// sampled at 8 equal steps and at every integrator step, every path
     /// constraint, state bound and control bound, in its scale.
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub dense_violation: f64,
     /// The worst dense violation of each constraint violated anywhere,
     /// worst first (empty: none).
@@ -250,13 +263,13 @@ pub struct Verification {
     pub dense: Vec<Finding>,
     /// Worst violation of the terminal, event and linkage constraints
     /// re-evaluated at the re-integrated ends of the phases, in their scales.
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub event_violation: f64,
     /// Each violated event constraint, worst first (empty: none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<Finding>,
     /// Tolerance the dense and event violations are judged by.
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub dense_tolerance: f64,
 }
 
@@ -270,12 +283,15 @@ pub struct Finding {
     /// Interval.
     pub interval: usize,
     /// Time from the phase's start, s.
+    #[serde(with = "super::finite::num")]
     pub time_s: f64,
     /// How far beyond its bound, in `unit`.
+    #[serde(with = "super::finite::num")]
     pub amount: f64,
     /// Unit of `amount`.
     pub unit: String,
     /// `amount` in the constraint's scale.
+    #[serde(with = "super::finite::num")]
     pub scaled: f64,
 }
 
@@ -424,9 +440,10 @@ pub struct MeshPass {
     /// Intervals per phase.
     pub intervals: BTreeMap<String, usize>,
     /// Worst scaled local error.
+    #[serde(with = "super::finite::num")]
     pub max_local_error: f64,
     /// Worst scaled violation between the nodes or at the re-checked events.
-    #[serde(default)]
+    #[serde(default, with = "super::finite::num")]
     pub dense_violation: f64,
     /// IPOPT status.
     pub status: Status,
@@ -446,6 +463,7 @@ pub struct MeshPass {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpu: Option<CpuTimes>,
     /// Wall time of the pass (set-up, solve, verification), s.
+    #[serde(with = "super::finite::num")]
     pub wall_time_s: f64,
     /// Verified feasible after this pass.
     pub feasible: bool,
@@ -519,6 +537,7 @@ pub struct Results {
     /// Solver statistics.
     pub solver: Option<SolverStats>,
     /// Static parameters (e.g. `gamma0_deg`, `h_flare_m`).
+    #[serde(with = "super::finite::map")]
     pub parameters: BTreeMap<String, f64>,
     /// Phases in order.
     pub phases: Vec<PhaseResult>,
@@ -530,6 +549,7 @@ pub struct Results {
     pub verification: Option<Verification>,
     /// Signed margins to every limit, in the limit's own units (positive:
     /// inside).
+    #[serde(with = "super::finite::map")]
     pub margins: BTreeMap<String, f64>,
     /// Aerodynamic table edges touched by the trajectory.
     pub edges: Edges,
@@ -538,6 +558,7 @@ pub struct Results {
     /// The mesh refinement, pass by pass (one entry without refinement).
     pub mesh_history: Vec<MeshPass>,
     /// Wall time of the whole solve (guess, every pass, verification), s.
+    #[serde(with = "super::finite::num")]
     pub total_time_s: f64,
     /// The shooting baseline's stages and guidance profile
     /// (`method: "shooting"` only).
@@ -553,7 +574,22 @@ impl Results {
     /// Reads a results file: checks the schema and names the file, the JSON
     /// path and the reason of any error.
     pub fn read(path: &Path) -> Result<Results, FileError> {
-        super::read_schema(path, RESULTS_SCHEMA)
+        let r: Results = super::read_schema(path, RESULTS_SCHEMA)?;
+        // Every time history of a phase has a sample per time: a series
+        // of another length would be drawn or read against the wrong times.
+        for (i, ph) in r.phases.iter().enumerate() {
+            for (part, map) in [("states", &ph.states), ("controls", &ph.controls), ("derived", &ph.derived)]
+            {
+                if let Some((k, v)) = map.iter().find(|(_, v)| v.len() != ph.t.len()) {
+                    return Err(FileError::format(
+                        path,
+                        &format!("$.phases[{i}].{part}.{k}"),
+                        format!("{} samples where t has {}", v.len(), ph.t.len()),
+                    ));
+                }
+            }
+        }
+        Ok(r)
     }
 
     /// Makes `$.problem.aero` relative to the directory of `path`, where
@@ -575,22 +611,83 @@ impl Results {
     pub fn write(&self, path: &Path) -> Result<(), FileError> {
         let mut out = self.clone();
         out.relative_aero(path)?;
-        // A non-finite number is written as null, which no reader takes:
-        // such a file is refused here, naming the first place, rather than
-        // written and found unreadable later.
+        out.account_for_non_finite();
+        // Every number the writer meets is finite or written as null, which
+        // the reader takes back as NaN; a file that still does not read
+        // back is refused here, naming the place, rather than written and
+        // found unreadable later.
         let text = serde_json::to_string(&out).map_err(|e| FileError::format(path, "$", e.to_string()))?;
-        if let Err(e) = super::parse_json::<Results>(&text, path) {
-            let at = match &e {
-                FileError::Format { at, .. } => at.clone(),
-                _ => "$".into(),
-            };
-            return Err(FileError::format(
-                path,
-                &at,
-                "not finite (NaN or infinite): the solve produced no usable number here",
-            ));
-        }
+        super::parse_json::<Results>(&text, path)?;
         super::write_json_atomic(path, &out)
+    }
+
+    /// The JSON paths of the numbers that are not finite, and whether the
+    /// verdict rests on each (the verification's judged numbers and the
+    /// violations' amounts).
+    pub fn non_finite(&self) -> Vec<(String, bool)> {
+        let mut judged = super::finite::Scan::new();
+        let mut info = super::finite::Scan::new();
+        if let Some(v) = &self.verification {
+            judged.num("$.verification.max_local_error", v.max_local_error);
+            judged.num("$.verification.max_constraint_violation", v.max_constraint_violation);
+            judged.num("$.verification.dense_violation", v.dense_violation);
+            judged.num("$.verification.event_violation", v.event_violation);
+            judged.num("$.verification.outside_data", v.outside_data);
+            info.map("$.verification.drift", &v.drift);
+            info.num("$.verification.resimulated_violation", v.resimulated_violation);
+            info.num("$.verification.worst_resimulated.value", v.worst_resimulated.value);
+            info.num("$.verification.worst_local.value", v.worst_local.value);
+        }
+        for (i, x) in self.violations.iter().enumerate() {
+            judged.num(&format!("$.violations[{i}].amount"), x.amount);
+            judged.num(&format!("$.violations[{i}].needed"), x.needed);
+        }
+        info.num("$.objective", self.objective.unwrap_or(0.0));
+        info.map("$.margins", &self.margins);
+        info.map("$.parameters", &self.parameters);
+        for (i, ph) in self.phases.iter().enumerate() {
+            info.list(&format!("$.phases[{i}].t"), &ph.t);
+            info.series(&format!("$.phases[{i}].states"), &ph.states);
+            info.series(&format!("$.phases[{i}].controls"), &ph.controls);
+            info.series(&format!("$.phases[{i}].derived"), &ph.derived);
+        }
+        if let Some(t) = &self.touchdown {
+            for (k, v) in [
+                ("vx_mps", t.vx_mps),
+                ("vz_mps", t.vz_mps),
+                ("theta_deg", t.theta_deg),
+                ("alpha_deg", t.alpha_deg),
+                ("q_after_impact_degps", t.q_after_impact_degps),
+            ] {
+                info.num(&format!("$.touchdown.{k}"), v);
+            }
+        }
+        if let Some(s) = &self.stop {
+            info.num("$.stop.distance_m", s.distance_m);
+            info.num("$.stop.nose_contact_q_degps", s.nose_contact_q_degps);
+        }
+        let judged = judged.paths.into_iter().map(|p| (p, true));
+        judged.chain(info.paths.into_iter().map(|p| (p, false))).collect()
+    }
+
+    /// Says where a number is not finite (it is written as null): a note
+    /// for each, and where the verdict rests on one, the verdict becomes
+    /// `undecided` with that reason. Calling it again adds nothing.
+    pub fn account_for_non_finite(&mut self) {
+        for (path, judged) in self.non_finite() {
+            let note = if judged {
+                format!("{path} is not finite (NaN or infinite), and the verdict rests on it: undecided")
+            } else {
+                format!("{path} is not finite (NaN or infinite); written as null (the verdict does not rest on it)")
+            };
+            if judged && self.verdict.is_some() {
+                self.verdict = Some(Verdict::Undecided);
+                self.feasible = false;
+            }
+            if !self.notes.contains(&note) {
+                self.notes.push(note);
+            }
+        }
     }
 }
 
@@ -600,18 +697,24 @@ pub struct StageReport {
     /// `guidance`, `control` or `landing`.
     pub name: String,
     /// Decision variables by name (SI, rad).
+    #[serde(with = "super::finite::map")]
     pub variables: BTreeMap<String, f64>,
     /// Cost of the kept point, in the thesis' terms.
+    #[serde(with = "super::finite::num")]
     pub cost: f64,
     /// Worst scaled constraint violation of the kept point.
+    #[serde(with = "super::finite::num")]
     pub max_violation: f64,
     /// Constraint values of the kept point by name.
+    #[serde(with = "super::finite::map")]
     pub constraints: BTreeMap<String, f64>,
     /// Best penalised fitness of the swarm.
+    #[serde(with = "super::finite::num")]
     pub swarm_fitness: f64,
     /// Simulations of the swarm.
     pub swarm_simulations: usize,
     /// Wall time of the swarm, s.
+    #[serde(with = "super::finite::num")]
     pub swarm_time_s: f64,
     /// IPOPT status of the refinement.
     pub local_status: Status,
@@ -620,6 +723,7 @@ pub struct StageReport {
     /// Simulations of the refinement (finite differences included).
     pub local_simulations: usize,
     /// Wall time of the refinement, s.
+    #[serde(with = "super::finite::num")]
     pub local_time_s: f64,
     /// Which point was kept.
     pub kept: Kept,
@@ -640,12 +744,16 @@ pub enum Kept {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GuidanceHistory {
     /// Times, s.
+    #[serde(with = "super::finite::list")]
     pub t: Vec<f64>,
     /// Prescribed angle of attack, deg.
+    #[serde(with = "super::finite::list")]
     pub alpha_deg: Vec<f64>,
     /// CG altitude, m.
+    #[serde(with = "super::finite::list")]
     pub z_m: Vec<f64>,
     /// Flight-path angle, deg.
+    #[serde(with = "super::finite::list")]
     pub gamma_deg: Vec<f64>,
 }
 
@@ -660,6 +768,7 @@ pub struct ShootingReport {
     pub guidance: GuidanceHistory,
     /// The commanded angle of attack `alpha_id(z)` along the controlled
     /// descent (glide then flare samples), deg.
+    #[serde(with = "super::finite::list")]
     pub alpha_command_deg: Vec<f64>,
 }
 

@@ -128,6 +128,33 @@ impl Continuation {
 /// of computing); a sweep file's `max_cases` raises it.
 pub const DEFAULT_MAX_CASES: usize = 10_000;
 
+/// The most cases `max_cases` may allow: each case's problem, results and
+/// summary line are files and memory of their own.
+pub const HARD_MAX_CASES: usize = 1_000_000;
+
+/// Schema tag of the manifest a sweep writes into its output directory.
+pub const MANIFEST_SCHEMA: &str = "touchdown.sweep-manifest/1";
+
+/// What a sweep's output directory carries so that `touchdown merge` and
+/// `touchdown status` need nothing outside it (`manifest.json`): the sweep
+/// file, its base problem as the sweep loaded it (the sweep's `set` and
+/// `mode` applied, the aerodynamic database named by its absolute path)
+/// and the database's digest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// `touchdown.sweep-manifest/1`.
+    pub schema: String,
+    /// The sweep file, as written.
+    pub sweep: SweepFile,
+    /// The base problem, as loaded.
+    pub base: Value,
+    /// The digest of the aerodynamic database the base names.
+    pub aero_digest: Option<String>,
+    /// The number of cases of the grid.
+    pub cases: usize,
+}
+
 /// One case of the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Case {
@@ -150,8 +177,8 @@ pub struct Sweep {
     pub axes: Vec<String>,
     /// Axis values.
     pub values: Vec<Vec<f64>>,
-    /// The cases.
-    pub cases: Vec<Case>,
+    /// The number of cases (the product of the axes' lengths).
+    pub n_cases: usize,
     /// The base problem as JSON (aero path made absolute).
     pub base: Value,
     /// The digest of the aero file the base names by path: a case's
@@ -223,6 +250,34 @@ impl Sweep {
                 "$.schema",
                 format!("expected \"{SWEEP_SCHEMA}\", found {:?}", file.schema),
             ));
+        }
+        check_name(&file.name).map_err(|r| input_err(path, "$.name", r))?;
+        if let Some(m) = file.max_cases.filter(|&m| m > HARD_MAX_CASES) {
+            return Err(input_err(
+                path,
+                "$.max_cases",
+                format!("{m}: at most {HARD_MAX_CASES} (every case is files and memory of its own)"),
+            ));
+        }
+        let mut seen: BTreeMap<String, &str> = BTreeMap::new();
+        for k in file.grid.keys() {
+            let dotted = if k.contains('.') { k.clone() } else { format!("vehicle.{k}") };
+            if let Some(first) = seen.insert(dotted.clone(), k) {
+                return Err(input_err(
+                    path,
+                    &format!("$.grid.{k}"),
+                    format!("{k} and {first} name the same field {dotted}: give it one axis"),
+                ));
+            }
+        }
+        for k in file.set.keys() {
+            if let Some(axis) = seen.get(k.as_str()).or_else(|| seen.get(&format!("vehicle.{k}"))) {
+                return Err(input_err(
+                    path,
+                    &format!("$.set.{k}"),
+                    format!("{k} is the grid's axis {axis}: an axis's values would replace it in every case"),
+                ));
+            }
         }
         let base_path = super::parent_dir(path).join(&file.base);
         let base_text = super::read_text(&base_path).map_err(|e| input_err(path, "$.base", e.to_string()))?;
@@ -327,19 +382,69 @@ impl Sweep {
                 format!("{} cases exceed the limit {max_cases} ($.max_cases raises it)", sizes.join(" x ")),
             ));
         };
-        let mut cases = Vec::with_capacity(total);
-        for index in 0..total {
-            let mut rem = index;
-            let mut gi = vec![0; axes.len()];
-            for a in (0..axes.len()).rev() {
-                gi[a] = rem % values[a].len();
-                rem /= values[a].len();
-            }
-            let config =
-                axes.iter().zip(&gi).enumerate().map(|(a, (k, &i))| (short(k), values[a][i])).collect();
-            cases.push(Case { index, grid_index: gi, config });
+        Ok(Sweep { file, base_path, axes, values, n_cases: total, base, aero_digest })
+    }
+
+    /// Case `index` of the grid (row-major over the axes): computed from
+    /// its index, so no list of every case is ever held.
+    pub fn case(&self, index: usize) -> Case {
+        let mut rem = index;
+        let mut gi = vec![0; self.axes.len()];
+        for a in (0..self.axes.len()).rev() {
+            gi[a] = rem % self.values[a].len();
+            rem /= self.values[a].len();
         }
-        Ok(Sweep { file, base_path, axes, values, cases, base, aero_digest })
+        let config =
+            self.axes.iter().zip(&gi).enumerate().map(|(a, (k, &i))| (short(k), self.values[a][i])).collect();
+        Case { index, grid_index: gi, config }
+    }
+
+    /// Every case, in order.
+    pub fn cases(&self) -> impl Iterator<Item = Case> + '_ {
+        (0..self.n_cases).map(|i| self.case(i))
+    }
+
+    /// What the output directory carries of this sweep.
+    pub fn manifest(&self) -> Manifest {
+        Manifest {
+            schema: MANIFEST_SCHEMA.into(),
+            sweep: self.file.clone(),
+            base: self.base.clone(),
+            aero_digest: self.aero_digest.clone(),
+            cases: self.n_cases,
+        }
+    }
+
+    /// The sweep of an output directory, from its manifest alone (the
+    /// base and its database need not exist any more).
+    pub fn from_manifest(path: &Path) -> Result<Sweep, FileError> {
+        let m: Manifest = super::read_schema(path, MANIFEST_SCHEMA)?;
+        let mut axes = Vec::new();
+        let mut values = Vec::new();
+        for (k, v) in &m.sweep.grid {
+            let ax: AxisValues = serde_json::from_value(v.clone())
+                .map_err(|e| FileError::format(path, &format!("$.sweep.grid.{k}"), e.to_string()))?;
+            if let AxisValues::Range { steps, .. } = ax {
+                if !(2..=HARD_MAX_CASES).contains(&steps) {
+                    return Err(FileError::format(path, &format!("$.sweep.grid.{k}.steps"), "out of range"));
+                }
+            }
+            axes.push(if k.contains('.') { k.clone() } else { format!("vehicle.{k}") });
+            values.push(ax.values());
+        }
+        let n: Option<usize> = values.iter().try_fold(1usize, |n, v| n.checked_mul(v.len()));
+        if n != Some(m.cases) || m.cases > HARD_MAX_CASES {
+            return Err(FileError::format(path, "$.cases", "does not match the grid"));
+        }
+        Ok(Sweep {
+            file: m.sweep,
+            base_path: path.to_path_buf(),
+            axes,
+            values,
+            n_cases: m.cases,
+            base: m.base,
+            aero_digest: m.aero_digest,
+        })
     }
 
     /// The problem JSON of a case (not yet validated), with its aero path
@@ -397,6 +502,16 @@ impl Sweep {
         Ok(super::digest(text.as_bytes()))
     }
 
+    /// Every file the sweep of the sweep file `path` reads: the sweep
+    /// file, its base problem and the base's aerodynamic database.
+    pub fn input_files(&self, path: &Path) -> Vec<std::path::PathBuf> {
+        let mut files = vec![path.to_path_buf(), self.base_path.clone()];
+        if let Some(aero) = self.base.get("aero").and_then(Value::as_str) {
+            files.push(aero.into());
+        }
+        files
+    }
+
     /// The names of the axes as a summary lists them (`mass_kg`,
     /// `limits.stop_distance_max_m`).
     pub fn axis_names(&self) -> Vec<String> {
@@ -452,6 +567,21 @@ impl Sweep {
         out.sort_by(|x, y| x.0.total_cmp(&y.0));
         out.into_iter().map(|(_, i, back)| (i, back)).collect()
     }
+}
+
+/// A sweep's name names its output directory (`results/NAME`): a plain
+/// file name, never a path.
+fn check_name(name: &str) -> Result<(), String> {
+    let bad = name == "."
+        || name == ".."
+        || name.contains('/')
+        || name.contains('\\')
+        || name.contains('\0')
+        || Path::new(name).is_absolute();
+    if bad {
+        return Err(format!("{name:?}: a sweep's name is a file name (no path, no . or ..)"));
+    }
+    Ok(())
 }
 
 fn short(axis: &str) -> String {
@@ -527,6 +657,10 @@ pub struct Summary {
     pub min_wing_area_m2: Vec<Requirement>,
     /// For each (mass, wing area): the smallest feasible XLD, if any.
     pub min_xld: Vec<Requirement>,
+    /// The cases that have no file, in a summary merged from some of a
+    /// sweep's directories only (`touchdown merge --partial`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing: Vec<usize>,
 }
 
 /// One line of the requirement read-out.

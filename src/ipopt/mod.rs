@@ -246,6 +246,10 @@ pub enum SolveError {
         /// Value as given.
         value: String,
     },
+    /// IPOPT refused its options when the solve began (it accepts an
+    /// option's value when it is set and checks it only then).
+    #[error("IPOPT refused its options at the start of the solve ({0})")]
+    RefusedAtStart(String),
     /// The problem's sizes or structure do not fit together.
     #[error("invalid problem: {0}")]
     InvalidProblem(String),
@@ -795,6 +799,13 @@ impl Solver {
             return Err(SolveError::Panic { message });
         }
         let constraint_violation = max_violation(&bounds, &x, &g);
+        if IpoptCode::from_c(code) == IpoptCode::InvalidOption {
+            return Err(SolveError::RefusedAtStart(format!(
+                "invalid_option: an option or a linear solver this build of Ipopt lacks; linear_solver is {:?}, \
+                 and Debian's Ipopt 3.11 has \"mumps\"",
+                o.linear_solver
+            )));
+        }
         // The wall-clock limit is ours: IPOPT sees a user stop.
         let status = match IpoptCode::from_c(code) {
             IpoptCode::UserRequestedStop if ctx.timed_out => Status::Stopped(Stop::MaximumWallTimeExceeded),

@@ -13,6 +13,7 @@
 
 use super::interp::{InterpError, Spline, SplineSet};
 use super::jet::Jet;
+use super::vehicle::{VehicleDefaults, VehicleDefaultsFile};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
@@ -177,8 +178,9 @@ pub struct Tables {
     pub ground_effect: Option<GroundEffect>,
     /// Reference geometry.
     pub reference: Reference,
-    /// The `vehicle_defaults` object of the file, as given.
-    pub vehicle_defaults: Value,
+    /// The default vehicle of the file (`vehicle_defaults` with the
+    /// reference geometry).
+    pub vehicle: VehicleDefaults,
     /// Deflection coverage: (elevon min, max), (body flap min, max), deg.
     pub coverage_deg: [(f64, f64); 2],
 }
@@ -218,6 +220,9 @@ pub struct Polynomial {
     pub cmq: f64,
     /// Reference geometry.
     pub reference: Reference,
+    /// The default vehicle, as a database file's `vehicle_defaults`.
+    #[serde(default)]
+    pub vehicle_defaults: VehicleDefaultsFile,
 }
 
 /// An aerodynamic model.
@@ -226,7 +231,7 @@ pub enum Aero {
     /// Interpolated tables.
     Tables(Box<Tables>),
     /// Analytic polynomial.
-    Polynomial(Polynomial),
+    Polynomial(Box<Polynomial>),
 }
 
 use super::DEG_PER_RAD;
@@ -248,6 +253,26 @@ fn sum_monomials<const N: usize>(terms: &[Monomial], c: &Condition<N>) -> Jet<N>
 }
 
 impl Aero {
+    /// The default vehicle of the model, the reference of the scaling laws.
+    pub fn vehicle_defaults(&self) -> VehicleDefaults {
+        match self {
+            Aero::Tables(t) => t.vehicle,
+            Aero::Polynomial(p) => {
+                let r = p.reference;
+                p.vehicle_defaults.with_reference(r.area_m2, r.chord_m, r.span_m)
+            }
+        }
+    }
+
+    /// The deflections the data cover, deg: (elevon low, high), (body flap
+    /// low, high); `None` for a polynomial model, which has no edges.
+    pub fn surface_coverage_deg(&self) -> Option<[(f64, f64); 2]> {
+        match self {
+            Aero::Tables(t) => Some(t.coverage_deg),
+            Aero::Polynomial(_) => None,
+        }
+    }
+
     /// Reference geometry of the model.
     pub fn reference(&self) -> Reference {
         match self {
@@ -464,6 +489,19 @@ impl Tables {
             chord_m: num("$.reference.cbar_m", r.and_then(|r| r.get("cbar_m")))?,
             span_m: num("$.reference.span_m", r.and_then(|r| r.get("span_m")))?,
         };
+        let vehicle = match v.get("vehicle_defaults") {
+            None => VehicleDefaultsFile::default(),
+            Some(d) => serde_path_to_error::deserialize(d).map_err(|e| {
+                let inner = e.path().to_string();
+                let at = if inner == "." {
+                    "$.vehicle_defaults".into()
+                } else {
+                    format!("$.vehicle_defaults.{inner}")
+                };
+                (at, e.into_inner().to_string())
+            })?,
+        }
+        .with_reference(reference.area_m2, reference.chord_m, reference.span_m);
         let ma = ["mach", "alpha_deg"];
         let clean = SplineSet::new([get("CL", &ma)?, get("CD", &ma)?, get("Cm", &ma)?]);
         let me = ["mach", "alpha_deg", "elevon_deg"];
@@ -518,7 +556,7 @@ impl Tables {
             dcd_gear_down,
             ground_effect,
             reference,
-            vehicle_defaults: v.get("vehicle_defaults").cloned().unwrap_or(Value::Null),
+            vehicle,
             coverage_deg,
         })
     }

@@ -26,7 +26,7 @@
 use super::aero::{Aero, Condition, Edges};
 use super::atmosphere::{air, gravity};
 use super::jet::Jet;
-use super::vehicle::{Vehicle, VehicleJets};
+use super::vehicle::{SurfaceLimits, Vehicle, VehicleJets};
 use serde::{Deserialize, Serialize};
 
 /// Airborne state count.
@@ -224,6 +224,8 @@ pub struct Model {
     /// in derotation and braking, where the gear is down (the problem's
     /// `landing.gear_drag`; see docs/model.md).
     pub gear_drag: bool,
+    /// The control surfaces' travel and rate limits.
+    pub surfaces: SurfaceLimits,
 }
 
 /// The four phases and their equations.
@@ -719,11 +721,14 @@ pub(crate) mod tests {
             "/problems/aero/shuttle_subsonic.json"
         )))
         .unwrap();
+        let vehicle = crate::model::vehicle::VehicleSpec::default().resolve(&tables.vehicle).unwrap();
+        let s = |range_deg, rate_degps| crate::model::vehicle::Surface { range_deg, rate_degps };
         Model {
-            vehicle: Vehicle::default(),
+            vehicle,
             aero: Aero::Tables(Box::new(tables)),
             env: Environment::default(),
             gear_drag: true,
+            surfaces: SurfaceLimits { elevon: s([-40.0, 20.0], 15.0), bodyflap: s([-11.7, 22.5], 4.5) },
         }
     }
 

@@ -271,6 +271,90 @@ impl Axis {
     }
 }
 
+/// The longest axis solved by its dense inverse.
+const DENSE_AXIS_MAX: usize = 64;
+
+/// How the interpolation conditions along one axis are solved.
+enum LineSolver {
+    /// The inverse of the collocation matrix.
+    Dense(DMatrix<f64>),
+    /// Its banded factors.
+    Banded(Banded),
+}
+
+/// The LU factors of an axis' collocation matrix `A[i][j] = B_j(x_i)`,
+/// whose row `i` is nonzero only on the four B-splines around `x_i`:
+/// banded, and totally positive, so Gaussian elimination without pivoting
+/// is stable (de Boor, A Practical Guide to Splines, ch. XIII).
+struct Banded {
+    /// Rows: the first nonzero column and the row's entries from it, of
+    /// `U` after the elimination.
+    rows: Vec<(usize, Vec<f64>)>,
+    /// The multipliers of `L`, per row: (pivot row, multiplier).
+    lower: Vec<Vec<(usize, f64)>>,
+}
+
+impl Banded {
+    fn factor(axis: &Axis, index: usize) -> Result<Banded, InterpError> {
+        let n = axis.n();
+        let width = 2 * (axis.degree + 1);
+        let mut rows: Vec<(usize, Vec<f64>)> = axis
+            .breaks
+            .iter()
+            .map(|&x| {
+                let b = axis.basis_recursive(x);
+                let mut r = vec![0.0; width];
+                r[..b.count].copy_from_slice(&b.b[0][..b.count]);
+                (b.first, r)
+            })
+            .collect();
+        let mut lower = vec![Vec::new(); n];
+        for k in 0..n {
+            let (first, ref row) = rows[k];
+            let off =
+                k.checked_sub(first).filter(|&o| o < width).ok_or(InterpError::Singular { axis: index })?;
+            let pivot = row[off];
+            if pivot.abs() < 1e-300 {
+                return Err(InterpError::Singular { axis: index });
+            }
+            let pivot_row: Vec<f64> = row.clone();
+            for i in k + 1..n.min(k + width) {
+                let (fi, ref mut ri) = rows[i];
+                if fi > k {
+                    continue;
+                }
+                let m = ri[k - fi] / pivot;
+                if m == 0.0 {
+                    continue;
+                }
+                for c in k..(first + width).min(fi + width) {
+                    ri[c - fi] -= m * pivot_row[c - first];
+                }
+                lower[i].push((k, m));
+            }
+        }
+        Ok(Banded { rows, lower })
+    }
+
+    /// Solves `A c = y` in place.
+    fn solve(&self, y: &mut [f64]) {
+        let n = y.len();
+        for i in 0..n {
+            for &(k, m) in &self.lower[i] {
+                y[i] -= m * y[k];
+            }
+        }
+        for k in (0..n).rev() {
+            let (first, ref row) = self.rows[k];
+            let mut s = y[k];
+            for c in k + 1..(first + row.len()).min(n) {
+                s -= row[c - first] * y[c];
+            }
+            y[k] = s / row[k - first];
+        }
+    }
+}
+
 /// `K(a)`, `K'(a)`, `K''(a)` of the extension (module docs) at distance
 /// `a >= 0` beyond the edge, for the margin `w`.
 fn fade(a: f64, w: f64) -> (f64, f64, f64) {
@@ -333,11 +417,18 @@ impl Spline {
         for i in (0..d.saturating_sub(1)).rev() {
             strides[i] = strides[i + 1] * axes[i + 1].n();
         }
-        // Solve the interpolation conditions along each axis in turn.
+        // Solve the interpolation conditions along each axis in turn: a
+        // short axis by its dense inverse (the coefficients of every
+        // shipped table), a long one by a banded elimination, whose cost
+        // grows with its length and not with its cube.
         let mut coef = values.to_vec();
         for (ax, axis) in axes.iter().enumerate() {
-            let inv = axis.inverse_collocation(ax)?;
             let n = axis.n();
+            let solver = if n <= DENSE_AXIS_MAX {
+                LineSolver::Dense(axis.inverse_collocation(ax)?)
+            } else {
+                LineSolver::Banded(Banded::factor(axis, ax)?)
+            };
             let stride = strides[ax];
             let mut line = vec![0.0; n];
             for start in 0..want {
@@ -348,8 +439,18 @@ impl Spline {
                 for (i, l) in line.iter_mut().enumerate() {
                     *l = coef[start + i * stride];
                 }
-                for i in 0..n {
-                    coef[start + i * stride] = (0..n).map(|j| inv[(i, j)] * line[j]).sum();
+                match &solver {
+                    LineSolver::Dense(inv) => {
+                        for i in 0..n {
+                            coef[start + i * stride] = (0..n).map(|j| inv[(i, j)] * line[j]).sum();
+                        }
+                    }
+                    LineSolver::Banded(b) => {
+                        b.solve(&mut line);
+                        for (i, l) in line.iter().enumerate() {
+                            coef[start + i * stride] = *l;
+                        }
+                    }
                 }
             }
         }
@@ -777,6 +878,32 @@ mod tests {
             differ += usize::from(full.grad[0] != 0.0);
         }
         assert!(differ >= 4);
+    }
+
+    #[test]
+    fn a_long_axis_is_solved_banded_to_the_dense_answer_and_reproduces_its_table() {
+        // A smooth function on an uneven grid, just past the dense limit;
+        // the dense inverse of the same axis is the independent route.
+        let n = DENSE_AXIS_MAX + 37;
+        let x: Vec<f64> = (0..n).map(|i| i as f64 + 0.3 * (i as f64 * 1.7).sin()).collect();
+        let y: Vec<f64> = x.iter().map(|v| (0.13 * v).sin() + 0.01 * v * v).collect();
+        let s = Spline::new(&[&x], &y).unwrap();
+        let axis = Axis::new(0, &x).unwrap();
+        let inv = axis.inverse_collocation(0).unwrap();
+        for i in 0..n {
+            let dense: f64 = (0..n).map(|j| inv[(i, j)] * y[j]).sum();
+            assert!((s.coef[i] - dense).abs() <= 1e-9 * dense.abs().max(1.0), "coefficient {i}");
+        }
+        for (xi, yi) in x.iter().zip(&y) {
+            assert!((s.eval(&[*xi]).value - yi).abs() < 1e-10);
+        }
+        // And a long one is fast: 4000 breakpoints by 400 in well under a
+        // second where the dense route took minutes.
+        let a: Vec<f64> = (0..400).map(f64::from).collect();
+        let b: Vec<f64> = (0..4000).map(|i| f64::from(i) * 0.01).collect();
+        let v: Vec<f64> = (0..400 * 4000).map(|k| ((k % 4000) as f64 * 1e-3).cos()).collect();
+        let big = Spline::new(&[&a, &b], &v).unwrap();
+        assert!((big.eval(&[3.0, 12.34]).value - (1234.0f64 * 1e-3).cos()).abs() < 1e-9);
     }
 
     #[test]

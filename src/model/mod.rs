@@ -13,6 +13,18 @@ pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
 /// Radians per degree: multiply an angle in degrees by this to get radians.
 pub const RAD_PER_DEG: f64 = std::f64::consts::PI / 180.0;
 
+/// A number as messages print it: plainly where that is short, in
+/// scientific notation where plain digits would run to hundreds
+/// (`1e300` prints as `1e300`, not as 301 digits).
+pub fn shown(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-6..1e15).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// The unit a quantity's name implies and the factor from SI to it. State,
 /// control and limit names carry theirs (`theta_deg`, `q_degps`, `vx_mps`,
 /// `x_m`); path outputs and constraint blocks are named by quantity

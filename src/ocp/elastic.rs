@@ -3,7 +3,11 @@
 //! objective is the sum of the slacks divided by their typical sizes, plus
 //! the original objective times [`COST_WEIGHT`] so that the optimum is
 //! unique where the limits leave room. The dynamics, the linkages, the
-//! impact map, the deflection ranges and rates and `N >= 0` stay hard.
+//! impact map, the events' definitions, the deflection ranges and rates and
+//! the aerodynamic data's edges stay hard: a real vehicle cannot violate
+//! them, or the model has nothing to say beyond them (`docs/results.md`,
+//! "Verdicts", gives the list and why). The gear on the runway (`N >= 0`)
+//! is a limit like the others, since a vehicle can lift off.
 //!
 //! One slack serves a limit over its whole extent (every collocation point
 //! of a path limit), so a slack is the distance the limit must move for the
@@ -65,12 +69,34 @@ pub enum Limit {
     StopDistance,
     /// Largest pitch-rate magnitude at nose-gear contact.
     NoseContactQ,
+    /// The gear on the runway (`N >= 0`) in derotation and braking: a
+    /// vehicle whose lift exceeds its weight after touchdown lifts off.
+    NormalLoad,
 }
 
 /// The limits of the airborne path, in the order of the elastic path
 /// outputs' slacks.
 pub const AIR_PATH_LIMITS: [Limit; 6] =
     [Limit::AlphaMax, Limit::AlphaMin, Limit::MachMax, Limit::NzMax, Limit::GearClearance, Limit::QMax];
+
+/// Every limit.
+pub const ALL_LIMITS: [Limit; 15] = [
+    Limit::AlphaMax,
+    Limit::AlphaMin,
+    Limit::MachMax,
+    Limit::NzMax,
+    Limit::QMax,
+    Limit::GearClearance,
+    Limit::TouchdownVxMax,
+    Limit::TouchdownVzMin,
+    Limit::TouchdownVzMax,
+    Limit::TouchdownThetaMin,
+    Limit::TouchdownThetaMax,
+    Limit::TouchdownAlphaMin,
+    Limit::StopDistance,
+    Limit::NoseContactQ,
+    Limit::NormalLoad,
+];
 
 /// The touchdown limits.
 pub const TOUCHDOWN_LIMITS: [Limit; 6] = [
@@ -100,6 +126,7 @@ impl Limit {
             Limit::TouchdownAlphaMin => "touchdown_alpha_min_deg",
             Limit::StopDistance => "stop_distance_m",
             Limit::NoseContactQ => "nose_contact_q_degps",
+            Limit::NormalLoad => "normal_load_n",
         }
     }
 
@@ -119,6 +146,11 @@ impl Limit {
     /// The slack's typical size in SI: the margin scale of its name.
     pub fn scale_si(self) -> f64 {
         margin_scale(self.name()) * self.si_per_unit()
+    }
+
+    /// The limit of a name ([`Limit::name`]).
+    pub fn from_name(name: &str) -> Option<Limit> {
+        ALL_LIMITS.into_iter().find(|l| l.name() == name)
     }
 
     /// The slack's name among the NLP's parameters.
@@ -145,6 +177,7 @@ impl Limit {
             Limit::TouchdownAlphaMin => (t.alpha_min_deg, false),
             Limit::StopDistance => (l.stop_distance_max_m, true),
             Limit::NoseContactQ => (l.nose_contact_q_max_degps, true),
+            Limit::NormalLoad => (0.0, false),
         }
     }
 
@@ -158,6 +191,19 @@ impl Limit {
             unit: self.unit().into(),
             limit_value: value,
             needed: if upper { value + amount } else { value - amount },
+        }
+    }
+
+    /// What a violation of `amount` (in the limit's unit) means for the
+    /// vehicle, where it says more than the limit's name.
+    pub fn consequence(self, amount: f64) -> Option<String> {
+        match self {
+            Limit::NormalLoad => Some(format!(
+                "the vehicle lifts off after touchdown: the normal load needs {:.3} kN more to keep the gear on \
+                 the runway",
+                amount / 1e3
+            )),
+            _ => None,
         }
     }
 
@@ -298,6 +344,12 @@ pub(super) fn start_slacks(t: &mut Transcribed, problem: &Problem) {
     for (ph, &kind) in t.nlp.phases.iter().zip(&t.kinds) {
         let tr = ph.extract(&x0);
         let gear = problem.gear_down(kind);
+        if !kind.airborne() {
+            for (x, u) in tr.x.iter().zip(&tr.u) {
+                let (_, d) = problem.model.rhs(kind, x, u, gear);
+                raise(Limit::NormalLoad, -d.normal_load.v);
+            }
+        }
         if kind.airborne() {
             for (x, u) in tr.x.iter().zip(&tr.u) {
                 let (_, d) = problem.model.rhs(kind, x, u, gear);

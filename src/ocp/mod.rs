@@ -277,11 +277,11 @@ fn phase_models(
             PhaseKind::Derotation => {
                 spec.cost_weight = landing_weight;
                 let q0 = f.landing.q0_degps.to_radians();
-                PointOf::Derotation(DerotationPoint::new(model.clone(), q0, rate_w, design.clone()))
+                PointOf::Derotation(DerotationPoint::new(model.clone(), q0, rate_w, elastic, design.clone()))
             }
             PhaseKind::Braking => {
                 spec.cost_weight = landing_weight;
-                PointOf::Braking(BrakingPoint::new(model.clone(), rate_w, design.clone()))
+                PointOf::Braking(BrakingPoint::new(model.clone(), rate_w, elastic, design.clone()))
             }
         };
         if elastic {
@@ -309,6 +309,8 @@ fn phase_params(kinds: &[PhaseKind], i: usize, index: &ParamIndex) -> Vec<usize>
     }
     if kinds[i].airborne() {
         ks.extend(AIR_PATH_LIMITS.iter().filter_map(|&l| index.slack(l)));
+    } else {
+        ks.extend(index.slack(Limit::NormalLoad));
     }
     ks.extend(index.design);
     ks

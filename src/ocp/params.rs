@@ -47,6 +47,9 @@ fn relaxed_limits(kinds: &[PhaseKind]) -> Vec<Limit> {
     if kinds.contains(&PhaseKind::Braking) {
         limits.push(Limit::StopDistance);
     }
+    if kinds.iter().any(|k| !k.airborne()) {
+        limits.push(Limit::NormalLoad);
+    }
     limits
 }
 

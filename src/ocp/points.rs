@@ -208,8 +208,29 @@ impl PointModel for AirPoint {
     }
 }
 
-/// Derotation at one point: `z = [x, vx, theta, q, db, de, ddb, dde]`;
-/// path output: the normal load N (newtons).
+/// A ground phase's normal-load output `N + s >= 0` in the elastic
+/// problem: its slack's index in `z` (the phase's first parameter), as a
+/// linear term of the one path output.
+fn normal_load_slack(elastic: bool, z: usize) -> Vec<(usize, usize, f64)> {
+    if elastic {
+        vec![(0, z, 1.0)]
+    } else {
+        Vec::new()
+    }
+}
+
+/// The normal load as a ground phase's path output: `N`, or `N + s` with
+/// the slack of `slack` (its linear term) in the elastic problem.
+fn normal_load_output<const N: usize>(n: Jet<N>, slack: &[(usize, usize, f64)], z: &[Jet<N>]) -> Jet<N> {
+    match slack.first() {
+        Some(&(_, k, c)) => n + z[k] * c,
+        None => n,
+    }
+}
+
+/// Derotation at one point: `z = [x, vx, theta, q, db, de, ddb, dde,
+/// slack]` (the normal load's slack in the elastic problem only, then the
+/// design variable); path output: the normal load N (newtons).
 pub struct DerotationPoint {
     /// The physics.
     pub model: Arc<Model>,
@@ -217,15 +238,24 @@ pub struct DerotationPoint {
     pub q0: f64,
     linear: [(usize, usize, f64); 2],
     quadratic: [(usize, f64); 2],
+    slack: Vec<(usize, usize, f64)>,
     design: Option<DesignVar>,
     inputs: Vec<usize>,
 }
 
 impl DerotationPoint {
-    /// The derotation point model with target rate `q0` and rate weight,
-    /// and the design variable as its parameter when there is one.
-    pub fn new(model: Arc<Model>, q0: f64, rate_weight: f64, design: Option<Arc<Design>>) -> Self {
-        let design = design.map(|design| DesignVar { design, z: DEROT_NX + NU });
+    /// The derotation point model with target rate `q0` and rate weight;
+    /// `elastic` gives its normal load a slack parameter, and `design` adds
+    /// the design variable as its last parameter.
+    pub fn new(
+        model: Arc<Model>,
+        q0: f64,
+        rate_weight: f64,
+        elastic: bool,
+        design: Option<Arc<Design>>,
+    ) -> Self {
+        let p0 = DEROT_NX + NU;
+        let design = design.map(|design| DesignVar { design, z: p0 + usize::from(elastic) });
         use derot_ix::*;
         DerotationPoint {
             model,
@@ -234,6 +264,7 @@ impl DerotationPoint {
             design,
             linear: [(derot_ix::DB, DEROT_NX, 1.0), (derot_ix::DE, DEROT_NX + 1, 1.0)],
             quadratic: [(DEROT_NX, rate_weight), (DEROT_NX + 1, rate_weight)],
+            slack: normal_load_slack(elastic, p0),
         }
     }
 }
@@ -246,10 +277,13 @@ impl PointModel for DerotationPoint {
         NU
     }
     fn n_params(&self) -> usize {
-        usize::from(self.design.is_some())
+        self.slack.len() + usize::from(self.design.is_some())
     }
     fn n_path(&self) -> usize {
         1
+    }
+    fn linear_path(&self) -> &[(usize, usize, f64)] {
+        &self.slack
     }
     fn jet_inputs(&self) -> &[usize] {
         &self.inputs
@@ -266,28 +300,32 @@ impl PointModel for DerotationPoint {
         let veh = vehicle_at(&self.model, &self.design, z);
         let r = self.model.derotation_of(&veh, &x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
-        path[0] = r.derived.normal_load;
+        path[0] = normal_load_output(r.derived.normal_load, &self.slack, z);
         let w = self.quadratic[0].1;
         (z[derot_ix::Q] - self.q0).sq() + (ddb.sq() + dde.sq()) * w
     }
 }
 
-/// Braking roll at one point: `z = [x, vx, db, de, ddb, dde]`; path
-/// output: the normal load N.
+/// Braking roll at one point: `z = [x, vx, db, de, ddb, dde, slack]` (the
+/// normal load's slack in the elastic problem only, then the design
+/// variable); path output: the normal load N.
 pub struct BrakingPoint {
     /// The physics.
     pub model: Arc<Model>,
     linear: [(usize, usize, f64); 2],
     quadratic: [(usize, f64); 2],
+    slack: Vec<(usize, usize, f64)>,
     design: Option<DesignVar>,
     inputs: Vec<usize>,
 }
 
 impl BrakingPoint {
-    /// The braking point model with the rate weight, and the design
-    /// variable as its parameter when there is one.
-    pub fn new(model: Arc<Model>, rate_weight: f64, design: Option<Arc<Design>>) -> Self {
-        let design = design.map(|design| DesignVar { design, z: BRAKE_NX + NU });
+    /// The braking point model with the rate weight; `elastic` gives its
+    /// normal load a slack parameter, and `design` adds the design variable
+    /// as its last parameter.
+    pub fn new(model: Arc<Model>, rate_weight: f64, elastic: bool, design: Option<Arc<Design>>) -> Self {
+        let p0 = BRAKE_NX + NU;
+        let design = design.map(|design| DesignVar { design, z: p0 + usize::from(elastic) });
         use brake_ix::*;
         BrakingPoint {
             model,
@@ -295,6 +333,7 @@ impl BrakingPoint {
             design,
             linear: [(brake_ix::DB, BRAKE_NX, 1.0), (brake_ix::DE, BRAKE_NX + 1, 1.0)],
             quadratic: [(BRAKE_NX, rate_weight), (BRAKE_NX + 1, rate_weight)],
+            slack: normal_load_slack(elastic, p0),
         }
     }
 }
@@ -307,10 +346,13 @@ impl PointModel for BrakingPoint {
         NU
     }
     fn n_params(&self) -> usize {
-        usize::from(self.design.is_some())
+        self.slack.len() + usize::from(self.design.is_some())
     }
     fn n_path(&self) -> usize {
         1
+    }
+    fn linear_path(&self) -> &[(usize, usize, f64)] {
+        &self.slack
     }
     fn jet_inputs(&self) -> &[usize] {
         &self.inputs
@@ -327,7 +369,7 @@ impl PointModel for BrakingPoint {
         let veh = vehicle_at(&self.model, &self.design, z);
         let r = self.model.braking_of(&veh, &x, &[ddb, dde]);
         f.copy_from_slice(&r.f);
-        path[0] = r.derived.normal_load;
+        path[0] = normal_load_output(r.derived.normal_load, &self.slack, z);
         (ddb.sq() + dde.sq()) * self.quadratic[0].1
     }
 }

@@ -69,8 +69,8 @@ pub fn phase_spec(
     fractions: Vec<f64>,
     start: Option<LandingStart>,
 ) -> PhaseSpec {
-    let l = &problem.file.limits;
-    let rates = [l.bodyflap_rate_degps.to_radians(), l.elevon_rate_degps.to_radians()];
+    let sf = &problem.model.surfaces;
+    let rates = [sf.bodyflap.rate_radps(), sf.elevon.rate_radps()];
     let free = (-INF, INF);
     let nx = kind.nx();
     let mut spec = PhaseSpec {
@@ -117,8 +117,8 @@ fn airborne(spec: &mut PhaseSpec, problem: &Problem, kind: PhaseKind) {
         (-500.0, 300.0),
         (-1.5, 1.5),
         (-q_max, q_max),
-        deg(l.bodyflap_range_deg),
-        deg(l.elevon_range_deg),
+        problem.model.surfaces.bodyflap.range_rad(),
+        problem.model.surfaces.elevon.range_rad(),
     ];
     // The optimum rides the pitch-rate limit along arcs of the glide, and
     // with only its points bounded the cubic between them overshoots it
@@ -165,7 +165,7 @@ fn airborne(spec: &mut PhaseSpec, problem: &Problem, kind: PhaseKind) {
 /// normal load.
 fn derotation(spec: &mut PhaseSpec, problem: &Problem, start: Option<LandingStart>) {
     let l = &problem.file.limits;
-    let (db, de) = (deg(l.bodyflap_range_deg), deg(l.elevon_range_deg));
+    let (db, de) = (problem.model.surfaces.bodyflap.range_rad(), problem.model.surfaces.elevon.range_rad());
     spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), (0.0, 0.6), (-0.5, 0.5), db, de];
     spec.initial_bounds[derot_ix::X] = (0.0, 0.0);
     // The surfaces ride their travel limits in the derotation, and their
@@ -197,7 +197,8 @@ fn derotation(spec: &mut PhaseSpec, problem: &Problem, start: Option<LandingStar
 /// stop speed, the deflections held, and the normal load.
 fn braking(spec: &mut PhaseSpec, problem: &Problem) {
     let l = &problem.file.limits;
-    spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), deg(l.bodyflap_range_deg), deg(l.elevon_range_deg)];
+    let sf = &problem.model.surfaces;
+    spec.state_bounds = vec![(-100.0, 1e5), (0.0, 500.0), sf.bodyflap.range_rad(), sf.elevon.range_rad()];
     spec.final_bounds[brake_ix::X] = (-INF, l.stop_distance_max_m);
     spec.final_bounds[brake_ix::VX] = (l.stop_speed_mps, l.stop_speed_mps);
     spec.control_bounds = vec![(0.0, 0.0), (0.0, 0.0)];

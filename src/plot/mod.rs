@@ -281,8 +281,8 @@ fn limits_of(res: &Results) -> Limits {
     serde_json::from_value::<ProblemFile>(res.problem.clone()).map(|p| p.limits).unwrap_or_default()
 }
 
-fn pair(r: [f64; 2], what: &str) -> Vec<(f64, String)> {
-    vec![(r[0], format!("{what} min")), (r[1], format!("{what} max"))]
+fn pair(r: impl Into<Option<[f64; 2]>>, what: &str) -> Vec<(f64, String)> {
+    r.into().map_or_else(Vec::new, |r| vec![(r[0], format!("{what} min")), (r[1], format!("{what} max"))])
 }
 
 /// Panels of the descent (glide and flare), thesis Figures 5.5-5.13.

@@ -151,13 +151,18 @@ pub fn violation_text(v: &crate::io::results::Violation) -> String {
 
 /// The results file of a guess-law flight (`status: "simulated"`).
 pub fn flight_results(problem: &Problem, flight: &crate::sim::guess::Flight) -> Results {
-    let kinds = PhaseKind::ALL;
-    let samples: Vec<Samples> = flight
-        .phases
-        .iter()
-        .zip(kinds)
-        .map(|(ph, kind)| Samples { kind, t: &ph.t, x: &ph.x, u: &ph.u })
-        .collect();
+    simulated(problem, &flight.phases, &PhaseKind::ALL)
+}
+
+/// The results file of a guess-law landing (derotation and braking from a
+/// touchdown), `status: "simulated"`.
+pub fn landing_flight_results(problem: &Problem, phases: &[crate::sim::guess::SimPhase]) -> Results {
+    simulated(problem, phases, &PhaseKind::LANDING)
+}
+
+fn simulated(problem: &Problem, phases: &[crate::sim::guess::SimPhase], kinds: &[PhaseKind]) -> Results {
+    let samples: Vec<Samples> =
+        phases.iter().zip(kinds).map(|(ph, &kind)| Samples { kind, t: &ph.t, x: &ph.x, u: &ph.u }).collect();
     let mut res = results(problem, Method::Simulation, &samples);
     res.status = Status::Simulated;
     res

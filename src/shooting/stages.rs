@@ -202,14 +202,14 @@ impl<'a> Setup<'a> {
     /// The simulators of a problem.
     pub fn new(problem: &'a Problem) -> Self {
         let f = &problem.file;
-        let l = &f.limits;
+        let sf = &problem.model.surfaces;
         let s = &f.shooting;
         let r = |v: [f64; 2]| [v[0] * RAD_PER_DEG, v[1] * RAD_PER_DEG];
         Setup {
             problem,
             start: initial_velocity(&f.initial),
-            ranges: [r(l.bodyflap_range_deg), r(l.elevon_range_deg)],
-            rates: [l.bodyflap_rate_degps * RAD_PER_DEG, l.elevon_rate_degps * RAD_PER_DEG],
+            ranges: [r(sf.bodyflap.range_deg), r(sf.elevon.range_deg)],
+            rates: [sf.bodyflap.rate_degps * RAD_PER_DEG, sf.elevon.rate_degps * RAD_PER_DEG],
             tau: s.actuator_tau_s,
             dt: [s.guidance_dt_s, s.control_dt_s, s.landing_dt_s],
             knots: s.landing_knots,

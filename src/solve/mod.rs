@@ -55,7 +55,7 @@ pub enum CollocationError {
     #[error(transparent)]
     Ocp(#[from] OcpError),
     /// IPOPT could not be run.
-    #[error("IPOPT: {0}")]
+    #[error(transparent)]
     Ipopt(#[from] crate::ipopt::SolveError),
     /// The guess law failed to fly.
     #[error(transparent)]

@@ -108,6 +108,7 @@ impl Solve<'_> {
         res.notes.extend(merged_note);
         super::attach_history(&mut res, std::mem::take(&mut self.history));
         res.total_time_s = t_setup.elapsed().as_secs_f64();
+        res.account_for_non_finite();
         Ok(res)
     }
 

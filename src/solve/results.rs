@@ -78,6 +78,13 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
         }
         ver.drift.insert(c.name.clone(), c.drift);
+        if let Some((k, t, why)) = &c.drift_escape {
+            res.notes.push(format!(
+                "{}: the open-loop replay (reported, not judged) left the model's domain in interval {k} \
+                 (t = {t:.2} s: {why}); its drift is the drift before it",
+                c.name
+            ));
+        }
         ver.dense.extend(c.dense.iter().cloned());
         if c.resimulated_violation >= ver.resimulated_violation {
             ver.resimulated_violation = c.resimulated_violation;

@@ -62,27 +62,36 @@ impl Solve<'_> {
             .chain(solved.iter().filter(|s| !s.elastic() && !s.verified).map(why))
             .collect();
         let parts = self.minimum_violation_parts(solved, mode)?;
-        if let Some(e) = parts.iter().find(|p| !p.verified).map(why) {
+        if let Some(failed) = parts.iter().find(|p| !p.verified) {
             original.notes.push(format!(
-                "undecided: the problem did not verify ({}), and neither did its minimum-violation form ({e})",
-                why_original.join("; ")
+                "undecided: the problem did not verify ({}), and neither did its minimum-violation form ({}); {}",
+                why_original.join("; "),
+                why(failed),
+                self.what_to_try(failed)
             ));
             return Ok(original);
         }
         let limits = &problem.file.limits;
-        let violations: Vec<_> = parts
+        let violated: Vec<_> = parts
             .iter()
             .flat_map(|p| p.transcribed.slack_values(&p.report.x))
             .filter(|&(l, v)| l.violated(v))
-            .map(|(l, v)| l.violation(v, limits))
             .collect();
+        let violations: Vec<_> = violated.iter().map(|&(l, v)| l.violation(v, limits)).collect();
         if violations.is_empty() {
             return self.every_limit_met(parts);
         }
         let mut res = super::results(problem, &parts);
         res.feasible = false;
         res.verdict = Some(Verdict::Infeasible);
-        let list: Vec<String> = violations.iter().map(crate::report::violation_text).collect();
+        let list: Vec<String> = violated
+            .iter()
+            .zip(&violations)
+            .map(|(&(l, v), x)| {
+                let text = crate::report::violation_text(x);
+                l.consequence(v).map_or(text.clone(), |c| format!("{text}: {c}"))
+            })
+            .collect();
         res.notes.push(format!(
             "no feasible landing found; the nearest found violates: {} (a local optimum of the minimum-violation \
              problem, not a proof that no landing exists; the problem itself did not verify: {})",
@@ -225,6 +234,63 @@ impl Solve<'_> {
         let guesses = phases.iter().skip(skip).take(kinds.len()).map(sim_to_guess).collect();
         let params = Statics { descent: None, design: from.params().design };
         Ok(Request::new(kinds, from.mesh(), start, guesses).params(params))
+    }
+}
+
+impl Solve<'_> {
+    /// What a user can try when `s`, the last solve of an undecided
+    /// verdict, did not verify: the setting that stopped it, or the
+    /// finding that refinement would have met.
+    fn what_to_try(&self, s: &Solved) -> String {
+        let tol = |e: f64, t: f64| format!("{:.0} %", 100.0 * (e / t - 1.0));
+        let local = s.max_local_error();
+        let status = &s.report.status;
+        let refine = self.refine.as_ref();
+        let worst_mesh = self.history.last().map_or(0, |m| m.intervals.values().sum::<usize>());
+        if *status == Status::Stopped(Stop::IterationBudgetExhausted) {
+            return format!(
+                "try: raise solver.iteration_budget (now {}; every pass and attempt shares it)",
+                self.problem.file.solver.iteration_budget
+            );
+        }
+        if *status == Status::Stopped(Stop::MaximumWallTimeExceeded) {
+            return "try: raise or remove solver.max_wall_time_s (a wall-clock limit makes the verdict depend on the \
+                    machine's load)"
+                .into();
+        }
+        let meets = s.report.status.is_success() && s.report.constraint_violation <= VIOLATION_TOLERANCE;
+        let discretisation = local > LOCAL_TOLERANCE || s.dense() > DENSE_TOLERANCE;
+        match refine {
+            None if meets && discretisation => {
+                let (e, t) = if local > LOCAL_TOLERANCE {
+                    (local, LOCAL_TOLERANCE)
+                } else {
+                    (s.dense(), DENSE_TOLERANCE)
+                };
+                format!(
+                    "try: allow refinement (transcription.refine.enabled, or drop --no-refine): the fixed mesh misses \
+                     the check by {} of its tolerance",
+                    tol(e, t)
+                )
+            }
+            Some(r) if meets && discretisation && worst_mesh * 3 > r.max_intervals * 2 => format!(
+                "try: raise transcription.refine.max_intervals (now {}; the last mesh had {worst_mesh})",
+                r.max_intervals
+            ),
+            Some(r) if meets && discretisation => format!(
+                "try: raise transcription.refine.max_passes (now {}), or start from a finer mesh \
+                 (transcription.refine.start_intervals)",
+                r.max_passes
+            ),
+            _ if meets => {
+                "try: narrow limits.alpha_deg or limits.mach_max to the aerodynamic data, or extend the \
+                           database: the solution leaves its tables"
+                    .into()
+            }
+            _ => "try: a start from a nearby verified answer (--warm-start, or a sweep's continuation), or \
+                  solver.mu_strategy \"adaptive\""
+                .into(),
+        }
     }
 }
 

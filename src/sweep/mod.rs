@@ -91,6 +91,38 @@ pub enum SweepError {
         /// The finished cases found now.
         new: usize,
     },
+    /// `merge` of directories that do not hold every case.
+    #[error(
+        "{count} of {total} cases have no file in the directories given: {missing}; merge the other shards too, \
+         or pass --partial to write a summary that says which are missing"
+    )]
+    Incomplete {
+        /// The missing cases, listed.
+        missing: String,
+        /// How many.
+        count: usize,
+        /// Of how many.
+        total: usize,
+    },
+    /// `sweep --out` names a directory that holds something else.
+    #[error(
+        "{dir}: not a sweep's output directory (it has files and no manifest.json); give a new or empty \
+         directory"
+    )]
+    NotSweepDir {
+        /// The directory.
+        dir: String,
+    },
+    /// `sweep --out` names another sweep's directory.
+    #[error("{dir}: it holds the sweep {other}, not {this}; give another --out")]
+    OtherSweep {
+        /// The directory.
+        dir: String,
+        /// The sweep it holds.
+        other: String,
+        /// This sweep.
+        this: String,
+    },
     /// The scheduler found cases that can never start.
     #[error("internal error: the remaining cases wait for sources that never finish")]
     Stuck,
@@ -228,7 +260,7 @@ enum CaseFiles {
 
 /// The fingerprint a case file carries and the method it was made with.
 fn file_fingerprint(path: &Path) -> Option<(Option<String>, Option<Method>)> {
-    let text = std::fs::read_to_string(path).ok()?;
+    let text = crate::io::read_text(path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     let fp = v.get("fingerprint").and_then(|f| f.as_str()).map(String::from);
     let method = v.get("method").and_then(|m| serde_json::from_value(m.clone()).ok());
@@ -257,6 +289,14 @@ fn case_files(sweep: &Sweep, case: &Case, out: &Path, method: Option<Method>) ->
                     status: Failure::Failed,
                     error: e.to_string(),
                     fingerprint: fp,
+                    ..Default::default()
+                }),
+                // A file that is not JSON at all (truncated, overwritten)
+                // says nothing of its origin: this case's, and failed.
+                None => CaseFiles::Ended(CaseFailure {
+                    status: Failure::Failed,
+                    error: format!("its results file cannot be read: {e}"),
+                    fingerprint: expect(method.unwrap_or(Method::Collocation)),
                     ..Default::default()
                 }),
                 _ => CaseFiles::Stale,
@@ -324,7 +364,8 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64, method: Option<Meth
         wall_time_s: wall,
         ..Default::default()
     };
-    for case in &sweep.cases {
+    for case in sweep.cases() {
+        let case = &case;
         let s = dirs
             .iter()
             .find_map(|d| summarize_case(case, sweep.source(case), case_files(sweep, case, d, method)));
@@ -342,7 +383,7 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64, method: Option<Meth
         let Some(fa) = names.iter().position(|n| n == free) else { continue };
         let fixed: Vec<usize> = (0..names.len()).filter(|&a| a != fa).collect();
         let mut groups: BTreeMap<Vec<u64>, Requirement> = BTreeMap::new();
-        for c in &sweep.cases {
+        for c in sweep.cases() {
             let key: Vec<u64> = fixed.iter().map(|&a| c.grid_index[a] as u64).collect();
             let entry = groups.entry(key).or_insert_with(|| Requirement {
                 at: fixed.iter().map(|&a| (names[a].clone(), c.config[&names[a]])).collect(),
@@ -358,12 +399,35 @@ pub fn summarize(sweep: &Sweep, dirs: &[PathBuf], wall: f64, method: Option<Meth
     sum
 }
 
-/// The sweep file as written into an output directory: its base relative
-/// to that directory, so that `touchdown merge` finds it from there.
-fn write_sweep_copy(sweep: &Sweep, out: &Path) -> Result<(), FileError> {
-    let mut copy = sweep.file.clone();
-    copy.base = crate::io::relative_to(&sweep.base_path, out).display().to_string();
-    write_json_atomic(&out.join("sweep.json"), &copy)
+/// Checks that `out` may hold `sweep`'s files: a new or empty directory,
+/// or one that holds this sweep (the same name; a changed grid or base
+/// only makes case files stale), never an unrelated directory or another
+/// sweep's.
+fn claim(out: &Path, sweep: &Sweep) -> Result<(), SweepError> {
+    let Ok(entries) = std::fs::read_dir(out) else { return Ok(()) };
+    // Hidden files (a lock, a temporary file) are no one's results.
+    let mut entries =
+        entries.filter_map(Result::ok).filter(|e| !e.file_name().to_string_lossy().starts_with('.'));
+    let manifest = out.join("manifest.json");
+    if manifest.exists() {
+        let theirs = Sweep::from_manifest(&manifest)?;
+        // A sweep edited since (another grid, another base) is the same
+        // sweep: the case files it no longer gives are set aside.
+        if theirs.file.name != sweep.file.name {
+            let describe = |s: &Sweep| format!("{:?} over {}", s.file.name, s.axes.join(" x "));
+            return Err(SweepError::OtherSweep {
+                dir: out.display().to_string(),
+                other: describe(&theirs),
+                this: describe(sweep),
+            });
+        }
+        return Ok(());
+    }
+    // A directory written before manifests existed has its sweep file.
+    if out.join("sweep.json").exists() || entries.next().is_none() {
+        return Ok(());
+    }
+    Err(SweepError::NotSweepDir { dir: out.display().to_string() })
 }
 
 /// How a sweep runs beyond its file.
@@ -431,26 +495,22 @@ pub fn run(
     let RunOptions { jobs, shard, method, retry_failed } = opts;
     let t0 = Instant::now();
     let sweep = Sweep::load(path)?;
+    claim(out, &sweep)?;
     let problems = out.join("problems");
     create_dir(out)?;
     let _lock = lock(out)?;
     for d in [&problems, &out.join("cases")] {
         create_dir(d)?;
     }
-    write_sweep_copy(&sweep, out)?;
+    write_json_atomic(&out.join("manifest.json"), &sweep.manifest())?;
     let exe = std::env::current_exe().map_err(SweepError::Exe)?;
-    let mine: Vec<usize> = sweep
-        .cases
-        .iter()
-        .filter(|c| shard.is_none_or(|(k, n)| c.index % n == k - 1))
-        .map(|c| c.index)
-        .collect();
+    let mine: Vec<usize> = (0..sweep.n_cases).filter(|i| shard.is_none_or(|(k, n)| i % n == k - 1)).collect();
     // Write every case's problem, validated: a case with a bad value is
     // recorded as failed now and never run.
     let mut pending: Vec<usize> = Vec::new();
     let (mut stale, mut retried) = (0, 0);
     for &i in &mine {
-        let case = &sweep.cases[i];
+        let case = &sweep.case(i);
         let (prob, _, err) = case_paths(out, i);
         let bad_grid = |e: crate::io::sweep::SetPathError| InputError {
             file: path.display().to_string(),
@@ -508,7 +568,7 @@ pub fn run(
     let ctx = Drive { exe: &exe, out, sweep: &sweep, mine: &mine, method, jobs };
     let first: Vec<Item> = pending
         .iter()
-        .map(|&i| Item { index: i, wait: sweep.source(&sweep.cases[i]), retry_from: None })
+        .map(|&i| Item { index: i, wait: sweep.source(&sweep.case(i)), retry_from: None })
         .collect();
     ctx.drive(first, progress)?;
     // Cold cases that ended undecided are solved again from a neighbour's
@@ -526,7 +586,7 @@ pub fn run(
                         return None;
                     }
                     let from = sweep
-                        .neighbours(&sweep.cases[i])
+                        .neighbours(&sweep.case(i))
                         .into_iter()
                         .map(|(n, _)| n)
                         .filter(|n| mine.contains(n) && !r.retried_from.contains(n))
@@ -585,7 +645,7 @@ impl Drive<'_> {
     /// Case `i`'s fingerprint (every case's grid path was checked when its
     /// problem was written).
     fn fingerprint(&self, i: usize) -> Option<String> {
-        self.sweep.fingerprint(&self.sweep.cases[i], self.method).ok()
+        self.sweep.fingerprint(&self.sweep.case(i), self.method).ok()
     }
 
     /// Runs `items`, at most `jobs` at a time, each once what it waits for
@@ -671,7 +731,7 @@ impl Drive<'_> {
                     };
                     write_json_atomic(&err, &f)?;
                 }
-                let case = &sweep.cases[i];
+                let case = &sweep.case(i);
                 if let Some(s) =
                     summarize_case(case, sweep.source(case), case_files(sweep, case, out, Some(method)))
                 {
@@ -706,19 +766,43 @@ fn signal_of(status: std::process::ExitStatus) -> Option<String> {
     Some(format!("the worker was killed by signal {sig}{name}"))
 }
 
+/// The sweep an output directory holds: from its manifest, or from the
+/// sweep file copy of a directory written before manifests existed.
+pub fn sweep_of_dir(dir: &Path) -> Result<Sweep, SweepError> {
+    let manifest = dir.join("manifest.json");
+    if manifest.exists() {
+        return Ok(Sweep::from_manifest(&manifest)?);
+    }
+    Ok(Sweep::load(&dir.join("sweep.json"))?)
+}
+
+/// The cases of `sweep` that no directory of `dirs` has a file of (results
+/// or a failure record) under the sweep's fingerprints.
+pub fn missing_cases(sweep: &Sweep, dirs: &[PathBuf]) -> Vec<usize> {
+    sweep
+        .cases()
+        .filter(|c| {
+            dirs.iter().all(|d| matches!(case_files(sweep, c, d, None), CaseFiles::Absent | CaseFiles::Stale))
+        })
+        .map(|c| c.index)
+        .collect()
+}
+
 /// Combines the case files of several output directories (shards) into one
 /// summary written to the first directory. Every directory must hold the
-/// same sweep (the same case fingerprints), and a summary that would list
-/// fewer finished cases than the one it replaces is not written.
-pub fn merge(dirs: &[PathBuf]) -> Result<Summary, SweepError> {
+/// same sweep (the same case fingerprints), every case must have a file
+/// in one of them unless `partial` (the summary then lists the missing
+/// cases), and a summary that would list fewer finished cases than the one
+/// it replaces is not written.
+pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<Summary, SweepError> {
     let Some(first) = dirs.first() else { return Err(SweepError::NoDirectories) };
-    let sweep = Sweep::load(&first.join("sweep.json"))?;
+    let sweep = sweep_of_dir(first)?;
     let prints = |s: &Sweep| -> Vec<Option<String>> {
-        s.cases.iter().map(|c| s.fingerprint(c, Method::Collocation).ok()).collect()
+        s.cases().map(|c| s.fingerprint(&c, Method::Collocation).ok()).collect()
     };
     let mine = prints(&sweep);
     for d in &dirs[1..] {
-        let other = prints(&Sweep::load(&d.join("sweep.json"))?);
+        let other = prints(&sweep_of_dir(d)?);
         if other != mine {
             let case =
                 mine.iter().zip(&other).position(|(a, b)| a != b).unwrap_or(mine.len().min(other.len()));
@@ -729,7 +813,16 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Summary, SweepError> {
             });
         }
     }
-    let summary = summarize(&sweep, dirs, 0.0, None);
+    let missing = missing_cases(&sweep, dirs);
+    if !missing.is_empty() && !partial {
+        return Err(SweepError::Incomplete {
+            missing: list_cases(&missing),
+            count: missing.len(),
+            total: sweep.n_cases,
+        });
+    }
+    let mut summary = summarize(&sweep, dirs, 0.0, None);
+    summary.missing = missing;
     let path = first.join("summary.json");
     if path.exists() {
         let old = Summary::read(&path)?;
@@ -743,4 +836,20 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Summary, SweepError> {
     }
     write_json_atomic(&path, &summary)?;
     Ok(summary)
+}
+
+/// Case indices as a reader reads them: `3, 5-9, 12` (at most 40 runs,
+/// then how many more).
+pub fn list_cases(cases: &[usize]) -> String {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &c in cases {
+        match runs.last_mut() {
+            Some((_, hi)) if *hi + 1 == c => *hi = c,
+            _ => runs.push((c, c)),
+        }
+    }
+    let text: Vec<String> =
+        runs.iter().take(40).map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") }).collect();
+    let more = if runs.len() > 40 { format!(" and {} more runs", runs.len() - 40) } else { String::new() };
+    format!("{}{more}", text.join(", "))
 }

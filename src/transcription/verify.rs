@@ -47,8 +47,12 @@ pub struct PhaseCheck {
     pub worst_state: String,
     /// Local error per interval (worst state).
     pub local_errors: Vec<f64>,
-    /// Worst scaled open-loop drift.
+    /// Worst scaled open-loop drift (up to where the replay left the
+    /// model's domain, if it did).
     pub drift: f64,
+    /// Where the open-loop replay left the model's domain: the interval,
+    /// its start time from the phase's start (s), and why.
+    pub drift_escape: Option<(usize, f64, String)>,
     /// Worst scaled constraint violation along the open-loop trajectory.
     pub resimulated_violation: f64,
     /// Node and constraint of that violation.
@@ -288,9 +292,13 @@ pub fn verify_phase(ph: &dyn PhaseNlp, nlp_x: &[f64]) -> Result<PhaseCheck, SimE
     for k in 0..n {
         match integrate_interval(ph, &sol, nlp_x, k, &x, 1) {
             Ok(points) => x = points.last().map(|p| p.1.clone()).unwrap_or_default(),
-            Err(_) => {
-                // The open-loop trajectory left the model's domain.
-                check.drift = f64::INFINITY;
+            Err(e) => {
+                // The open-loop replay of an unstable pitch mode can leave
+                // the model's domain (pitch far beyond any bound, the
+                // integrator out of steps): the drift is what it was before,
+                // and where it left is said beside it.
+                let t = sol.duration * spec.fractions.iter().take(k).sum::<f64>();
+                check.drift_escape = Some((k, t, e.to_string()));
                 break;
             }
         }
