@@ -33,6 +33,8 @@ done
   --out "$out/hl20_merged_wing_area_m2.json"
 "$TOUCHDOWN" requirement problems/hl20_merged.json --maximize mass_kg --range 3000,30000 \
   --out "$out/hl20_merged_mass_kg.json"
+# The HL-20 merged at 9 to 14 t, its six results files shipped (about 35 s).
+"$TOUCHDOWN" sweep problems/sweep_hl20_mass.json --out "$out/sweep_hl20_mass" --jobs 2
 if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" compare problems/shuttle_sequential.json --out "$out/compare_shuttle_sequential"
   "$TOUCHDOWN" plot "$out/compare_shuttle_sequential/comparison.json" \

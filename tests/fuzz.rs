@@ -62,7 +62,7 @@ fn node<'a>(v: &'a mut serde_json::Value, at: &[String]) -> Option<&'a mut serde
 /// A value of a random type, often an absurd one.
 fn random_value(rng: &mut fastrand::Rng) -> serde_json::Value {
     use serde_json::json;
-    match rng.usize(0..14) {
+    match rng.usize(0..18) {
         0 => json!(null),
         1 => json!(rng.bool()),
         2 => json!(0),
@@ -76,6 +76,11 @@ fn random_value(rng: &mut fastrand::Rng) -> serde_json::Value {
         10 => json!([]),
         11 => json!([1, 2, 3]),
         12 => json!({}),
+        // Names that are paths, and counts that would allocate without end.
+        13 => json!("../../ESCAPED"),
+        14 => json!("/tmp/absolute"),
+        15 => json!("."),
+        16 => json!(1_000_000_000u64),
         _ => json!({"unknown_field": 1}),
     }
 }
@@ -213,6 +218,9 @@ fn random_sweep_files_never_panic_and_every_rejection_names_a_path() {
             Err(e) => check_rejection(&e.file, &e.at, &e.reason, &text),
             Ok(s) => {
                 accepted += 1;
+                // Whatever was accepted is bounded and names no path.
+                assert!(s.n_cases <= touchdown::io::sweep::HARD_MAX_CASES, "{} cases:\n{text}", s.n_cases);
+                assert!(!s.file.name.contains('/') && s.file.name != "." && s.file.name != "..", "{text}");
                 for c in s.cases().take(3) {
                     let _ = s.case_problem(&c, tmp.path());
                 }

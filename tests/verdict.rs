@@ -359,3 +359,31 @@ fn a_merged_case_certified_infeasible_on_its_first_mesh_goes_to_its_minimum_viol
         res.notes
     );
 }
+
+#[test]
+fn the_thesis_literal_start_lifts_off_after_touchdown_and_says_so() {
+    // The thesis' own start (the attitude fixed at -40 deg, the glide
+    // slope free in [-35, -5] deg): the descent lands, but the landing's
+    // gear cannot stay on the runway; the minimum-violation form relaxes
+    // the normal load, and the verdict names it with its amount.
+    let tmp = tempfile::tempdir().unwrap();
+    let aero = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/aero/shuttle_subsonic.json");
+    let path = tmp.path().join("literal.json");
+    std::fs::write(
+        &path,
+        format!(
+            r#"{{"schema": "touchdown.problem/1", "mode": "sequential", "aero": {aero:?},
+                "initial": {{"theta_deg": -40}}, "descent": {{"gamma0_range_deg": [-35, -5]}}}}"#
+        ),
+    )
+    .unwrap();
+    let p = Problem::load(&path).unwrap();
+    let res = solve_problem(&p, SolveOptions::default()).unwrap();
+    assert_eq!(res.verdict, Some(Verdict::Infeasible), "{:?}", res.notes);
+    let v = res.violations.iter().find(|v| v.limit == "normal_load_n").expect("the normal load");
+    assert!(v.amount > 1e3 && v.unit == "N", "{v:?}");
+    assert!(res.notes.iter().any(|n| n.contains("lifts off after touchdown")), "{:?}", res.notes);
+    // The nearest landing found verified: the last pass of each part.
+    let last = res.mesh_history.last().unwrap();
+    assert!(last.elastic && last.feasible, "{last:?}");
+}

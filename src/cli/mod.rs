@@ -265,7 +265,9 @@ pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
     std::thread::spawn(move || loop {
         std::thread::sleep(std::time::Duration::from_millis(200));
         if std::os::unix::process::parent_id() != parent {
-            eprintln!("the sweep that started this worker has ended: stopping");
+            // Its stderr was the dead sweep's pipe: a write may fail, and
+            // must not stop the exit.
+            let _ = writeln!(std::io::stderr(), "the sweep that started this worker has ended: stopping");
             std::process::exit(3);
         }
     });

@@ -881,14 +881,9 @@ impl ProblemFile {
                 });
             }
         }
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let parsed: ProblemFile = serde_path_to_error::deserialize(de).map_err(|e| {
-            let at = e.path().to_string();
-            InputError {
-                file: file.into(),
-                at: if at == "." { "$".into() } else { format!("$.{at}") },
-                reason: e.into_inner().to_string(),
-            }
+        let parsed: ProblemFile = crate::io::parse_json(text, Path::new(file)).map_err(|e| match e {
+            crate::io::FileError::Format { at, reason, .. } => InputError { file: file.into(), at, reason },
+            other => InputError { file: file.into(), at: "$".into(), reason: other.to_string() },
         })?;
         parsed.validate().map_err(|(at, reason)| InputError { file: file.into(), at, reason })?;
         Ok(parsed)
@@ -1323,7 +1318,7 @@ impl Problem {
     /// Reads, parses, validates and resolves a problem file.
     pub fn load(path: &Path) -> Result<Problem, InputError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| InputError {
+        let text = crate::io::read_bounded(path, crate::io::MAX_INPUT_BYTES).map_err(|e| InputError {
             file: name.clone(),
             at: "$".into(),
             reason: format!("cannot read: {e}"),
@@ -1339,11 +1334,9 @@ impl Problem {
             AeroSource::File(rel) => {
                 let base = path.parent().unwrap_or(Path::new("."));
                 let p = base.join(rel);
-                let tables = Tables::load(&p).map_err(|e| InputError {
-                    file: name.clone(),
-                    at: "$.aero".into(),
-                    reason: e.to_string(),
-                })?;
+                let err = |reason: String| InputError { file: name.clone(), at: "$.aero".into(), reason };
+                let text = crate::io::read_text(&p).map_err(|e| err(e.to_string()))?;
+                let tables = Tables::parse(&text, &p).map_err(|e| err(e.to_string()))?;
                 Aero::Tables(Box::new(tables))
             }
             AeroSource::Polynomial { polynomial } => Aero::Polynomial(polynomial.clone()),

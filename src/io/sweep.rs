@@ -404,12 +404,17 @@ impl Sweep {
         (0..self.n_cases).map(|i| self.case(i))
     }
 
-    /// What the output directory carries of this sweep.
-    pub fn manifest(&self) -> Manifest {
+    /// What the output directory `dir` carries of this sweep (the base's
+    /// database named relative to `dir`, as results files name theirs).
+    pub fn manifest(&self, dir: &Path) -> Manifest {
+        let mut base = self.base.clone();
+        if let Some(aero) = base.get("aero").and_then(Value::as_str).filter(|a| Path::new(a).is_absolute()) {
+            base["aero"] = super::relative_to(Path::new(aero), dir).display().to_string().into();
+        }
         Manifest {
             schema: MANIFEST_SCHEMA.into(),
             sweep: self.file.clone(),
-            base: self.base.clone(),
+            base,
             aero_digest: self.aero_digest.clone(),
             cases: self.n_cases,
         }
@@ -418,7 +423,13 @@ impl Sweep {
     /// The sweep of an output directory, from its manifest alone (the
     /// base and its database need not exist any more).
     pub fn from_manifest(path: &Path) -> Result<Sweep, FileError> {
-        let m: Manifest = super::read_schema(path, MANIFEST_SCHEMA)?;
+        let mut m: Manifest = super::read_schema(path, MANIFEST_SCHEMA)?;
+        // The database as the sweep named it, from the manifest's place.
+        if let Some(aero) = m.base.get("aero").and_then(Value::as_str).filter(|a| !Path::new(a).is_absolute())
+        {
+            let abs = super::parent_dir(path).join(aero);
+            m.base["aero"] = std::fs::canonicalize(&abs).unwrap_or(abs).display().to_string().into();
+        }
         let mut axes = Vec::new();
         let mut values = Vec::new();
         for (k, v) in &m.sweep.grid {

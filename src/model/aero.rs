@@ -460,13 +460,22 @@ impl Tables {
         Coefficients { cl: out[0], cd: out[1], cm: out[2], cmq, edges, excursion: excess }
     }
 
-    /// Loads and validates a `touchdown.aero/1` file.
-    pub fn load(path: &Path) -> Result<Tables, AeroError> {
+    /// Loads and validates a `touchdown.aero/1` file (the tests' door: the
+    /// program reads databases through its bounded reader, `io::read_text`,
+    /// and [`Tables::parse`]).
+    #[cfg(test)]
+    pub(crate) fn load(path: &Path) -> Result<Tables, AeroError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| AeroError::Io { path: path.display().to_string(), source })?;
+        Tables::parse(&text, path)
+    }
+
+    /// Parses and validates the text of a `touchdown.aero/1` file read
+    /// from `path`.
+    pub fn parse(text: &str, path: &Path) -> Result<Tables, AeroError> {
         let p = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|source| AeroError::Io { path: p.clone(), source })?;
         let v: Value =
-            serde_json::from_str(&text).map_err(|source| AeroError::Json { path: p.clone(), source })?;
+            serde_json::from_str(text).map_err(|source| AeroError::Json { path: p.clone(), source })?;
         Tables::from_json(&v).map_err(|(at, reason)| AeroError::Invalid { path: p, at, reason })
     }
 

@@ -5,7 +5,8 @@
 //! requirement read-out. The file formats are in [`crate::io::sweep`].
 //!
 //! Layout of an output directory:
-//! `sweep.json` (the sweep file, its base relative to the directory),
+//! `manifest.json` (the sweep file and its base as loaded: what `merge`
+//! and `status` need, with nothing outside the directory),
 //! `problems/case_NNN.json` (each case's problem file),
 //! `cases/case_NNN.json` (its results, written atomically when it
 //! finishes), `cases/case_NNN.error.json` (a failed or crashed case), and
@@ -69,7 +70,7 @@ pub enum SweepError {
     #[error("{0}: another sweep is running into this directory (its lock is held); wait for it or use another --out")]
     Busy(String),
     /// `merge` of directories that hold different sweeps.
-    #[error("{dir}: its sweep.json defines other cases than {first}'s (case {case} differs); merge only shards of one sweep")]
+    #[error("{dir}: its sweep defines other cases than {first}'s (case {case} differs); merge only shards of one sweep")]
     Mismatch {
         /// The directory that differs.
         dir: String,
@@ -502,7 +503,7 @@ pub fn run(
     for d in [&problems, &out.join("cases")] {
         create_dir(d)?;
     }
-    write_json_atomic(&out.join("manifest.json"), &sweep.manifest())?;
+    write_json_atomic(&out.join("manifest.json"), &sweep.manifest(out))?;
     let exe = std::env::current_exe().map_err(SweepError::Exe)?;
     let mine: Vec<usize> = (0..sweep.n_cases).filter(|i| shard.is_none_or(|(k, n)| i % n == k - 1)).collect();
     // Write every case's problem, validated: a case with a bad value is
