@@ -402,3 +402,27 @@ fn a_worker_stops_when_its_sweep_is_killed() {
     assert!(!alive(), "worker {worker} still runs after its sweep was killed");
     assert!(!out.join("cases/case_000.json").exists(), "the orphaned worker wrote its results");
 }
+
+#[test]
+fn a_comparison_with_an_undecided_side_exits_2() {
+    // The thesis' method on a swarm of two particles and one iteration,
+    // with no local refinement: it cannot verify, so that side is
+    // undecided, and the run says so by its exit code.
+    let tmp = tempfile::tempdir().unwrap();
+    let aero = root().join("problems/aero/shuttle_subsonic.json");
+    let p = tmp.path().join("p.json");
+    std::fs::write(
+        &p,
+        format!(
+            r#"{{"schema": "touchdown.problem/1", "name": "c", "mode": "sequential", "aero": {aero:?},
+                "shooting": {{"particles": 2, "swarm_iterations": 1, "local_max_iter": 0, "landing_knots": 4}}}}"#
+        ),
+    )
+    .unwrap();
+    let out = tmp.path().join("cmp");
+    let (code, log) = touchdown(&["compare", s(&p), "--out", s(&out)]);
+    let c = touchdown::io::compare::Comparison::read(&out.join("comparison.json")).unwrap();
+    let shooting = c.rows.iter().find(|r| r.method == touchdown::io::results::Method::Shooting).unwrap();
+    assert_eq!(shooting.verdict, touchdown::Verdict::Undecided, "{log}");
+    assert_eq!(code, Some(2), "{log}");
+}
