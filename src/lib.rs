@@ -35,6 +35,8 @@
 //! the layers; the command line (`src/main.rs`) is not part of the library.
 
 pub mod compare;
+pub mod control;
+pub mod fly;
 pub mod io;
 pub mod ipopt;
 pub mod model;

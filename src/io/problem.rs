@@ -7,7 +7,7 @@
 
 use crate::model::aero::{Aero, Polynomial, Tables};
 use crate::model::atmosphere::air;
-use crate::model::dynamics::{Environment, Model, PhaseKind, AIR_NX};
+use crate::model::dynamics::{Environment, Gust, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
 use crate::model::shown;
 use crate::model::vehicle::{
@@ -1118,6 +1118,13 @@ impl ProblemFile {
     /// wind.
     fn check_environment(&self) -> Checked {
         let l = &self.limits;
+        let dt = self.environment.temperature_offset_k;
+        if !(dt.is_finite() && dt.abs() <= 60.0) {
+            return fail(
+                "$.environment.temperature_offset_k",
+                format!("{} K: expected -60 to 60 K from the ISA", shown(dt)),
+            );
+        }
         // The initial Mach number must lie inside the aerodynamic database
         // (`limits.mach_max` is its edge by default): the guess law would
         // otherwise fly outside the data from the first step.
@@ -1379,6 +1386,8 @@ impl Problem {
                 env: file.environment,
                 gear_drag: file.landing.gear_drag,
                 surfaces,
+                uncertainty: None,
+                gust: Gust::CALM,
             },
             file,
             path: path.to_path_buf(),

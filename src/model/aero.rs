@@ -124,6 +124,42 @@ pub struct Coefficients<const N: usize> {
     pub excursion: f64,
 }
 
+/// Uncertainty of an aerodynamic model: factors on the clean lift and drag,
+/// an offset of the clean pitching moment, factors on the control
+/// surfaces' and the ground effect's increments (all three coefficients
+/// of each), and on the pitch damping. [`AeroFactors::NOMINAL`] is the
+/// model itself.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AeroFactors {
+    /// Factor on the clean CL.
+    pub cl: f64,
+    /// Factor on the clean CD.
+    pub cd: f64,
+    /// Offset of the clean Cm.
+    pub cm_offset: f64,
+    /// Factor on the elevon's increments.
+    pub elevon: f64,
+    /// Factor on the body flap's increments.
+    pub bodyflap: f64,
+    /// Factor on the ground effect's increments.
+    pub ground_effect: f64,
+    /// Factor on Cmq.
+    pub cmq: f64,
+}
+
+impl AeroFactors {
+    /// No uncertainty.
+    pub const NOMINAL: AeroFactors = AeroFactors {
+        cl: 1.0,
+        cd: 1.0,
+        cm_offset: 0.0,
+        elevon: 1.0,
+        bodyflap: 1.0,
+        ground_effect: 1.0,
+        cmq: 1.0,
+    };
+}
+
 /// The flight condition the coefficients depend on.
 #[derive(Debug, Clone, Copy)]
 pub struct Condition<const N: usize> {
@@ -296,16 +332,35 @@ impl Aero {
 
     /// Coefficients at a flight condition.
     pub fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
+        self.coefficients_with(c, None)
+    }
+
+    /// [`Aero::coefficients`] under the uncertainty `f` (none: the model
+    /// itself, to the bit).
+    pub fn coefficients_with<const N: usize>(
+        &self,
+        c: &Condition<N>,
+        f: Option<&AeroFactors>,
+    ) -> Coefficients<N> {
         match self {
-            Aero::Polynomial(p) => Coefficients {
-                cl: sum_monomials(&p.cl, c),
-                cd: sum_monomials(&p.cd, c),
-                cm: sum_monomials(&p.cm, c),
-                cmq: Jet::constant(p.cmq),
-                edges: Edges::default(),
-                excursion: 0.0,
-            },
-            Aero::Tables(t) => t.coefficients(c),
+            Aero::Polynomial(p) => {
+                let mut out = Coefficients {
+                    cl: sum_monomials(&p.cl, c),
+                    cd: sum_monomials(&p.cd, c),
+                    cm: sum_monomials(&p.cm, c),
+                    cmq: Jet::constant(p.cmq),
+                    edges: Edges::default(),
+                    excursion: 0.0,
+                };
+                if let Some(f) = f {
+                    out.cl = out.cl * f.cl;
+                    out.cd = out.cd * f.cd;
+                    out.cm = out.cm + f.cm_offset;
+                    out.cmq = out.cmq * f.cmq;
+                }
+                out
+            }
+            Aero::Tables(t) => t.coefficients(c, f),
         }
     }
 
@@ -317,7 +372,7 @@ impl Aero {
         match self {
             Aero::Polynomial(p) => sum_monomials(&p.cl, c),
             Aero::Tables(t) if c.h_over_b.is_none() => t.lift(c),
-            Aero::Tables(t) => t.coefficients(c).cl,
+            Aero::Tables(t) => t.coefficients(c, None).cl,
         }
     }
 }
@@ -394,7 +449,7 @@ impl Tables {
         v + e + b
     }
 
-    fn coefficients<const N: usize>(&self, c: &Condition<N>) -> Coefficients<N> {
+    fn coefficients<const N: usize>(&self, c: &Condition<N>, f: Option<&AeroFactors>) -> Coefficients<N> {
         let ([mach, alpha, de, db], mach_lo) = self.inputs(c);
         let c = &Condition { mach, ..*c };
         // Below the lowest Mach the hold applies, so a Mach input outside
@@ -437,14 +492,21 @@ impl Tables {
             edges.mach_high |= ob[0] > 0.0;
             edges.alpha |= ob[1] != 0.0;
             edges.bodyflap |= ob[2] != 0.0;
-            out[k] = v + e + b;
+            out[k] = match f {
+                None => v + e + b,
+                Some(f) => {
+                    let clean = [v * f.cl, v * f.cd, v + f.cm_offset][k];
+                    clean + e * f.elevon + b * f.bodyflap
+                }
+            };
             // Each table fades at the top of its own h/b grid.
             if let Some((ge, fade, ie, ib)) = ground.as_ref() {
                 if fade[k].v > 0.0 {
                     let ((ie, oie), (ib, oib)) = (ie[k], ib[k]);
                     excess = excess.max(excursion(&ge.elevon[k], &oie, &[0, 1]));
                     excess = excess.max(excursion(&ge.bodyflap[k], &oib, &[0, 1]));
-                    out[k] += (ie + ib) * fade[k];
+                    let g = f.map_or(1.0, |f| f.ground_effect);
+                    out[k] += (ie + ib) * fade[k] * g;
                 }
             }
         }
@@ -457,6 +519,7 @@ impl Tables {
             self.cmq.eval_jet(&[c.mach])
         };
         edges.alpha |= self.cmq.dims() == 2 && oq[1] != 0.0;
+        let cmq = f.map_or(cmq, |f| cmq * f.cmq);
         Coefficients { cl: out[0], cd: out[1], cm: out[2], cmq, edges, excursion: excess }
     }
 

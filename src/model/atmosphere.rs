@@ -115,6 +115,21 @@ pub fn air<const N: usize>(z: Jet<N>) -> Air<N> {
     Air { rho, temperature, pressure, sound_speed }
 }
 
+/// The air of an atmosphere `dt` kelvin warmer than the ISA at every
+/// altitude, at the ISA's pressure there (the usual "ISA + dT" day, read at
+/// pressure altitude): the temperature shifts, so do the density and the
+/// speed of sound. With `dt = 0` it is [`air`] to the bit.
+pub fn air_offset<const N: usize>(z: Jet<N>, dt: f64) -> Air<N> {
+    let isa = air(z);
+    if dt == 0.0 {
+        return isa;
+    }
+    let temperature = isa.temperature + dt;
+    let rho = isa.pressure / (temperature * R_AIR);
+    let sound_speed = (temperature * (GAMMA_AIR * R_AIR)).sqrt();
+    Air { rho, temperature, pressure: isa.pressure, sound_speed }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,6 +146,17 @@ mod tests {
         (18_000.0, 216.650, 7_565.2, 0.12165, 295.069),
         (20_000.0, 216.650, 5_529.3, 0.088910, 295.069),
     ];
+
+    #[test]
+    fn a_warmer_day_has_thinner_air_at_the_same_pressure() {
+        // The gas law by hand: rho = p / (R T) at the ISA's p and T + 15 K.
+        let (z, dt) = (Jet::<0>::constant(1000.0), 15.0);
+        let (isa, warm) = (air(z), air_offset(z, dt));
+        assert_eq!(warm.pressure.v, isa.pressure.v);
+        assert!((warm.rho.v - isa.pressure.v / (287.052_87 * (isa.temperature.v + dt))).abs() < 1e-12);
+        assert!(warm.rho.v < isa.rho.v && warm.sound_speed.v > isa.sound_speed.v);
+        assert_eq!(air_offset(z, 0.0).rho.v, isa.rho.v);
+    }
 
     #[test]
     fn matches_standard_table_within_a_tenth_of_a_percent() {

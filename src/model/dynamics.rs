@@ -23,8 +23,8 @@
 //! On the ground the aerodynamics see `gamma = 0`, `alpha = theta`,
 //! `V = vx`, with density and gravity at the CG's height `runway + rz`.
 
-use super::aero::{Aero, Condition, Edges};
-use super::atmosphere::{air, gravity};
+use super::aero::{Aero, AeroFactors, Condition, Edges};
+use super::atmosphere::{air, air_offset, gravity};
 use super::jet::Jet;
 use super::vehicle::{SurfaceLimits, Vehicle, VehicleJets};
 use serde::{Deserialize, Serialize};
@@ -105,11 +105,24 @@ pub struct Environment {
     /// Wind along the runway axis (calm by default, and then not written).
     #[serde(skip_serializing_if = "Wind::is_calm")]
     pub wind: Wind,
+    /// The air's temperature above the ISA's at every altitude, K, at the
+    /// ISA's pressure (0 by default, and then not written).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub temperature_offset_k: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Environment {
     fn default() -> Self {
-        Environment { runway_elevation_m: 94.0, ground_effect: false, wind: Wind::default() }
+        Environment {
+            runway_elevation_m: 94.0,
+            ground_effect: false,
+            wind: Wind::default(),
+            temperature_offset_k: 0.0,
+        }
     }
 }
 
@@ -226,6 +239,28 @@ pub struct Model {
     pub gear_drag: bool,
     /// The control surfaces' travel and rate limits.
     pub surfaces: SurfaceLimits,
+    /// Uncertainty of the aerodynamics (a dispersed world's; `None`: the
+    /// database as it is).
+    pub uncertainty: Option<AeroFactors>,
+    /// The turbulence's gust at this instant (a flown world's; calm in
+    /// every NLP).
+    pub gust: Gust,
+}
+
+/// A turbulent gust: the air's velocity beyond the steady wind, m/s, along
+/// the runway (`u`, positive against the flight: a headwind gust) and up
+/// (`w`, positive up).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Gust {
+    /// Along the runway, towards the vehicle (adds airspeed), m/s.
+    pub u: f64,
+    /// Up, m/s.
+    pub w: f64,
+}
+
+impl Gust {
+    /// No gust.
+    pub const CALM: Gust = Gust { u: 0.0, w: 0.0 };
 }
 
 /// The four phases and their equations.
@@ -500,12 +535,14 @@ impl Model {
     /// flight condition `s`.
     fn aero_forces<const N: usize>(&self, veh: &VehicleJets<N>, s: &AeroState<N>) -> AeroForces<N> {
         let AeroState { z, airspeed: v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down } = *s;
-        let atm = air(z);
+        let atm = air_offset(z, self.env.temperature_offset_k);
         let qbar = atm.rho * v.sq() * 0.5;
         let mach = v / atm.sound_speed;
         let h_over_b = self.env.ground_effect.then(|| gear_height / veh.span);
-        let c =
-            self.aero.coefficients(&Condition { mach, alpha, elevon: de, bodyflap: db, h_over_b, gear_down });
+        let c = self.aero.coefficients_with(
+            &Condition { mach, alpha, elevon: de, bodyflap: db, h_over_b, gear_down },
+            self.uncertainty.as_ref(),
+        );
         let qs = qbar * veh.wing_area;
         let lift = qs * c.cl * veh.xld;
         let drag = qs * c.cd;
@@ -542,12 +579,17 @@ impl Model {
         let [_, z, vx, vz, theta, q, db, de] = *x;
         // The aerodynamics see the air-relative velocity, the kinematics
         // the inertial one; gamma (the glide slope) is the inertial path.
-        let ax = self.env.air_vx(vx, z);
-        let v = (ax.sq() + vz.sq()).sqrt();
-        let gamma_air = vz.atan2(&ax);
-        let gamma = if self.env.wind.is_calm() { gamma_air } else { vz.atan2(&vx) };
+        let (ax, az) = if self.gust == Gust::CALM {
+            (self.env.air_vx(vx, z), vz)
+        } else {
+            (self.env.air_vx(vx, z) + self.gust.u, vz - self.gust.w)
+        };
+        let v = (ax.sq() + az.sq()).sqrt();
+        let gamma_air = az.atan2(&ax);
+        let calm = self.env.wind.is_calm() && self.gust == Gust::CALM;
+        let gamma = if calm { gamma_air } else { vz.atan2(&vx) };
         let alpha = theta - gamma_air;
-        let (cos_g, sin_g) = (ax / v, vz / v);
+        let (cos_g, sin_g) = (ax / v, az / v);
         let gear_height = self.gear_height_of(veh, z, theta);
         let s = AeroState { z, airspeed: v, cos_g, sin_g, alpha, theta, q, db, de, gear_height, gear_down };
         let a = self.aero_forces(veh, &s);
@@ -588,7 +630,7 @@ impl Model {
         let [_, vx, theta, q, db, de] = *x;
         let (rx, rz) = self.gear_arm_of(veh, theta);
         let z = rz + self.env.runway_elevation_m;
-        let va = self.env.air_vx(vx, z);
+        let va = self.env.air_vx(vx, z) + self.gust.u;
         let s = AeroState::on_ground(z, va, theta, q, db, de, self.gear_drag);
         let a = self.aero_forces(veh, &s);
         let g = gravity(z);
@@ -617,7 +659,7 @@ impl Model {
         let zero = Jet::constant(0.0);
         let (_, rz) = self.gear_arm_of(veh, zero);
         let z = rz + self.env.runway_elevation_m;
-        let va = self.env.air_vx(vx, z);
+        let va = self.env.air_vx(vx, z) + self.gust.u;
         let s = AeroState::on_ground(z, va, zero, zero, db, de, self.gear_drag);
         let a = self.aero_forces(veh, &s);
         let g = gravity(z);
@@ -729,6 +771,8 @@ pub(crate) mod tests {
             env: Environment::default(),
             gear_drag: true,
             surfaces: SurfaceLimits { elevon: s([-40.0, 20.0], 15.0), bodyflap: s([-11.7, 22.5], 4.5) },
+            uncertainty: None,
+            gust: Gust::CALM,
         }
     }
 

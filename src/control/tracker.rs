@@ -1,0 +1,165 @@
+//! The tracking controller built from a plan: a time-varying LQR per
+//! phase about the plan (its Jacobians from the model's jets, its
+//! Riccati equation integrated backward over the phase), its gains and
+//! reference read at the plan's instant where the phase's scheduling
+//! variable has the flown value, and the command saturated as the
+//! actuators are.
+//!
+//! The law: `u = u0(σ) - K(σ) (x - x0(σ))`, the rate command clipped to
+//! the rate limit and to zero where the surface sits on its travel limit
+//! and the command would push it further (`docs/model.md`, "The tracking
+//! controller").
+
+use super::plan::{jacobians, sigma_of, Plan, PlanPhase, Schedule};
+use super::riccati::{backward, gain, RiccatiError};
+use crate::model::dynamics::{Model, PhaseKind};
+use crate::model::vehicle::SurfaceLimits;
+use nalgebra::{DMatrix, DVector};
+
+/// The deviation a phase's LQR weighs as one unit of cost, per state (SI:
+/// m, m/s, rad, rad/s), in each phase's state order; `INFINITY` weighs a
+/// state not at all (one the surfaces cannot steer, or the scheduling
+/// variable's own). Bryson's rule: `Q = diag(1 / d_i²)`.
+pub fn deviation(kind: PhaseKind) -> Vec<f64> {
+    let deg = 1f64.to_radians();
+    match kind {
+        // x, z, vx, vz, theta, q, db, de
+        PhaseKind::Glide => vec![100.0, 10.0, 2.0, 1.0, 1.0 * deg, 1.0 * deg, 5.0 * deg, 5.0 * deg],
+        PhaseKind::Flare => vec![20.0, 0.5, 1.0, 0.2, 0.5 * deg, 0.2 * deg, 5.0 * deg, 5.0 * deg],
+        // x, vx, theta, q, db, de
+        PhaseKind::Derotation => {
+            vec![f64::INFINITY, f64::INFINITY, 0.2 * deg, 0.1 * deg, 5.0 * deg, 5.0 * deg]
+        }
+        // x, vx, db, de: braking holds its surfaces.
+        PhaseKind::Braking => vec![f64::INFINITY; 4],
+    }
+}
+
+/// Factor of the terminal weight on the running weight.
+pub const TERMINAL_FACTOR: f64 = 10.0;
+
+/// One phase of the tracker: the plan's phase and the gain at each of its
+/// points.
+#[derive(Debug, Clone)]
+pub struct TrackedPhase {
+    /// The plan's phase.
+    pub plan: PlanPhase,
+    /// `K` at each plan point (controls × states); empty where the phase
+    /// has no feedback (braking).
+    pub gains: Vec<DMatrix<f64>>,
+}
+
+/// A tracking controller of a whole plan.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    /// The phases, in the plan's order.
+    pub phases: Vec<TrackedPhase>,
+    /// The surfaces' limits the command is saturated to.
+    pub surfaces: SurfaceLimits,
+}
+
+/// The LQR weights of a phase: `Q` from [`deviation`], `R` from the rate
+/// limits (a command of the full rate costs one unit).
+fn weights(kind: PhaseKind, surfaces: &SurfaceLimits) -> (DMatrix<f64>, DMatrix<f64>) {
+    let d = deviation(kind);
+    let q = DMatrix::from_diagonal(&DVector::from_iterator(d.len(), d.iter().map(|v| 1.0 / (v * v))));
+    let r = DMatrix::from_diagonal(&DVector::from_vec(vec![
+        1.0 / surfaces.bodyflap.rate_radps().powi(2),
+        1.0 / surfaces.elevon.rate_radps().powi(2),
+    ]));
+    (q, r)
+}
+
+impl Tracker {
+    /// The tracker of `plan` for the nominal `model`, its gear down by
+    /// phase as `gear_down` says.
+    pub fn new(
+        plan: &Plan,
+        model: &Model,
+        gear_down: &dyn Fn(PhaseKind) -> bool,
+    ) -> Result<Tracker, RiccatiError> {
+        // Backward over the phases: the glide's terminal weight is the
+        // flare's cost-to-go at its start (one airborne flight, one
+        // Riccati solution across the linkage); a phase after a change of
+        // state (the impact, the nose-gear contact) starts from its own.
+        let mut phases = Vec::new();
+        let mut later: Option<(PhaseKind, DMatrix<f64>)> = None;
+        for ph in plan.phases.iter().rev() {
+            if ph.kind == PhaseKind::Braking {
+                phases.push(TrackedPhase { plan: ph.clone(), gains: Vec::new() });
+                later = None;
+                continue;
+            }
+            let gear = gear_down(ph.kind);
+            let (q, r) = weights(ph.kind, &model.surfaces);
+            let qf = match &later {
+                Some((PhaseKind::Flare, s)) if ph.kind == PhaseKind::Glide => s.clone(),
+                _ => &q * TERMINAL_FACTOR,
+            };
+            let systems: Vec<(DMatrix<f64>, DMatrix<f64>)> =
+                ph.x.iter().zip(&ph.u).map(|(x, u)| jacobians(model, ph.kind, x, u, gear)).collect();
+            let s = backward(&ph.t, &|k| systems[k].clone(), &q, &r, &qf, 1)?;
+            let gains = s.iter().zip(&systems).map(|(s, (_, b))| gain(s, b, &r)).collect::<Result<_, _>>()?;
+            later = s.first().map(|s0| (ph.kind, s0.clone()));
+            phases.push(TrackedPhase { plan: ph.clone(), gains });
+        }
+        phases.reverse();
+        Ok(Tracker { phases, surfaces: model.surfaces })
+    }
+
+    /// The phase of `kind`.
+    pub fn phase(&self, kind: PhaseKind) -> Option<&TrackedPhase> {
+        self.phases.iter().find(|p| p.plan.kind == kind)
+    }
+}
+
+/// What the controller commands at one instant, and the plan's instant it
+/// read.
+#[derive(Debug, Clone)]
+pub struct Command {
+    /// The deflection rates, rad/s (body flap, elevon), saturated.
+    pub rates: [f64; 2],
+    /// The plan's time the reference was read at, s from the phase's start.
+    pub plan_time: f64,
+}
+
+impl TrackedPhase {
+    /// The command at state `x` (SI), `t` seconds into the phase, with the
+    /// nominal `model` reading the scheduling variable; the deflections'
+    /// indices in the state are `surfaces_at` (body flap, elevon).
+    pub fn command(
+        &self,
+        model: &Model,
+        x: &[f64],
+        t: f64,
+        surfaces_at: [usize; 2],
+        limits: &SurfaceLimits,
+    ) -> Command {
+        let p = &self.plan;
+        let tp = match p.schedule {
+            Schedule::Time => t.clamp(p.t[0], p.t[p.t.len() - 1]),
+            s => p.time_of(model, sigma_of(model, s, x, t)),
+        };
+        let u0 = p.control_at(tp);
+        let mut rates = [u0[0], u0[1]];
+        if !self.gains.is_empty() {
+            let x0 = p.state_at(tp);
+            let (i, s) = p.at_time(tp);
+            let k = &self.gains[i] * (1.0 - s) + &self.gains[i + 1] * s;
+            let e = DVector::from_iterator(x.len(), x.iter().zip(&x0).map(|(a, b)| a - b));
+            let du = k * e;
+            rates = [u0[0] - du[0], u0[1] - du[1]];
+        }
+        for (j, surface) in [limits.bodyflap, limits.elevon].iter().enumerate() {
+            let max = surface.rate_radps();
+            let mut r = rates[j].clamp(-max, max);
+            let (lo, hi) = surface.range_rad();
+            let d = x[surfaces_at[j]];
+            if (d >= hi && r > 0.0) || (d <= lo && r < 0.0) {
+                r = 0.0;
+            }
+            rates[j] = r;
+        }
+        Command { rates, plan_time: tp }
+    }
+}
