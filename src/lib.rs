@@ -36,6 +36,7 @@
 
 pub mod compare;
 pub mod control;
+pub mod dispersion;
 pub mod fly;
 pub mod io;
 pub mod ipopt;

@@ -38,6 +38,15 @@ impl From<MethodArg> for Method {
     }
 }
 
+/// How `touchdown dispersions` assesses a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum AssessArg {
+    /// Flown in closed loop by the plan's tracker.
+    Fly,
+    /// Solved again with perfect knowledge of the world's steady parts.
+    Replan,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Validate a problem file and print the resolved vehicle.
@@ -139,6 +148,48 @@ enum Command {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// The probability of landing under the problem's dispersions: each
+    /// sample's world flown by the plan's tracking controller (`fly`) or
+    /// solved again with perfect knowledge (`replan`).
+    Dispersions {
+        /// Problem file (its `dispersions` section, or the default set).
+        problem: PathBuf,
+        /// How many samples.
+        #[arg(long, default_value_t = 1000)]
+        samples: u64,
+        /// The first sample's index (a split of the samples: run 0..N and
+        /// N..2N apart, then `--merge` them).
+        #[arg(long, default_value_t = 0)]
+        first: u64,
+        /// Seed: sample i of seed s is the same on any machine and with
+        /// any --jobs.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// `fly` (closed loop, the default) or `replan`.
+        #[arg(long, value_enum, default_value_t = AssessArg::Fly)]
+        mode: AssessArg,
+        /// Threads for `fly` (default: all cores); `replan` solves one at a
+        /// time.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Results file (default: results/NAME_dispersions_MODE.json); an
+        /// existing one of the same assessment is resumed.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The plan's results file (default: the problem solved now).
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Write the figures into this directory.
+        #[arg(long)]
+        figures: Option<PathBuf>,
+        /// Merge these results files of one assessment into --out instead
+        /// of assessing.
+        #[arg(long)]
+        merge: Vec<PathBuf>,
+        /// Write sample I's world as a problem file to --out instead.
+        #[arg(long)]
+        world: Option<u64>,
+    },
     /// Combine the output directories of sharded sweeps into one summary.
     Merge {
         /// Output directories of the shards (the first receives the summary).
@@ -230,6 +281,34 @@ fn main() -> ExitCode {
         ),
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
         Command::Merge { dirs, partial } => cli::merge(&dirs, partial),
+        Command::Dispersions {
+            problem,
+            samples,
+            first,
+            seed,
+            mode,
+            jobs,
+            out,
+            plan,
+            figures,
+            merge,
+            world,
+        } => cli::dispersions::run(&cli::dispersions::Args {
+            problem: &problem,
+            samples,
+            first,
+            seed,
+            mode: match mode {
+                AssessArg::Fly => touchdown::dispersion::AssessMode::Fly,
+                AssessArg::Replan => touchdown::dispersion::AssessMode::Replan,
+            },
+            jobs,
+            out: out.as_deref(),
+            plan: plan.as_deref(),
+            figures: figures.as_deref(),
+            merge: &merge,
+            world,
+        }),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             cli::trim(&problem, &mach, bodyflap_deg, altitude_m)

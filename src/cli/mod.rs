@@ -15,6 +15,7 @@ macro_rules! outln {
     ($($t:tt)*) => { out!("{}\n", format_args!($($t)*)) };
 }
 
+pub mod dispersions;
 mod print;
 
 use anyhow::{bail, Context, Result};

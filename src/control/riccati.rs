@@ -77,29 +77,30 @@ pub const STEP_TOLERANCE: f64 = 1e-9;
 /// The most steps one interval is split into.
 pub const MAX_SUBSTEPS: usize = 1 << 14;
 
+/// A linear-quadratic problem at one time: `A`, `B` and the state weight
+/// `Q`.
+pub type Lq = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// `S` one interval back: from `s` at the interval's later end, RK4 in
-/// `m` equal steps of backward time `h`, the system linear in between
-/// (`late` at the later end, `early` at the earlier).
-#[allow(clippy::too_many_arguments)]
-fn across(
-    s: &DMatrix<f64>,
-    late: &(DMatrix<f64>, DMatrix<f64>),
-    early: &(DMatrix<f64>, DMatrix<f64>),
-    h: f64,
-    m: usize,
-    r_inv: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-) -> DMatrix<f64> {
-    let at = |w: f64| (&late.0 * (1.0 - w) + &early.0 * w, &late.1 * (1.0 - w) + &early.1 * w);
+/// `m` equal steps of backward time `h`, the system and its weight linear
+/// in between (`late` at the later end, `early` at the earlier).
+fn across(s: &DMatrix<f64>, late: &Lq, early: &Lq, h: f64, m: usize, r_inv: &DMatrix<f64>) -> DMatrix<f64> {
+    let at = |w: f64| {
+        (
+            &late.0 * (1.0 - w) + &early.0 * w,
+            &late.1 * (1.0 - w) + &early.1 * w,
+            &late.2 * (1.0 - w) + &early.2 * w,
+        )
+    };
     let step = h / m as f64;
     let mut s = s.clone();
     for j in 0..m {
         let (w0, w1) = (j as f64 / m as f64, (j + 1) as f64 / m as f64);
-        let ((a0, b0), (am, bm), (a1, b1)) = (at(w0), at(0.5 * (w0 + w1)), at(w1));
-        let k1 = backward_rate(&s, &a0, &b0, r_inv, q);
-        let k2 = backward_rate(&(&s + &k1 * (0.5 * step)), &am, &bm, r_inv, q);
-        let k3 = backward_rate(&(&s + &k2 * (0.5 * step)), &am, &bm, r_inv, q);
-        let k4 = backward_rate(&(&s + &k3 * step), &a1, &b1, r_inv, q);
+        let ((a0, b0, q0), (am, bm, qm), (a1, b1, q1)) = (at(w0), at(0.5 * (w0 + w1)), at(w1));
+        let k1 = backward_rate(&s, &a0, &b0, r_inv, &q0);
+        let k2 = backward_rate(&(&s + &k1 * (0.5 * step)), &am, &bm, r_inv, &qm);
+        let k3 = backward_rate(&(&s + &k2 * (0.5 * step)), &am, &bm, r_inv, &qm);
+        let k4 = backward_rate(&(&s + &k3 * step), &a1, &b1, r_inv, &q1);
         s += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (step / 6.0);
         // The solution is symmetric; rounding is kept from breaking it.
         s = (&s + s.transpose()) * 0.5;
@@ -119,8 +120,9 @@ fn plausible(s: &DMatrix<f64>) -> bool {
 }
 
 /// Integrates the differential Riccati equation backward over the times
-/// `t` (increasing), from `S(t_last) = qf`, with the system `(A, B)` of
-/// each time given by `system` and constant weights `q`, `r`: classical
+/// `t` (increasing), from `S(t_last) = qf`, with the system and state
+/// weight `(A, B, Q)` of each time given by `system` and the constant
+/// control weight `r`: classical
 /// RK4 on every interval, the system linear between its ends, the
 /// interval's steps halved (from `substeps`) until halving them once more
 /// changes `S` by at most [`STEP_TOLERANCE`] of its size. The equation is
@@ -129,8 +131,7 @@ fn plausible(s: &DMatrix<f64>) -> bool {
 /// step that does. Returns `S` at every time of `t`, in order.
 pub fn backward(
     t: &[f64],
-    system: &dyn Fn(usize) -> (DMatrix<f64>, DMatrix<f64>),
-    q: &DMatrix<f64>,
+    system: &dyn Fn(usize) -> Lq,
     r: &DMatrix<f64>,
     qf: &DMatrix<f64>,
     substeps: usize,
@@ -140,10 +141,10 @@ pub fn backward(
     if n == 0 {
         return Ok(out);
     }
-    let (a_last, b_last) = system(n - 1);
-    let r_inv = check(&a_last, &b_last, q, r)?;
+    let late_end = system(n - 1);
+    let r_inv = check(&late_end.0, &late_end.1, &late_end.2, r)?;
     let mut s = qf.clone();
-    let mut late = (a_last, b_last);
+    let mut late = late_end;
     let mut m = substeps.max(1);
     for k in (0..n - 1).rev() {
         let early = system(k);
@@ -151,9 +152,9 @@ pub fn backward(
         // Start each interval from the step the last one needed, halved
         // once more for a check; never below the caller's.
         m = (m / 2).max(substeps.max(1));
-        let mut coarse = across(&s, &late, &early, h, m, &r_inv, q);
+        let mut coarse = across(&s, &late, &early, h, m, &r_inv);
         loop {
-            let fine = across(&s, &late, &early, h, 2 * m, &r_inv, q);
+            let fine = across(&s, &late, &early, h, 2 * m, &r_inv);
             if plausible(&fine)
                 && plausible(&coarse)
                 && (&fine - &coarse).norm() <= STEP_TOLERANCE * fine.norm().max(f64::MIN_POSITIVE)
@@ -250,7 +251,7 @@ mod tests {
         let (a, b, q, rr, want) = double_integrator(4.0, 0.5, 0.1);
         let t: Vec<f64> = (0..400).map(|i| 0.05 * f64::from(i) + 0.01 * (f64::from(i) * 0.7).sin()).collect();
         let qf = DMatrix::zeros(2, 2);
-        let s = backward(&t, &|_| (a.clone(), b.clone()), &q, &rr, &qf, 4).unwrap();
+        let s = backward(&t, &|_| (a.clone(), b.clone(), q.clone()), &rr, &qf, 4).unwrap();
         assert!((&s[0] - &want).norm() <= 1e-6 * want.norm(), "{} vs {want}", s[0]);
         assert_eq!(s[t.len() - 1], qf);
         // Halfway through the horizon it is already settled; near the end

@@ -11,21 +11,26 @@
 //! controller").
 
 use super::plan::{jacobians, sigma_of, Plan, PlanPhase, Schedule};
-use super::riccati::{backward, gain, RiccatiError};
+use super::riccati::{backward, gain, Lq, RiccatiError};
 use crate::model::dynamics::{Model, PhaseKind};
 use crate::model::vehicle::SurfaceLimits;
 use nalgebra::{DMatrix, DVector};
 
 /// The deviation a phase's LQR weighs as one unit of cost, per state (SI:
 /// m, m/s, rad, rad/s), in each phase's state order; `INFINITY` weighs a
-/// state not at all (one the surfaces cannot steer, or the scheduling
-/// variable's own). Bryson's rule: `Q = diag(1 / d_i²)`.
+/// state not at all. Bryson's rule: `Q = diag(1 / d_i²)`. Downrange is not
+/// tracked in the air: with the phase scheduled on height, the plan's
+/// downrange at that height is a range error that only the angle of
+/// attack could buy back, and the angle of attack is what the plan rides
+/// close to its limit (it is weighed on its own, [`alpha_deviation`]).
+/// Derotation tracks its pitch tightly: the nose-gear contact rate is its
+/// limit.
 pub fn deviation(kind: PhaseKind) -> Vec<f64> {
     let deg = 1f64.to_radians();
     match kind {
         // x, z, vx, vz, theta, q, db, de
-        PhaseKind::Glide => vec![100.0, 10.0, 2.0, 1.0, 1.0 * deg, 1.0 * deg, 5.0 * deg, 5.0 * deg],
-        PhaseKind::Flare => vec![20.0, 0.5, 1.0, 0.2, 0.5 * deg, 0.2 * deg, 5.0 * deg, 5.0 * deg],
+        PhaseKind::Glide => vec![f64::INFINITY, 30.0, 5.0, 3.0, 3.0 * deg, 2.0 * deg, 10.0 * deg, 10.0 * deg],
+        PhaseKind::Flare => vec![f64::INFINITY, 10.0, 3.0, 2.0, 5.0 * deg, 3.0 * deg, 10.0 * deg, 10.0 * deg],
         // x, vx, theta, q, db, de
         PhaseKind::Derotation => {
             vec![f64::INFINITY, f64::INFINITY, 0.2 * deg, 0.1 * deg, 5.0 * deg, 5.0 * deg]
@@ -33,6 +38,35 @@ pub fn deviation(kind: PhaseKind) -> Vec<f64> {
         // x, vx, db, de: braking holds its surfaces.
         PhaseKind::Braking => vec![f64::INFINITY; 4],
     }
+}
+
+/// The angle-of-attack deviation an airborne phase's LQR weighs as one
+/// unit, rad (`None`: not weighed).
+pub fn alpha_deviation(kind: PhaseKind) -> Option<f64> {
+    kind.airborne().then(|| 0.5f64.to_radians())
+}
+
+/// The weight of the angle of attack's deviation at plan state `x`:
+/// `cᵀc / dα²` with `c = ∂α/∂x` (α = θ - atan2(vz, vx_air), the air
+/// velocity with the nominal wind). The angle of attack is the quantity
+/// the aerodynamic data and the limits bound, and the one the plan rides
+/// close to its limit: a tracker that trades it for speed or height
+/// leaves the data.
+fn alpha_weight(model: &Model, kind: PhaseKind, x: &[f64]) -> DMatrix<f64> {
+    let n = x.len();
+    let Some(d) = alpha_deviation(kind) else {
+        return DMatrix::zeros(n, n);
+    };
+    use crate::model::dynamics::air_ix as a;
+    let c0 = crate::model::jet::Jet::<0>::constant;
+    let vx = model.env.air_vx(c0(x[a::VX]), c0(x[a::Z])).v;
+    let vz = x[a::VZ];
+    let v2 = vx * vx + vz * vz;
+    let mut c = DVector::zeros(n);
+    c[a::VX] = vz / v2;
+    c[a::VZ] = -vx / v2;
+    c[a::THETA] = 1.0;
+    &c * c.transpose() / (d * d)
 }
 
 /// Factor of the terminal weight on the running weight.
@@ -58,14 +92,20 @@ pub struct Tracker {
     pub surfaces: SurfaceLimits,
 }
 
+/// What a command of a surface's full rate costs, in units of the state
+/// deviations' cost: a gain that reaches the rate limit for errors of the
+/// size dispersions make drives the loop into rate saturation, where a
+/// linear law overshoots (docs/model.md, "The tracking controller").
+pub const RATE_COST: f64 = 10.0;
+
 /// The LQR weights of a phase: `Q` from [`deviation`], `R` from the rate
-/// limits (a command of the full rate costs one unit).
+/// limits and [`RATE_COST`].
 fn weights(kind: PhaseKind, surfaces: &SurfaceLimits) -> (DMatrix<f64>, DMatrix<f64>) {
     let d = deviation(kind);
     let q = DMatrix::from_diagonal(&DVector::from_iterator(d.len(), d.iter().map(|v| 1.0 / (v * v))));
     let r = DMatrix::from_diagonal(&DVector::from_vec(vec![
-        1.0 / surfaces.bodyflap.rate_radps().powi(2),
-        1.0 / surfaces.elevon.rate_radps().powi(2),
+        RATE_COST / surfaces.bodyflap.rate_radps().powi(2),
+        RATE_COST / surfaces.elevon.rate_radps().powi(2),
     ]));
     (q, r)
 }
@@ -96,10 +136,17 @@ impl Tracker {
                 Some((PhaseKind::Flare, s)) if ph.kind == PhaseKind::Glide => s.clone(),
                 _ => &q * TERMINAL_FACTOR,
             };
-            let systems: Vec<(DMatrix<f64>, DMatrix<f64>)> =
-                ph.x.iter().zip(&ph.u).map(|(x, u)| jacobians(model, ph.kind, x, u, gear)).collect();
-            let s = backward(&ph.t, &|k| systems[k].clone(), &q, &r, &qf, 1)?;
-            let gains = s.iter().zip(&systems).map(|(s, (_, b))| gain(s, b, &r)).collect::<Result<_, _>>()?;
+            let systems: Vec<Lq> =
+                ph.x.iter()
+                    .zip(&ph.u)
+                    .map(|(x, u)| {
+                        let (a, b) = jacobians(model, ph.kind, x, u, gear);
+                        (a, b, &q + alpha_weight(model, ph.kind, x))
+                    })
+                    .collect();
+            let s = backward(&ph.t, &|k| systems[k].clone(), &r, &qf, 1)?;
+            let gains =
+                s.iter().zip(&systems).map(|(s, (_, b, _))| gain(s, b, &r)).collect::<Result<_, _>>()?;
             later = s.first().map(|s0| (ph.kind, s0.clone()));
             phases.push(TrackedPhase { plan: ph.clone(), gains });
         }
@@ -127,11 +174,17 @@ impl TrackedPhase {
     /// The command at state `x` (SI), `t` seconds into the phase, with the
     /// nominal `model` reading the scheduling variable; the deflections'
     /// indices in the state are `surfaces_at` (body flap, elevon).
+    /// `air_error` is what the air data measure of the along-runway air
+    /// velocity beyond the nominal model's at this state (m/s): airborne,
+    /// the speed error fed back is the airspeed's, not the ground
+    /// speed's, so that a wind the plan did not know moves the ground
+    /// track, not the angle of attack.
     pub fn command(
         &self,
         model: &Model,
         x: &[f64],
         t: f64,
+        air_error: f64,
         surfaces_at: [usize; 2],
         limits: &SurfaceLimits,
     ) -> Command {
@@ -146,7 +199,10 @@ impl TrackedPhase {
             let x0 = p.state_at(tp);
             let (i, s) = p.at_time(tp);
             let k = &self.gains[i] * (1.0 - s) + &self.gains[i + 1] * s;
-            let e = DVector::from_iterator(x.len(), x.iter().zip(&x0).map(|(a, b)| a - b));
+            let mut e = DVector::from_iterator(x.len(), x.iter().zip(&x0).map(|(a, b)| a - b));
+            if p.kind.airborne() {
+                e[crate::model::dynamics::air_ix::VX] += air_error;
+            }
             let du = k * e;
             rates = [u0[0] - du[0], u0[1] - du[1]];
         }

@@ -109,6 +109,9 @@ pub struct Touchdown {
 pub struct Margin {
     /// The margin in the limit's unit (positive: inside).
     pub value: f64,
+    /// The margin relative to the limit's scale where it was seen (the
+    /// verification's tolerance is 1e-3 of it).
+    pub relative: f64,
     /// The phase it was in.
     pub phase: String,
     /// Its time from the flight's start, s.
@@ -232,7 +235,12 @@ impl<'a> Judge<'a> {
             let unit = limit.si_per_unit();
             margins.insert(
                 limit.name().to_string(),
-                Margin { value: w.margin / unit, phase: w.at.0.name().to_string(), t_s: w.at.1 },
+                Margin {
+                    value: w.margin / unit,
+                    relative: w.relative,
+                    phase: w.at.0.name().to_string(),
+                    t_s: w.at.1,
+                },
             );
             if w.relative.is_nan() || w.relative < -DENSE_TOLERANCE {
                 failures.push((limit, (-w.margin / unit).max(0.0)));
@@ -320,7 +328,18 @@ pub fn fly(
         let mut t = 0.0;
         let mut next_sample = 0.0;
         loop {
-            let cmd = tp.command(&nominal.model, &x, t, surfaces_at(kind), &tracker.surfaces);
+            let (height, airspeed) = height_and_airspeed(&world, kind, &x);
+            world.gust = gusts.gust(t_global + t, height, airspeed, h, !kind.airborne());
+            let air_error = |y: &[f64]| {
+                if kind.airborne() {
+                    let c = Jet::<0>::constant;
+                    let (vx, z) = (c(y[air_ix::VX]), c(y[air_ix::Z]));
+                    world.env.air_vx(vx, z).v + world.gust.u - nominal.model.env.air_vx(vx, z).v
+                } else {
+                    0.0
+                }
+            };
+            let cmd = tp.command(&nominal.model, &x, t, air_error(&x), surfaces_at(kind), &tracker.surfaces);
             let rates = if kind == PhaseKind::Braking { [0.0, 0.0] } else { cmd.rates };
             if t >= next_sample {
                 rec.t.push(t_global + t);
@@ -328,8 +347,6 @@ pub fn fly(
                 rec.u.push(rates.to_vec());
                 next_sample += SAMPLE_EVERY;
             }
-            let (height, airspeed) = height_and_airspeed(&world, kind, &x);
-            world.gust = gusts.gust(t_global + t, height, airspeed, h, !kind.airborne());
             // The law is evaluated at each RK4 stage, not held over the
             // step: a command held for a step lags the state by half a step,
             // and under a shear that lag is what overshoots alpha
@@ -338,7 +355,8 @@ pub fn fly(
                 if kind == PhaseKind::Braking {
                     rates
                 } else {
-                    tp.command(&nominal.model, y, t + s, surfaces_at(kind), &tracker.surfaces).rates
+                    tp.command(&nominal.model, y, t + s, air_error(y), surfaces_at(kind), &tracker.surfaces)
+                        .rates
                 }
             };
             let (mut next, d) = rk4(&world, kind, &x, &law, h, gear);

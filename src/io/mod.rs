@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod dispersions;
 pub mod finite;
 pub mod problem;
 pub mod requirement;

@@ -5,7 +5,8 @@
 //!
 //! The resolved form ([`Problem`]) is SI and radians throughout.
 
-use crate::model::aero::{Aero, Polynomial, Tables};
+use crate::io::dispersions::DispersionSpec;
+use crate::model::aero::{Aero, AeroFactors, Polynomial, Tables};
 use crate::model::atmosphere::air;
 use crate::model::dynamics::{Environment, Gust, Model, PhaseKind, AIR_NX};
 use crate::model::jet::Jet;
@@ -761,6 +762,15 @@ pub struct ProblemFile {
     /// The single-shooting baseline.
     #[serde(default)]
     pub shooting: ShootingSpec,
+    /// Uncertainty of the aerodynamics: this world's factors on the
+    /// database (a dispersed sample's, written so that `touchdown solve`
+    /// replays it); absent: the database as it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aero_factors: Option<AeroFactors>,
+    /// The distributions `touchdown dispersions` draws worlds from;
+    /// absent: the default set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dispersions: Option<DispersionSpec>,
 }
 
 /// A resolved problem: the model and the file (validated).
@@ -856,6 +866,28 @@ pub fn initial_velocity(init: &InitialSpec) -> [f64; 4] {
     [init.x_m, init.altitude_m, v * g.cos(), v * g.sin()]
 }
 
+/// A world's aerodynamic factors: each factor within [0.1, 10], the
+/// moment's offset within ±0.5.
+fn check_factors(f: &AeroFactors) -> Checked {
+    let factors = [
+        ("cl", f.cl),
+        ("cd", f.cd),
+        ("elevon", f.elevon),
+        ("bodyflap", f.bodyflap),
+        ("ground_effect", f.ground_effect),
+        ("cmq", f.cmq),
+    ];
+    for (n, v) in factors {
+        if !(0.1..=10.0).contains(&v) {
+            return fail(&format!("$.aero_factors.{n}"), format!("{v}: a factor must lie within [0.1, 10]"));
+        }
+    }
+    if !(-0.5..=0.5).contains(&f.cm_offset) {
+        return fail("$.aero_factors.cm_offset", format!("{}: the offset must lie within ±0.5", f.cm_offset));
+    }
+    Ok(())
+}
+
 fn range_ok(r: [f64; 2]) -> bool {
     r[0].is_finite() && r[1].is_finite() && r[0] < r[1]
 }
@@ -898,6 +930,12 @@ impl ProblemFile {
         self.vehicle.check_given().map_err(|(f, r)| (format!("$.vehicle.{f}"), r))?;
         self.check_values()?;
         self.check_initial()?;
+        if let Some(f) = &self.aero_factors {
+            check_factors(f)?;
+        }
+        if let Some(d) = &self.dispersions {
+            d.validate("$.dispersions")?;
+        }
         self.check_mesh()?;
         self.check_shooting()?;
         self.check_solver()?;
@@ -1386,7 +1424,7 @@ impl Problem {
                 env: file.environment,
                 gear_drag: file.landing.gear_drag,
                 surfaces,
-                uncertainty: None,
+                uncertainty: file.aero_factors,
                 gust: Gust::CALM,
             },
             file,

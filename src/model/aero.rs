@@ -130,6 +130,7 @@ pub struct Coefficients<const N: usize> {
 /// of each), and on the pitch damping. [`AeroFactors::NOMINAL`] is the
 /// model itself.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AeroFactors {
     /// Factor on the clean CL.
     pub cl: f64,

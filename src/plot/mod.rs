@@ -103,6 +103,8 @@ pub struct Panel {
     pub limits: Vec<(f64, String)>,
     /// Vertical event lines: abscissa and label.
     pub events: Vec<(f64, String)>,
+    /// Point sets, drawn as dots (a scatter), after the curves' colours.
+    pub points: Vec<Series>,
 }
 
 /// Tick text: at most three decimals, trailing zeros dropped.
@@ -129,9 +131,9 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), DrawError> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
-    let (x0, x1) = range(p.series.iter().flat_map(|s| s.x.iter().copied()));
-    let (y0, y1) =
-        range(p.series.iter().flat_map(|s| s.y.iter().copied()).chain(p.limits.iter().map(|l| l.0)));
+    let all = || p.series.iter().chain(&p.points);
+    let (x0, x1) = range(all().flat_map(|s| s.x.iter().copied()).chain(p.events.iter().map(|l| l.0)));
+    let (y0, y1) = range(all().flat_map(|s| s.y.iter().copied()).chain(p.limits.iter().map(|l| l.0)));
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, (SANS, 17))
         .margin(10)
@@ -187,7 +189,15 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
     }
-    if p.series.len() > 1 {
+    for (k, s) in p.points.iter().enumerate() {
+        let c = PALETTE[(p.series.len() + k) % PALETTE.len()];
+        chart
+            .draw_series(s.x.iter().zip(&s.y).map(|(x, y)| Circle::new((*x, *y), 2, c.mix(0.6).filled())))
+            .map_err(e)?
+            .label(s.label.clone())
+            .legend(move |(x, y)| Circle::new((x + 9, y), 3, c.filled()));
+    }
+    if p.series.len() + p.points.len() > 1 {
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
@@ -231,6 +241,18 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
         Figure::Map(m) => draw_map(root, m),
         Figure::Bars(b) => draw_bars(root, b),
     }
+}
+
+/// Writes a figure of `panels` on a grid of `cols` columns as `stem.png`
+/// and `stem.svg`: for figures of other rooms' files (the dispersions').
+pub fn write_panels(
+    stem: &Path,
+    size: (u32, u32),
+    title: &str,
+    panels: Vec<Panel>,
+    cols: usize,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(stem, size, Figure::Grid { title: title.into(), panels, cols })
 }
 
 /// Writes `stem.png` and `stem.svg`, each through a temporary file.
@@ -304,6 +326,7 @@ pub fn descent_panels(res: &Results) -> Option<Vec<Panel>> {
         series: s,
         limits,
         events: events.clone(),
+        points: Vec::new(),
     };
     let td = &l.touchdown;
     let mut alpha = vec![series("alpha", &t, &get(&ph, "alpha_deg"))];
@@ -382,6 +405,7 @@ pub fn landing_panels(res: &Results) -> Option<Vec<Panel>> {
         series: vec![series(key, &t, &get(&ph, key))],
         limits,
         events: events.clone(),
+        points: Vec::new(),
     };
     let nq = l.nose_contact_q_max_degps;
     Some(vec![
@@ -571,6 +595,7 @@ fn trend_panels(s: &Summary) -> Option<Vec<Panel>> {
             series,
             limits: limit.map(|l| vec![(l, "limit".to_string())]).unwrap_or_default(),
             events: Vec::new(),
+            points: Vec::new(),
         }
     };
     Some(vec![

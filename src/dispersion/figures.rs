@@ -1,0 +1,148 @@
+//! The figures of an assessment: the touchdown points over the touchdown
+//! box with their 3-σ ellipse, the stop-distance histogram against the
+//! runway's end, and a few flown trajectories over the plan.
+
+use super::assess::Assessor;
+use super::report::DispersionResults;
+use crate::fly::Flight;
+use crate::io::problem::Limits;
+use crate::model::dynamics::air_ix;
+use crate::plot::{write_panels, Panel, PlotError, Series};
+use std::path::{Path, PathBuf};
+
+fn series(label: &str, x: Vec<f64>, y: Vec<f64>) -> Series {
+    Series { label: label.into(), x, y }
+}
+
+/// The touchdown points (landed and not) in (along the runway, sink rate)
+/// with the box's sink-rate limits and the 3-σ ellipse.
+pub fn touchdown_panel(r: &DispersionResults, limits: &Limits) -> Panel {
+    let mut ok = (Vec::new(), Vec::new());
+    let mut bad = (Vec::new(), Vec::new());
+    for s in &r.samples {
+        if let Some(t) = s.touchdown {
+            let to = if s.landed { &mut ok } else { &mut bad };
+            to.0.push(t.along_runway_m);
+            to.1.push(t.vz_mps);
+        }
+    }
+    let mut series_ = Vec::new();
+    if let Some(e) = r.touchdown.as_ref().and_then(|t| t.ellipse) {
+        let o = e.outline(120);
+        series_.push(series(
+            "3-σ ellipse",
+            o.iter().map(|p| p[0]).collect(),
+            o.iter().map(|p| p[1]).collect(),
+        ));
+    }
+    let [lo, hi] = limits.touchdown.vz_range_mps;
+    Panel {
+        title: format!("Touchdown points ({} samples)", r.probability.samples),
+        x_label: "along the runway from the plan's touchdown (m)".into(),
+        y_label: "vz at touchdown (m/s)".into(),
+        series: series_,
+        limits: vec![(lo, format!("vz min {lo}")), (hi, format!("vz max {hi}"))],
+        events: vec![(0.0, "plan".into())],
+        points: vec![series("landed", ok.0, ok.1), series("failed", bad.0, bad.1)],
+    }
+}
+
+/// The stop distances' histogram, as a step outline, with the runway's end.
+pub fn stop_panel(r: &DispersionResults) -> Option<Panel> {
+    let stops: Vec<f64> = r.samples.iter().filter_map(|s| s.stop_m).collect();
+    let st = r.stop.as_ref()?;
+    let (lo, hi) = (st.distance_m.min, st.distance_m.max.max(st.distance_m.min + 1.0));
+    let bins = 40usize;
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0u64; bins];
+    for s in &stops {
+        let k = (((s - lo) / w) as usize).min(bins - 1);
+        counts[k] += 1;
+    }
+    let (mut x, mut y) = (vec![lo], vec![0.0]);
+    for (k, c) in counts.iter().enumerate() {
+        let a = lo + k as f64 * w;
+        x.extend([a, a + w]);
+        y.extend([*c as f64, *c as f64]);
+    }
+    x.push(hi);
+    y.push(0.0);
+    Some(Panel {
+        title: format!(
+            "Stop distance (p50 {:.0} m, p99 {:.0} m, max {:.0} m)",
+            st.distance_m.p50, st.distance_m.p99, st.distance_m.max
+        ),
+        x_label: "stop from the plan's touchdown point (m)".into(),
+        y_label: "samples per bin".into(),
+        series: vec![series("samples", x, y)],
+        limits: Vec::new(),
+        events: vec![(st.limit_m, "runway end".into())],
+        points: Vec::new(),
+    })
+}
+
+/// Altitude over downrange of the plan and of flown samples.
+pub fn trajectory_panel(a: &Assessor, flights: &[(u64, Flight)]) -> Panel {
+    let mut s = Vec::new();
+    let (mut px, mut pz) = (Vec::new(), Vec::new());
+    for ph in a.tracker.phases.iter().filter(|p| p.plan.kind.airborne()) {
+        for x in &ph.plan.x {
+            px.push(x[air_ix::X]);
+            pz.push(x[air_ix::Z]);
+        }
+    }
+    s.push(series("plan", px, pz));
+    for (i, f) in flights {
+        let (mut x, mut z) = (Vec::new(), Vec::new());
+        for ph in f.phases.iter().filter(|p| p.kind.is_some_and(|k| k.airborne())) {
+            for st in &ph.x {
+                x.push(st[air_ix::X]);
+                z.push(st[air_ix::Z]);
+            }
+        }
+        s.push(series(&format!("sample {i}{}", if f.landed() { "" } else { " (failed)" }), x, z));
+    }
+    Panel {
+        title: "Flown trajectories over the plan".into(),
+        x_label: "downrange (m)".into(),
+        y_label: "altitude (m)".into(),
+        series: s,
+        ..Default::default()
+    }
+}
+
+/// Writes the three figures into `dir` as `STEM_touchdown`, `STEM_stop`
+/// and `STEM_flights` (PNG and SVG); the flights are the worst samples and
+/// the first ones, flown again.
+pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Result<Vec<PathBuf>, PlotError> {
+    let mut files = Vec::new();
+    let limits = &a.nominal.file.limits;
+    files.extend(write_panels(
+        &dir.join(format!("{stem}_touchdown")),
+        (900, 650),
+        "",
+        vec![touchdown_panel(r, limits)],
+        1,
+    )?);
+    if let Some(p) = stop_panel(r) {
+        files.extend(write_panels(&dir.join(format!("{stem}_stop")), (900, 600), "", vec![p], 1)?);
+    }
+    let mut picks: Vec<u64> = r.worst.iter().take(2).map(|w| w.index).collect();
+    for s in r.samples.iter().take(6) {
+        if picks.len() >= 4 {
+            break;
+        }
+        if !picks.contains(&s.index) {
+            picks.push(s.index);
+        }
+    }
+    let flights: Vec<(u64, Flight)> = picks.iter().map(|&i| (i, a.flight(i))).collect();
+    files.extend(write_panels(
+        &dir.join(format!("{stem}_flights")),
+        (1000, 650),
+        "",
+        vec![trajectory_panel(a, &flights)],
+        1,
+    )?);
+    Ok(files)
+}
