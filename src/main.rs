@@ -189,6 +189,10 @@ enum Command {
         /// Write sample I's world as a problem file to --out instead.
         #[arg(long)]
         world: Option<u64>,
+        /// `replan` each world from the guess law, not warm from the plan
+        /// (a benchmark of the warm start).
+        #[arg(long)]
+        cold: bool,
     },
     /// Combine the output directories of sharded sweeps into one summary.
     Merge {
@@ -293,6 +297,7 @@ fn main() -> ExitCode {
             figures,
             merge,
             world,
+            cold,
         } => cli::dispersions::run(&cli::dispersions::Args {
             problem: &problem,
             samples,
@@ -308,6 +313,7 @@ fn main() -> ExitCode {
             figures: figures.as_deref(),
             merge: &merge,
             world,
+            cold,
         }),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {

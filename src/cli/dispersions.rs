@@ -34,6 +34,8 @@ pub struct Args<'a> {
     pub figures: Option<&'a Path>,
     /// Results files to merge instead of assessing.
     pub merge: &'a [PathBuf],
+    /// `replan` from the guess law instead of the plan.
+    pub cold: bool,
     /// Write this sample's world as a problem file instead (its steady
     /// parts: `touchdown solve` replays it).
     pub world: Option<u64>,
@@ -70,8 +72,9 @@ pub fn run(a: &Args) -> Result<()> {
         return write_world(&problem, &set, a.seed, i, &out);
     }
     let (plan, plan_name) = plan_of(a, &problem, &set, &out, &inputs)?;
-    let assessor = Assessor::new(&problem, &plan, set, a.seed, a.mode)
+    let mut assessor = Assessor::new(&problem, &plan, set, a.seed, a.mode)
         .with_context(|| format!("{}", a.problem.display()))?;
+    assessor.cold = a.cold;
     let problem_name = a.problem.display().to_string();
     let ctx = Context {
         name: &problem.file.name,

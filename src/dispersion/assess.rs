@@ -74,6 +74,9 @@ pub struct Assessor<'a> {
     pub seed: u64,
     /// How samples are assessed.
     pub mode: AssessMode,
+    /// `replan` from the guess law, not from the plan (for a benchmark of
+    /// the warm start).
+    pub cold: bool,
 }
 
 impl<'a> Assessor<'a> {
@@ -93,7 +96,7 @@ impl<'a> Assessor<'a> {
         let p = Plan::from_results(plan, &nominal.model, &gear)?;
         let tracker = Tracker::new(&p, &nominal.model, &gear)?;
         let start = nominal_start(&tracker).ok_or(AssessError::NoStart)?;
-        Ok(Assessor { nominal, plan, tracker, start, set, seed, mode })
+        Ok(Assessor { nominal, plan, tracker, start, set, seed, mode, cold: false })
     }
 
     /// Sample `index`'s draws.
@@ -149,7 +152,7 @@ impl<'a> Assessor<'a> {
             }
         };
         let res =
-            match solve_problem(&problem, SolveOptions { warm_start: Some(self.plan), ..Default::default() })
+            match solve_problem(&problem, SolveOptions { warm_start: (!self.cold).then_some(self.plan), ..Default::default() })
             {
                 Ok(r) => r,
                 Err(e) => {
