@@ -9,7 +9,11 @@ use std::process::{Command, Output};
 use touchdown::dispersion::DispersionResults;
 
 fn touchdown(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_touchdown")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_touchdown"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
 }
 
 /// A scratch directory of its own per test (under `target/`).
@@ -33,7 +37,12 @@ fn problem(dir: &Path, mode: &str, dispersions: &str) -> String {
 }
 
 fn ok(o: &Output) {
-    assert!(o.status.success(), "stdout {}\nstderr {}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "stdout {}\nstderr {}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -41,7 +50,16 @@ fn with_no_dispersion_every_flight_lands_and_the_probability_is_one() {
     let d = scratch("none");
     let p = problem(&d, "merged", r#"{"base": "none"}"#);
     let out = d.join("r.json").display().to_string();
-    let o = touchdown(&["dispersions", &p, "--plan", "results/shuttle_merged.json", "--samples", "12", "--out", &out]);
+    let o = touchdown(&[
+        "dispersions",
+        &p,
+        "--plan",
+        "results/shuttle_merged.json",
+        "--samples",
+        "12",
+        "--out",
+        &out,
+    ]);
     ok(&o);
     let r = DispersionResults::read(Path::new(&out)).unwrap();
     assert_eq!((r.probability.landed, r.probability.samples), (12, 12));
@@ -75,12 +93,26 @@ fn the_records_are_the_same_with_any_jobs_and_any_split_and_a_run_resumes() {
     run(&["--samples", "24", "--jobs", "2", "--out", &path("two.json")]);
     run(&["--samples", "10", "--jobs", "2", "--out", &path("lo.json")]);
     run(&["--samples", "14", "--first", "10", "--jobs", "1", "--out", &path("hi.json")]);
-    run(&["--samples", "24", "--merge", &path("lo.json"), "--merge", &path("hi.json"), "--out", &path("joined.json")]);
+    run(&[
+        "--samples",
+        "24",
+        "--merge",
+        &path("lo.json"),
+        "--merge",
+        &path("hi.json"),
+        "--out",
+        &path("joined.json"),
+    ]);
     // A resumed run: the first 10 samples are read back, 14 are flown.
     std::fs::copy(path("lo.json"), path("resumed.json")).unwrap();
-    let o = touchdown(&["dispersions", &p, "--plan", &plan, "--samples", "24", "--out", &path("resumed.json")]);
+    let o =
+        touchdown(&["dispersions", &p, "--plan", &plan, "--samples", "24", "--out", &path("resumed.json")]);
     ok(&o);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("resuming: 10 of 24"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("resuming: 10 of 24"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let read = |n: &str| DispersionResults::read(Path::new(&path(n))).unwrap();
     let one = read("one.json");
     assert_eq!(one.samples.len(), 24);
@@ -91,9 +123,24 @@ fn the_records_are_the_same_with_any_jobs_and_any_split_and_a_run_resumes() {
         assert_eq!(r.failures, one.failures, "{other}");
     }
     // Another seed is another assessment: it is not resumed into this one.
-    let o = touchdown(&["dispersions", &p, "--plan", &plan, "--samples", "2", "--seed", "9", "--out", &path("one.json")]);
+    let o = touchdown(&[
+        "dispersions",
+        &p,
+        "--plan",
+        &plan,
+        "--samples",
+        "2",
+        "--seed",
+        "9",
+        "--out",
+        &path("one.json"),
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("another seed"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("another seed"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 /// The sequential baseline lands in a steady tailwind of 23 m/s and not
@@ -104,7 +151,8 @@ fn the_records_are_the_same_with_any_jobs_and_any_split_and_a_run_resumes() {
 fn replan_finds_the_baselines_tailwind_limit() {
     let d = scratch("tailwind");
     for (w, lands) in [(-23.0, true), (-24.0, false)] {
-        let p = problem(&d, "sequential", &format!(r#"{{"base": "none", "headwind_mps": {{"fixed": {w}}}}}"#));
+        let p =
+            problem(&d, "sequential", &format!(r#"{{"base": "none", "headwind_mps": {{"fixed": {w}}}}}"#));
         let out = d.join(format!("r{w}.json")).display().to_string();
         let o = touchdown(&[
             "dispersions",
@@ -122,7 +170,12 @@ fn replan_finds_the_baselines_tailwind_limit() {
         let r = DispersionResults::read(Path::new(&out)).unwrap();
         assert_eq!(r.probability.landed, u64::from(lands), "{w} m/s: {:?}", r.samples);
         if !lands {
-            assert_eq!(r.failures.keys().collect::<Vec<_>>(), vec!["nose_contact_q_degps"], "{:?}", r.failures);
+            assert_eq!(
+                r.failures.keys().collect::<Vec<_>>(),
+                vec!["nose_contact_q_degps"],
+                "{:?}",
+                r.failures
+            );
         }
     }
 }

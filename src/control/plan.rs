@@ -225,6 +225,9 @@ impl Plan {
     }
 }
 
+/// The most states a phase has.
+const MAX_NX: usize = 8;
+
 impl PlanPhase {
     /// The interval `[i, i + 1]` of the plan's points holding time `t`, and
     /// the fraction of the way through it (clamped to the plan).
@@ -246,6 +249,14 @@ impl PlanPhase {
     /// slopes (the collocation's own state interpolant).
     pub fn state_at(&self, t: f64) -> Vec<f64> {
         let (i, s) = self.at_time(t);
+        let mut x = [0.0; MAX_NX];
+        let n = self.state_in(i, s, &mut x);
+        x[..n].to_vec()
+    }
+
+    /// The states a fraction `s` through interval `i`, into `out`; returns
+    /// their number.
+    fn state_in(&self, i: usize, s: f64, out: &mut [f64; MAX_NX]) -> usize {
         let h = self.t[i + 1] - self.t[i];
         let (h00, h10, h01, h11) = (
             2.0 * s * s * s - 3.0 * s * s + 1.0,
@@ -253,14 +264,14 @@ impl PlanPhase {
             -2.0 * s * s * s + 3.0 * s * s,
             s * s * s - s * s,
         );
-        (0..self.x[i].len())
-            .map(|k| {
-                h00 * self.x[i][k]
-                    + h10 * h * self.xdot[i][k]
-                    + h01 * self.x[i + 1][k]
-                    + h11 * h * self.xdot[i + 1][k]
-            })
-            .collect()
+        let n = self.x[i].len().min(MAX_NX);
+        for (k, o) in out.iter_mut().enumerate().take(n) {
+            *o = h00 * self.x[i][k]
+                + h10 * h * self.xdot[i][k]
+                + h01 * self.x[i + 1][k]
+                + h11 * h * self.xdot[i + 1][k];
+        }
+        n
     }
 
     /// The controls at time `t`: Hermite-Simpson's quadratic through an
@@ -298,17 +309,48 @@ impl PlanPhase {
             return self.t[n - 1];
         }
         let j = self.sigma.partition_point(|&v| v > sigma).clamp(1, n - 1);
-        let (mut lo, mut hi) = (self.t[j - 1], self.t[j]);
-        for _ in 0..50 {
-            let mid = 0.5 * (lo + hi);
-            let v = sigma_of(model, self.schedule, &self.state_at(mid), mid);
-            if v > sigma {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+        let (t0, t1) = (self.t[j - 1], self.t[j]);
+        let mut x = [0.0; MAX_NX];
+        // Within the interval `j - 1`: no search, no allocation.
+        let mut f = |t: f64| {
+            let n = self.state_in(j - 1, if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 }, &mut x);
+            sigma_of(model, self.schedule, &x[..n], t) - sigma
+        };
+        // Regula falsi, Illinois' variant, on the bracket (f falls from
+        // positive to not positive): superlinear where the cubic is
+        // smooth, never leaving the bracket.
+        let (mut lo, mut hi) = (t0, t1);
+        let (mut f_lo, mut f_hi) = (self.sigma[j - 1] - sigma, self.sigma[j] - sigma);
+        let mut side = 0i8;
+        for _ in 0..100 {
             if hi - lo <= 1e-12 * (1.0 + hi.abs()) {
                 break;
+            }
+            let mut m = if f_lo != f_hi { hi - f_hi * (hi - lo) / (f_hi - f_lo) } else { 0.5 * (lo + hi) };
+            if !(m > lo && m < hi) {
+                m = 0.5 * (lo + hi);
+            }
+            let fm = f(m);
+            if fm == 0.0 {
+                return m;
+            }
+            if fm > 0.0 {
+                lo = m;
+                f_lo = fm;
+                if side == 1 {
+                    f_hi *= 0.5;
+                }
+                side = 1;
+            } else {
+                hi = m;
+                f_hi = fm;
+                if side == -1 {
+                    f_lo *= 0.5;
+                }
+                side = -1;
+            }
+            if fm.abs() <= 1e-12 * (1.0 + sigma.abs()) {
+                return m;
             }
         }
         0.5 * (lo + hi)

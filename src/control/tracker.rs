@@ -198,12 +198,19 @@ impl TrackedPhase {
         if !self.gains.is_empty() {
             let x0 = p.state_at(tp);
             let (i, s) = p.at_time(tp);
-            let k = &self.gains[i] * (1.0 - s) + &self.gains[i + 1] * s;
-            let mut e = DVector::from_iterator(x.len(), x.iter().zip(&x0).map(|(a, b)| a - b));
-            if p.kind.airborne() {
-                e[crate::model::dynamics::air_ix::VX] += air_error;
+            let (k0, k1) = (&self.gains[i], &self.gains[i + 1]);
+            let vx = crate::model::dynamics::air_ix::VX;
+            // `du = K e`, the gain linear between the plan's points.
+            let mut du = [0.0; 2];
+            for (c, x) in x.iter().enumerate() {
+                let mut e = x - x0[c];
+                if p.kind.airborne() && c == vx {
+                    e += air_error;
+                }
+                for (j, d) in du.iter_mut().enumerate() {
+                    *d += ((1.0 - s) * k0[(j, c)] + s * k1[(j, c)]) * e;
+                }
             }
-            let du = k * e;
             rates = [u0[0] - du[0], u0[1] - du[1]];
         }
         for (j, surface) in [limits.bodyflap, limits.elevon].iter().enumerate() {

@@ -151,15 +151,16 @@ impl<'a> Assessor<'a> {
                 return rec;
             }
         };
-        let res =
-            match solve_problem(&problem, SolveOptions { warm_start: (!self.cold).then_some(self.plan), ..Default::default() })
-            {
-                Ok(r) => r,
-                Err(e) => {
-                    rec.incomplete = Some(format!("the solve: {e}"));
-                    return rec;
-                }
-            };
+        let res = match solve_problem(
+            &problem,
+            SolveOptions { warm_start: (!self.cold).then_some(self.plan), ..Default::default() },
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                rec.incomplete = Some(format!("the solve: {e}"));
+                return rec;
+            }
+        };
         match res.verdict {
             Some(Verdict::Feasible) => rec.landed = true,
             Some(Verdict::Infeasible) => {
