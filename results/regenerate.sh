@@ -2,8 +2,8 @@
 # Regenerates the example results and their figures:
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
 # QUICK=1 skips the long runs (the thesis sweep, about 32 min on 2 cores, its
-# requirement curves, and the shooting comparison, a few minutes) and keeps
-# the rest. A requirement run with undecided points exits 2 and is kept.
+# requirement curves, the dispersions of the baselines, about 20 min, and
+# the shooting comparison, a few minutes) and keeps the rest. A requirement run with undecided points exits 2 and is kept.
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
 # BENCH=1 first runs the benchmark into results/bench.json (a few minutes;
 # its times mean something only on an otherwise idle machine).
@@ -50,6 +50,14 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" $xreq --minimize xld --out "$out/sweep_thesis_xld_min_s200.json" &
   "$TOUCHDOWN" $xreq --maximize xld --out "$out/sweep_thesis_xld_max_s200.json" || true
   wait || true
+  # The baselines under the default dispersions: 10 000 flights each
+  # (about 9 min each on 2 cores), their plans and figures.
+  mkdir -p "$out/dispersions"
+  for p in merged sequential; do
+    rm -f "$out/dispersions/shuttle_${p}_fly.json"
+    "$TOUCHDOWN" dispersions "problems/shuttle_$p.json" --samples 10000 --jobs 2 \
+      --out "$out/dispersions/shuttle_${p}_fly.json" --figures "$out/dispersions/figures"
+  done
   "$TOUCHDOWN" sweep problems/sweep_wind.json --out "$out/sweep_wind" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_wind/summary.json"  # into sweep_wind/figures
   "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" "$out"/sweep_thesis_wing_area_m2_*.json \

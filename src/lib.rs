@@ -22,6 +22,10 @@
 //!   wing or lift factor, the largest mass, that lands), [`compare`] (both
 //!   methods side by side), [`shooting`] (the thesis' baseline), [`plot`]
 //!   (figures from files) and [`report`] (the rules that judge a solution);
+//! - landing under uncertainty: [`dispersion`] (worlds drawn from the
+//!   problem's dispersions, the probability of landing), [`control`] (the
+//!   tracking controller built from a plan) and [`fly`] (one world flown
+//!   by it and judged);
 //! - the physics, for people who bring their own tables or vehicle:
 //!   [`model`].
 //!

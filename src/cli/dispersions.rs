@@ -82,6 +82,7 @@ pub fn run(a: &Args) -> Result<()> {
         plan: &plan_name,
         mode: a.mode.name(),
         seed: a.seed,
+        fingerprint: assessor.fingerprint(),
         set,
         stop_limit_m: problem.file.limits.stop_distance_max_m,
     };

@@ -99,6 +99,42 @@ impl<'a> Assessor<'a> {
         Ok(Assessor { nominal, plan, tracker, start, set, seed, mode, cold: false })
     }
 
+    /// A fingerprint of what a sample's record depends on beyond its draws:
+    /// the program's version, and the tracker (the plan's points and every
+    /// gain, bit for bit). A results file is resumed or merged only into
+    /// an assessment of the same fingerprint.
+    pub fn fingerprint(&self) -> String {
+        use std::hash::{Hash, Hasher};
+        // FNV-1a, not the standard hasher: its output is fixed across
+        // Rust releases.
+        struct Fnv(u64);
+        impl Hasher for Fnv {
+            fn finish(&self) -> u64 {
+                self.0
+            }
+            fn write(&mut self, bytes: &[u8]) {
+                for b in bytes {
+                    self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+                }
+            }
+        }
+        let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+        env!("CARGO_PKG_VERSION").hash(&mut h);
+        for p in &self.tracker.phases {
+            for x in p.plan.x.iter().chain(&p.plan.u) {
+                for v in x {
+                    v.to_bits().hash(&mut h);
+                }
+            }
+            for k in &p.gains {
+                for v in k.iter() {
+                    v.to_bits().hash(&mut h);
+                }
+            }
+        }
+        format!("{:016x}", h.finish())
+    }
+
     /// Sample `index`'s draws.
     pub fn sample(&self, index: u64) -> Sample {
         Sample::draw(&self.set, self.seed, index)

@@ -131,6 +131,9 @@ pub struct DispersionResults {
     pub mode: String,
     /// The seed.
     pub seed: u64,
+    /// The program's version and the tracker's fingerprint
+    /// (`Assessor::fingerprint`).
+    pub fingerprint: String,
     /// The distributions drawn from.
     pub set: DispersionSet,
     /// The probability of landing.
@@ -166,6 +169,8 @@ pub struct Context<'a> {
     pub mode: &'a str,
     /// Seed.
     pub seed: u64,
+    /// The assessor's fingerprint.
+    pub fingerprint: String,
     /// Distributions.
     pub set: DispersionSet,
     /// The stop-distance limit, m.
@@ -243,6 +248,7 @@ impl DispersionResults {
             plan: ctx.plan.into(),
             mode: ctx.mode.into(),
             seed: ctx.seed,
+            fingerprint: ctx.fingerprint.clone(),
             set: ctx.set,
             probability: Probability {
                 landed,
@@ -296,6 +302,12 @@ impl DispersionResults {
         }
         if self.set != other.set {
             return Err("other distributions".into());
+        }
+        if self.fingerprint != other.fingerprint {
+            return Err(format!(
+                "another program or tracker (fingerprint {}, not {})",
+                other.fingerprint, self.fingerprint
+            ));
         }
         if self.plan != other.plan {
             return Err(format!("another plan ({}, not {})", other.plan, self.plan));
