@@ -356,3 +356,120 @@ impl PlanPhase {
         0.5 * (lo + hi)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::tests::shuttle;
+
+    /// A state of each phase inside the data, and its rates.
+    fn points() -> Vec<(PhaseKind, Vec<f64>, Vec<f64>, bool)> {
+        let d = 1f64.to_radians();
+        vec![
+            (
+                PhaseKind::Glide,
+                vec![100.0, 8000.0, 180.0, -60.0, -12.0 * d, 0.01, 2.0 * d, -3.0 * d],
+                vec![0.01, -0.02],
+                false,
+            ),
+            (
+                PhaseKind::Flare,
+                vec![3.9e4, 120.0, 120.0, -6.0, 6.0 * d, 0.02, 5.0 * d, 1.0 * d],
+                vec![-0.01, 0.03],
+                true,
+            ),
+            (
+                PhaseKind::Derotation,
+                vec![5.0, 95.0, 10.0 * d, -0.02, 3.0 * d, 2.0 * d],
+                vec![0.0, 0.01],
+                true,
+            ),
+            (PhaseKind::Braking, vec![300.0, 60.0, 3.0 * d, 2.0 * d], vec![0.0, 0.0], true),
+        ]
+    }
+
+    #[test]
+    fn the_jacobians_are_the_central_differences_of_the_dynamics() {
+        let mut m = shuttle();
+        // In a sheared wind, so that the wind's height derivative is in A.
+        m.env.wind.headwind_mps = 8.0;
+        m.env.wind.shear = Some(crate::model::dynamics::Shear {
+            profile: crate::model::dynamics::ShearProfile::Log,
+            reference_height_m: 10.0,
+            roughness_m: 0.03,
+            exponent: 1.0 / 7.0,
+        });
+        for (kind, x, u, gear) in points() {
+            let (a, b) = jacobians(&m, kind, &x, &u, gear);
+            let fd = |v: &[f64], w: &[f64], j: usize, on_x: bool| {
+                let h = 1e-6 * (1.0 + if on_x { v[j].abs() } else { w[j].abs() });
+                let (mut vp, mut vm, mut wp, mut wm) = (v.to_vec(), v.to_vec(), w.to_vec(), w.to_vec());
+                if on_x {
+                    vp[j] += h;
+                    vm[j] -= h;
+                } else {
+                    wp[j] += h;
+                    wm[j] -= h;
+                }
+                let (fp, fm) = (dynamics(&m, kind, &vp, &wp, gear), dynamics(&m, kind, &vm, &wm, gear));
+                fp.iter().zip(&fm).map(|(p, q)| (p - q) / (2.0 * h)).collect::<Vec<_>>()
+            };
+            for j in 0..x.len() {
+                let col = fd(&x, &u, j, true);
+                for (i, c) in col.iter().enumerate() {
+                    assert!(
+                        (a[(i, j)] - c).abs() <= 1e-5 * (1.0 + c.abs()),
+                        "{kind:?} A[{i},{j}] {} vs {c}",
+                        a[(i, j)]
+                    );
+                }
+            }
+            for j in 0..u.len() {
+                let col = fd(&x, &u, j, false);
+                for (i, c) in col.iter().enumerate() {
+                    assert!(
+                        (b[(i, j)] - c).abs() <= 1e-5 * (1.0 + c.abs()),
+                        "{kind:?} B[{i},{j}] {} vs {c}",
+                        b[(i, j)]
+                    );
+                }
+            }
+        }
+    }
+
+    /// A plan phase of a known cubic: the interpolant reproduces it, and
+    /// the scheduling variable's inverse is the inverse.
+    #[test]
+    fn the_interpolant_is_the_cubic_and_time_of_inverts_the_schedule() {
+        let m = shuttle();
+        // z(t) = 1000 - 20 t - 0.5 t², vz = z'; the other states constant.
+        let z = |t: f64| 1000.0 - 20.0 * t - 0.5 * t * t;
+        let t: Vec<f64> = (0..11).map(|k| 2.0 * f64::from(k)).collect();
+        let x: Vec<Vec<f64>> =
+            t.iter().map(|&t| vec![0.0, z(t), 100.0, -20.0 - t, 0.1, 0.0, 0.0, 0.0]).collect();
+        let xdot: Vec<Vec<f64>> =
+            t.iter().map(|&t| vec![100.0, -20.0 - t, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0]).collect();
+        let (schedule, sigma) = choose_schedule(&m, PhaseKind::Glide, &t, &x);
+        assert_eq!(schedule, Schedule::Altitude);
+        let p = PlanPhase {
+            kind: PhaseKind::Glide,
+            t,
+            x,
+            u: vec![vec![0.0, 0.0]; 11],
+            xdot,
+            schedule,
+            sigma,
+            hermite_simpson: false,
+        };
+        for tq in [0.0, 0.7, 3.3, 9.99, 13.0, 20.0] {
+            // A cubic Hermite interpolant with exact slopes is exact for a
+            // quadratic.
+            assert!((p.state_at(tq)[crate::model::dynamics::air_ix::Z] - z(tq)).abs() < 1e-9, "{tq}");
+            let back = p.time_of(&m, z(tq));
+            assert!((back - tq).abs() < 1e-9, "{tq}: {back}");
+        }
+        // Beyond the plan's range: its ends.
+        assert_eq!(p.time_of(&m, 2000.0), 0.0);
+        assert_eq!(p.time_of(&m, -1e6), 20.0);
+    }
+}

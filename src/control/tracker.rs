@@ -226,3 +226,78 @@ impl TrackedPhase {
         Command { rates, plan_time: tp }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::tests::shuttle;
+
+    /// The angle-of-attack weight is `cᵀc/dα²` with `c` the gradient of
+    /// the model's own angle of attack (in wind): against central
+    /// differences of the alpha the dynamics derive.
+    #[test]
+    fn the_alpha_weight_is_the_gradient_of_the_models_alpha() {
+        let mut m = shuttle();
+        m.env.wind.headwind_mps = 6.0;
+        let d = 1f64.to_radians();
+        let x = vec![2000.0, 3000.0, 150.0, -40.0, -5.0 * d, 0.01, 3.0 * d, -2.0 * d];
+        let alpha = |y: &[f64]| m.rhs(PhaseKind::Glide, y, &[0.0, 0.0], false).1.alpha.v;
+        let w = alpha_weight(&m, PhaseKind::Glide, &x);
+        let da = alpha_deviation(PhaseKind::Glide).unwrap();
+        let mut c = vec![0.0; x.len()];
+        for (j, cj) in c.iter_mut().enumerate() {
+            let h = 1e-6 * (1.0 + x[j].abs());
+            let (mut p, mut q) = (x.clone(), x.clone());
+            p[j] += h;
+            q[j] -= h;
+            *cj = (alpha(&p) - alpha(&q)) / (2.0 * h);
+        }
+        for i in 0..x.len() {
+            for j in 0..x.len() {
+                let want = c[i] * c[j] / (da * da);
+                // The weight leaves the wind's height derivative out (no
+                // shear here, so it is exact).
+                assert!(
+                    (w[(i, j)] - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                    "[{i},{j}] {} vs {want}",
+                    w[(i, j)]
+                );
+            }
+        }
+    }
+
+    /// The command saturates as the actuator does: at the rate limit, and
+    /// to zero against a travel stop.
+    #[test]
+    fn the_command_is_saturated_by_rate_and_travel() {
+        let m = shuttle();
+        let t: Vec<f64> = vec![0.0, 1.0, 2.0];
+        let x0 = vec![0.0, 1000.0, 150.0, -40.0, -0.1, 0.0, 0.0, 0.0];
+        let plan = PlanPhase {
+            kind: PhaseKind::Glide,
+            t: t.clone(),
+            x: vec![x0.clone(); 3],
+            u: vec![vec![0.0, 0.0]; 3],
+            xdot: vec![vec![0.0; 8]; 3],
+            schedule: Schedule::Time,
+            sigma: t,
+            hermite_simpson: false,
+        };
+        // A gain that turns a pitch error into a huge rate command.
+        let mut k = DMatrix::zeros(2, 8);
+        k[(0, 4)] = -1e3;
+        k[(1, 4)] = 1e3;
+        let tp = TrackedPhase { plan, gains: vec![k; 3] };
+        let lim = m.surfaces;
+        let mut x = x0.clone();
+        x[4] += 0.01;
+        let c = tp.command(&m, &x, 0.5, 0.0, [6, 7], &lim);
+        assert_eq!(c.rates, [lim.bodyflap.rate_radps(), -lim.elevon.rate_radps()]);
+        // On the body flap's upper stop and the elevon's lower one, the
+        // same command pushes neither further.
+        x[6] = lim.bodyflap.range_rad().1;
+        x[7] = lim.elevon.range_rad().0;
+        let c = tp.command(&m, &x, 0.5, 0.0, [6, 7], &lim);
+        assert_eq!(c.rates, [0.0, 0.0]);
+    }
+}
