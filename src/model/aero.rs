@@ -729,6 +729,74 @@ mod tests {
             .unwrap()
     }
 
+    /// Each factor scales (or the offset shifts) its own part of the
+    /// coefficients and nothing else: the nominal factors are the database
+    /// to the bit, and a factor's effect is linear in it (twice the step,
+    /// twice the change), which the database's own values give with no
+    /// other route to the parts.
+    #[test]
+    fn uncertainty_factors_scale_their_own_part_linearly() {
+        let aero = Aero::Tables(Box::new(load()));
+        let c = Jet::<0>::constant;
+        let d = 1f64.to_radians();
+        let cond = Condition {
+            mach: c(0.5),
+            alpha: c(8.0 * d),
+            elevon: c(5.0 * d),
+            bodyflap: c(-4.0 * d),
+            h_over_b: Some(c(0.4)),
+            gear_down: true,
+        };
+        let at = |f: Option<&AeroFactors>| {
+            let k = aero.coefficients_with(&cond, f);
+            [k.cl.v, k.cd.v, k.cm.v, k.cmq.v]
+        };
+        let base = at(None);
+        assert_eq!(at(Some(&AeroFactors::NOMINAL)), base);
+        let set = |which: usize, v: f64| {
+            let mut f = AeroFactors::NOMINAL;
+            match which {
+                0 => f.cl = v,
+                1 => f.cd = v,
+                2 => f.cm_offset = v - 1.0,
+                3 => f.elevon = v,
+                4 => f.bodyflap = v,
+                5 => f.ground_effect = v,
+                _ => f.cmq = v,
+            }
+            f
+        };
+        // Which coefficients each factor may move.
+        let moves = [
+            [true, false, false, false],
+            [false, true, false, false],
+            [false, false, true, false],
+            [true, true, true, false],
+            [true, true, true, false],
+            [true, true, true, false],
+            [false, false, false, true],
+        ];
+        for (which, mv) in moves.iter().enumerate() {
+            let one = at(Some(&set(which, 1.1)));
+            let two = at(Some(&set(which, 1.2)));
+            let mut moved = false;
+            for k in 0..4 {
+                let (d1, d2) = (one[k] - base[k], two[k] - base[k]);
+                if !mv[k] {
+                    assert_eq!(d1, 0.0, "factor {which} moved coefficient {k}");
+                }
+                assert!(
+                    (d2 - 2.0 * d1).abs() <= 1e-12 * (1.0 + base[k].abs()),
+                    "factor {which}, coefficient {k}: {d1} {d2}"
+                );
+                moved |= d1 != 0.0;
+            }
+            assert!(moved, "factor {which} moved nothing");
+        }
+        // The moment's offset is exactly its value.
+        assert!((at(Some(&set(2, 1.1)))[2] - base[2] - 0.1).abs() < 1e-15);
+    }
+
     #[test]
     fn absurd_table_values_are_refused_with_their_path() {
         let text = std::fs::read_to_string(concat!(

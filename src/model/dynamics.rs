@@ -776,6 +776,30 @@ pub(crate) mod tests {
         }
     }
 
+    /// A gust is air moving: a headwind gust `u` gives every acceleration
+    /// of calm air at ground speed `vx + u`, an updraft `w` those of calm
+    /// air at sink rate `vz - w`, while the position moves with the ground
+    /// velocity.
+    #[test]
+    fn a_gust_is_calm_air_at_the_air_relative_velocity() {
+        let calm = shuttle();
+        let d = 1f64.to_radians();
+        let x = [1000.0, 600.0, 150.0, -30.0, -5.0 * d, 0.01, 2.0 * d, -1.0 * d];
+        let u = [0.01, -0.02];
+        let (gu, gw) = (4.0, -2.5);
+        let mut gusty = calm.clone();
+        gusty.gust = Gust { u: gu, w: gw };
+        let (f, _) = gusty.rhs(PhaseKind::Glide, &x, &u, false);
+        let mut shifted = x;
+        shifted[air_ix::VX] += gu;
+        shifted[air_ix::VZ] -= gw;
+        let (g, _) = calm.rhs(PhaseKind::Glide, &shifted, &u, false);
+        for i in [air_ix::VX, air_ix::VZ, air_ix::THETA, air_ix::Q] {
+            assert!((f[i] - g[i]).abs() <= 1e-12 * (1.0 + g[i].abs()), "{i}: {} vs {}", f[i], g[i]);
+        }
+        assert_eq!((f[air_ix::X], f[air_ix::Z]), (x[air_ix::VX], x[air_ix::VZ]));
+    }
+
     /// Forces depend only on the air-relative velocity (Galilean
     /// invariance): with a steady headwind `W` every acceleration at ground
     /// speed `vx` is that of calm air at `vx + W`, in the air and on the
