@@ -11,7 +11,7 @@ use crate::io::dispersions::{DispersionSet, Dist, Turbulence, AERO_NAMES};
 use crate::io::problem::{AeroSource, Problem, ProblemFile};
 use crate::model::aero::AeroFactors;
 use crate::model::dynamics::{air_ix, Model, Shear, ShearProfile, AIR_NX};
-use crate::model::vehicle::{Vehicle, VehicleSpec};
+use crate::model::vehicle::Vehicle;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -235,7 +235,7 @@ impl Sample {
         let mut f = nominal.file.clone();
         let model = self.model(&nominal.model);
         f.name = format!("{}_sample_{}", nominal.file.name, self.index);
-        f.vehicle = spec_of(&model.vehicle);
+        f.vehicle = model.vehicle.spec();
         f.environment = model.env;
         f.aero_factors = model.uncertainty;
         if let AeroSource::File(rel) = &f.aero {
@@ -251,26 +251,6 @@ impl Sample {
         i.theta_deg = i.theta_deg.map(|t| t + e.gamma_deg + e.alpha_deg);
         i.q_degps += e.q_degps;
         f
-    }
-}
-
-/// A vehicle written out as a problem's vehicle section.
-fn spec_of(v: &Vehicle) -> VehicleSpec {
-    VehicleSpec {
-        mass_kg: Some(v.mass_kg),
-        wing_area_m2: Some(v.wing_area_m2),
-        xld: Some(v.xld),
-        iy_kgm2: Some(v.iy_kgm2),
-        cbar_m: Some(v.cbar_m),
-        span_m: Some(v.span_m),
-        mrp_forward_m: Some(v.mrp_m[0]),
-        mrp_up_m: Some(v.mrp_m[1]),
-        main_gear_aft_m: Some(-v.main_gear_m[0]),
-        main_gear_below_m: Some(-v.main_gear_m[1]),
-        nose_gear_forward_m: Some(v.nose_gear_m[0]),
-        nose_gear_below_m: Some(-v.nose_gear_m[1]),
-        mu_roll: Some(v.mu_roll),
-        mu_brake: Some(v.mu_brake),
     }
 }
 

@@ -74,6 +74,9 @@ const PALETTE: [RGBColor; 5] = [
     RGBColor(255, 127, 14),
 ];
 const LIMIT: RGBColor = RGBColor(90, 90, 90);
+/// Colours of a panel's point sets, in order: the first is what passed
+/// (green), the second what failed (red).
+const POINTS: [RGBColor; 3] = [RGBColor(44, 160, 44), RGBColor(214, 39, 40), RGBColor(148, 103, 189)];
 /// Requirement curves.
 const CURVE: RGBColor = RGBColor(31, 119, 180);
 
@@ -103,7 +106,8 @@ pub struct Panel {
     pub limits: Vec<(f64, String)>,
     /// Vertical event lines: abscissa and label.
     pub events: Vec<(f64, String)>,
-    /// Point sets, drawn as dots (a scatter), after the curves' colours.
+    /// Point sets, drawn as dots (a scatter): the first green, the second
+    /// red.
     pub points: Vec<Series>,
 }
 
@@ -189,8 +193,10 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
     }
-    for (k, s) in p.points.iter().enumerate() {
-        let c = PALETTE[(p.series.len() + k) % PALETTE.len()];
+    // The last set first, so that the first (what passed) is not hidden
+    // under the others.
+    for (k, s) in p.points.iter().enumerate().rev() {
+        let c = POINTS[k % POINTS.len()];
         chart
             .draw_series(s.x.iter().zip(&s.y).map(|(x, y)| Circle::new((*x, *y), 2, c.mix(0.6).filled())))
             .map_err(e)?
