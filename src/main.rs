@@ -189,10 +189,10 @@ enum Command {
         /// Write sample I's world as a problem file to --out instead.
         #[arg(long)]
         world: Option<u64>,
-        /// `replan` each world from the guess law, not warm from the plan
-        /// (a benchmark of the warm start).
+        /// `replan` each world warm-started from the plan (by default from
+        /// the guess law: measured faster).
         #[arg(long)]
-        cold: bool,
+        warm: bool,
     },
     /// Combine the output directories of sharded sweeps into one summary.
     Merge {
@@ -297,7 +297,7 @@ fn main() -> ExitCode {
             figures,
             merge,
             world,
-            cold,
+            warm,
         } => cli::dispersions::run(&cli::dispersions::Args {
             problem: &problem,
             samples,
@@ -313,7 +313,7 @@ fn main() -> ExitCode {
             figures: figures.as_deref(),
             merge: &merge,
             world,
-            cold,
+            warm,
         }),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {

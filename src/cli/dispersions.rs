@@ -34,8 +34,8 @@ pub struct Args<'a> {
     pub figures: Option<&'a Path>,
     /// Results files to merge instead of assessing.
     pub merge: &'a [PathBuf],
-    /// `replan` from the guess law instead of the plan.
-    pub cold: bool,
+    /// `replan` warm-started from the plan.
+    pub warm: bool,
     /// Write this sample's world as a problem file instead (its steady
     /// parts: `touchdown solve` replays it).
     pub world: Option<u64>,
@@ -74,7 +74,7 @@ pub fn run(a: &Args) -> Result<()> {
     let (plan, plan_name) = plan_of(a, &problem, &set, &out, &inputs)?;
     let mut assessor = Assessor::new(&problem, &plan, set, a.seed, a.mode)
         .with_context(|| format!("{}", a.problem.display()))?;
-    assessor.cold = a.cold;
+    assessor.warm = a.warm;
     let problem_name = a.problem.display().to_string();
     let ctx = Context {
         name: &problem.file.name,

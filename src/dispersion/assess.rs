@@ -25,8 +25,8 @@ use rayon::prelude::*;
 pub enum AssessMode {
     /// Flown in closed loop by the plan's tracker through the world.
     Fly,
-    /// The world's problem (its steady parts) solved again, warm-started
-    /// from the plan.
+    /// The world's problem (its steady parts) solved again (from the
+    /// guess law, or warm from the plan).
     Replan,
 }
 
@@ -74,9 +74,11 @@ pub struct Assessor<'a> {
     pub seed: u64,
     /// How samples are assessed.
     pub mode: AssessMode,
-    /// `replan` from the guess law, not from the plan (for a benchmark of
-    /// the warm start).
-    pub cold: bool,
+    /// `replan` warm-started from the plan instead of from the guess law.
+    /// Off by default: measured on the sequential baseline (8 samples of
+    /// the default set), the warm solves took 2.3 times as long as the
+    /// cold ones, on the plan's refined mesh (docs/model.md, "Replan").
+    pub warm: bool,
 }
 
 impl<'a> Assessor<'a> {
@@ -96,7 +98,7 @@ impl<'a> Assessor<'a> {
         let p = Plan::from_results(plan, &nominal.model, &gear)?;
         let tracker = Tracker::new(&p, &nominal.model, &gear)?;
         let start = nominal_start(&tracker).ok_or(AssessError::NoStart)?;
-        Ok(Assessor { nominal, plan, tracker, start, set, seed, mode, cold: false })
+        Ok(Assessor { nominal, plan, tracker, start, set, seed, mode, warm: false })
     }
 
     /// A fingerprint of what a sample's record depends on beyond its draws:
@@ -189,7 +191,7 @@ impl<'a> Assessor<'a> {
         };
         let res = match solve_problem(
             &problem,
-            SolveOptions { warm_start: (!self.cold).then_some(self.plan), ..Default::default() },
+            SolveOptions { warm_start: self.warm.then_some(self.plan), ..Default::default() },
         ) {
             Ok(r) => r,
             Err(e) => {

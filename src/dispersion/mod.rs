@@ -1,6 +1,6 @@
 //! Landing under dispersions: worlds drawn from the problem's
 //! `dispersions` section ([`sample`]), continuous turbulence ([`dryden`]),
-//! each world assessed ([`assess`]: flown by the plan's tracker, or solved
+//! each world assessed ([`mod@assess`]: flown by the plan's tracker, or solved
 //! again with perfect knowledge), and what the samples say together
 //! ([`stats`], [`report`]): the probability of landing with its confidence
 //! interval, failures by limit, the touchdown's and the stop's

@@ -784,7 +784,7 @@ pub(crate) mod tests {
     fn a_gust_is_calm_air_at_the_air_relative_velocity() {
         let calm = shuttle();
         let d = 1f64.to_radians();
-        let x = [1000.0, 600.0, 150.0, -30.0, -5.0 * d, 0.01, 2.0 * d, -1.0 * d];
+        let x = [1000.0, 600.0, 150.0, -30.0, -5.0 * d, 0.01, 2.0 * d, -d];
         let u = [0.01, -0.02];
         let (gu, gw) = (4.0, -2.5);
         let mut gusty = calm.clone();
