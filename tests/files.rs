@@ -99,6 +99,21 @@ fn every_shipped_output_reads_with_its_reader() {
                     assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());
                     touchdown::io::sweep::Sweep::load(&path).unwrap();
                 }
+                Some("touchdown.dispersions/1") => {
+                    let r = touchdown::dispersion::DispersionResults::read(&path).unwrap();
+                    // Its statistics are those of its records.
+                    let landed = r.samples.iter().filter(|s| s.landed).count() as u64;
+                    assert_eq!(
+                        (r.probability.landed, r.probability.samples),
+                        (landed, r.samples.len() as u64)
+                    );
+                    assert!(
+                        !Path::new(&r.plan).is_absolute(),
+                        "{}: absolute plan {}",
+                        path.display(),
+                        r.plan
+                    );
+                }
                 other => panic!("{}: unknown schema {other:?}", path.display()),
             }
             seen += 1;
