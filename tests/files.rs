@@ -99,6 +99,11 @@ fn every_shipped_output_reads_with_its_reader() {
                     assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());
                     touchdown::io::sweep::Sweep::load(&path).unwrap();
                 }
+                Some("touchdown.sweep-manifest/1") => {
+                    // Written by every sweep run (not shipped: it names the
+                    // database by its absolute path on the machine that ran).
+                    let _: touchdown::io::sweep::Manifest = serde_json::from_str(&text).unwrap();
+                }
                 Some("touchdown.dispersions/1") => {
                     let r = touchdown::dispersion::DispersionResults::read(&path).unwrap();
                     // Its statistics are those of its records.
