@@ -99,6 +99,8 @@ fn every_shipped_output_reads_with_its_reader() {
                     assert!(!Path::new(base).is_absolute(), "{}: absolute base {base}", path.display());
                     touchdown::io::sweep::Sweep::load(&path).unwrap();
                 }
+                // A sweep case's problem (a run writes them beside its cases).
+                Some("touchdown.problem/1") => drop(Problem::load(&path).unwrap()),
                 Some("touchdown.sweep-manifest/1") => {
                     // Written by every sweep run (not shipped: it names the
                     // database by its absolute path on the machine that ran).
