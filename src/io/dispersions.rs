@@ -185,7 +185,7 @@ impl PlanMargins {
     /// Judgement values, each about the spread one dispersion of the
     /// default set moves its quantity by (`docs/problem-file.md`).
     pub const DEFAULT: PlanMargins = PlanMargins {
-        alpha_deg: 3.0,
+        alpha_deg: 5.0,
         nz: 0.25,
         q_degps: 1.0,
         touchdown_vx_mps: 3.0,
