@@ -197,44 +197,12 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             s(&["trim", "problems/shuttle_descent.json", "--mach", "0.5"]),
         ),
         (
-            "dispersions problems/shuttle_merged.json --samples 10000 --figures results/dispersions/figures",
-            s(&[
-                "dispersions",
-                "problems/shuttle_merged.json",
-                "--samples",
-                "4",
-                "--plan",
-                "results/dispersions/shuttle_merged_fly_plan.json",
-                "--out",
-                &t("disp.json"),
-                "--figures",
-                &t("fig"),
-            ]),
-        ),
-        (
-            "dispersions problems/shuttle_sequential.json --mode replan --samples 20",
-            s(&[
-                "dispersions",
-                "problems/shuttle_sequential.json",
-                "--mode",
-                "replan",
-                "--samples",
-                "1",
-                "--plan",
-                "results/dispersions/shuttle_sequential_fly_plan.json",
-                "--out",
-                &t("replan.json"),
-            ]),
-        ),
-        (
-            "dispersions problems/shuttle_merged.json --world 11 --out w.json",
-            s(&["dispersions", "problems/shuttle_merged.json", "--world", "11", "--out", &t("w.json")]),
-        ),
-        (
             "bench problems/shuttle_landing.json --scales 1",
             s(&["bench", "problems/shuttle_landing.json", "--scales", "1"]),
         ),
     ];
+    let mut variants = variants;
+    variants.extend(dispersion_variants(&t));
     let examples = readme_examples();
     for e in &examples {
         assert!(variants.iter().any(|(l, _)| l == e), "README command without a test variant: {e}");
@@ -317,4 +285,46 @@ fn the_regeneration_script_writes_results_and_figures() {
         );
     }
     assert!(tmp.path().join("figures/shuttle_descent_descent.svg").exists());
+}
+
+/// The README's `dispersions` commands as the test runs them: a few
+/// samples, the shipped plans, into the test's directory.
+fn dispersion_variants(t: &dyn Fn(&str) -> String) -> Vec<(&'static str, Vec<String>)> {
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
+    vec![
+        (
+            "dispersions problems/shuttle_merged.json --samples 10000 --figures results/dispersions/figures",
+            s(&[
+                "dispersions",
+                "problems/shuttle_merged.json",
+                "--samples",
+                "4",
+                "--plan",
+                "results/dispersions/shuttle_merged_fly_plan.json",
+                "--out",
+                &t("disp.json"),
+                "--figures",
+                &t("fig"),
+            ]),
+        ),
+        (
+            "dispersions problems/shuttle_sequential.json --mode replan --samples 20",
+            s(&[
+                "dispersions",
+                "problems/shuttle_sequential.json",
+                "--mode",
+                "replan",
+                "--samples",
+                "1",
+                "--plan",
+                "results/dispersions/shuttle_sequential_fly_plan.json",
+                "--out",
+                &t("replan.json"),
+            ]),
+        ),
+        (
+            "dispersions problems/shuttle_merged.json --world 11 --out w.json",
+            s(&["dispersions", "problems/shuttle_merged.json", "--world", "11", "--out", &t("w.json")]),
+        ),
+    ]
 }
