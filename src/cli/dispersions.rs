@@ -142,9 +142,9 @@ fn plan_of(
         return Ok((Results::read(p)?, p.display().to_string()));
     }
     let mut file = problem.file.clone();
-    file.limits = set
-        .plan_margins
-        .apply(&file.limits)
+    file.limits = file
+        .limits
+        .with_margins(&set.plan_margins)
         .map_err(|(at, why)| anyhow::anyhow!("{}: {at}: {why}", a.problem.display()))?;
     file.name = format!("{}_plan", problem.file.name);
     let plan_problem = Problem::from_file(file, a.problem)?;

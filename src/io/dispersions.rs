@@ -3,7 +3,6 @@
 //! its defaults with their sources, and its validation. The draws
 //! themselves are `crate::dispersion`'s.
 
-use crate::io::problem::Limits;
 use serde::{Deserialize, Serialize};
 
 /// One quantity's distribution.
@@ -206,43 +205,6 @@ impl PlanMargins {
         nose_contact_q_degps: 0.0,
         stop_distance_m: 0.0,
     };
-
-    /// `limits` moved inward by these margins; an error names the limit a
-    /// margin closes.
-    pub fn apply(&self, limits: &Limits) -> Result<Limits, (String, String)> {
-        let mut l = limits.clone();
-        let narrow = |r: [f64; 2], m: f64, at: &str| -> Result<[f64; 2], (String, String)> {
-            let n = [r[0] + m, r[1] - m];
-            if n[0] >= n[1] {
-                return Err((
-                    format!("$.dispersions.plan_margins.{at}"),
-                    format!("{m} closes the range {r:?}"),
-                ));
-            }
-            Ok(n)
-        };
-        l.alpha_deg = narrow(l.alpha_deg, self.alpha_deg, "alpha_deg")?;
-        l.touchdown.vz_range_mps =
-            narrow(l.touchdown.vz_range_mps, self.touchdown_vz_mps, "touchdown_vz_mps")?;
-        l.touchdown.theta_range_deg =
-            narrow(l.touchdown.theta_range_deg, self.touchdown_theta_deg, "touchdown_theta_deg")?;
-        let less = |v: f64, m: f64, at: &str| -> Result<f64, (String, String)> {
-            if v - m <= 0.0 {
-                return Err((
-                    format!("$.dispersions.plan_margins.{at}"),
-                    format!("{m} leaves nothing of the limit {v}"),
-                ));
-            }
-            Ok(v - m)
-        };
-        l.nz_max = less(l.nz_max, self.nz, "nz")?;
-        l.q_max_degps = less(l.q_max_degps, self.q_degps, "q_degps")?;
-        l.touchdown.vx_max_mps = less(l.touchdown.vx_max_mps, self.touchdown_vx_mps, "touchdown_vx_mps")?;
-        l.nose_contact_q_max_degps =
-            less(l.nose_contact_q_max_degps, self.nose_contact_q_degps, "nose_contact_q_degps")?;
-        l.stop_distance_max_m = less(l.stop_distance_max_m, self.stop_distance_m, "stop_distance_m")?;
-        Ok(l)
-    }
 
     fn check(&self) -> Result<(), (String, String)> {
         let all = [

@@ -5,7 +5,7 @@
 //!
 //! The resolved form ([`Problem`]) is SI and radians throughout.
 
-use crate::io::dispersions::DispersionSpec;
+use crate::io::dispersions::{DispersionSpec, PlanMargins};
 use crate::model::aero::{Aero, AeroFactors, Polynomial, Tables};
 use crate::model::atmosphere::air;
 use crate::model::dynamics::{Environment, Gust, Model, PhaseKind, AIR_NX};
@@ -273,6 +273,44 @@ impl Default for InitialSpec {
             elevon_deg: None,
             bodyflap_deg: None,
         }
+    }
+}
+
+impl Limits {
+    /// These limits moved inward by the plan's margins `m`; an error names
+    /// the limit a margin closes.
+    pub fn with_margins(&self, m: &PlanMargins) -> Result<Limits, (String, String)> {
+        let mut l = self.clone();
+        let narrow = |r: [f64; 2], m: f64, at: &str| -> Result<[f64; 2], (String, String)> {
+            let n = [r[0] + m, r[1] - m];
+            if n[0] >= n[1] {
+                return Err((
+                    format!("$.dispersions.plan_margins.{at}"),
+                    format!("{m} closes the range {r:?}"),
+                ));
+            }
+            Ok(n)
+        };
+        l.alpha_deg = narrow(l.alpha_deg, m.alpha_deg, "alpha_deg")?;
+        l.touchdown.vz_range_mps = narrow(l.touchdown.vz_range_mps, m.touchdown_vz_mps, "touchdown_vz_mps")?;
+        l.touchdown.theta_range_deg =
+            narrow(l.touchdown.theta_range_deg, m.touchdown_theta_deg, "touchdown_theta_deg")?;
+        let less = |v: f64, m: f64, at: &str| -> Result<f64, (String, String)> {
+            if v - m <= 0.0 {
+                return Err((
+                    format!("$.dispersions.plan_margins.{at}"),
+                    format!("{m} leaves nothing of the limit {v}"),
+                ));
+            }
+            Ok(v - m)
+        };
+        l.nz_max = less(l.nz_max, m.nz, "nz")?;
+        l.q_max_degps = less(l.q_max_degps, m.q_degps, "q_degps")?;
+        l.touchdown.vx_max_mps = less(l.touchdown.vx_max_mps, m.touchdown_vx_mps, "touchdown_vx_mps")?;
+        l.nose_contact_q_max_degps =
+            less(l.nose_contact_q_max_degps, m.nose_contact_q_degps, "nose_contact_q_degps")?;
+        l.stop_distance_max_m = less(l.stop_distance_max_m, m.stop_distance_m, "stop_distance_m")?;
+        Ok(l)
     }
 }
 
