@@ -445,6 +445,25 @@ mod tests {
     }
 
     #[test]
+    fn the_plan_margins_move_each_limit_inward_and_refuse_to_close_one() {
+        let l = crate::io::problem::Limits::default();
+        let m = PlanMargins::DEFAULT;
+        let t = l.with_margins(&m).unwrap();
+        assert_eq!(t.alpha_deg, [l.alpha_deg[0] + 5.0, l.alpha_deg[1] - 5.0]);
+        assert_eq!(t.touchdown.vx_max_mps, l.touchdown.vx_max_mps - 3.0);
+        assert_eq!(
+            t.touchdown.vz_range_mps,
+            [l.touchdown.vz_range_mps[0] + 0.5, l.touchdown.vz_range_mps[1] - 0.5]
+        );
+        assert_eq!(t.stop_distance_max_m, l.stop_distance_max_m - 200.0);
+        assert_eq!(t.nz_max, l.nz_max - 0.25);
+        let wide = PlanMargins { touchdown_vz_mps: 10.0, ..m };
+        let (at, _) = l.with_margins(&wide).unwrap_err();
+        assert_eq!(at, "$.dispersions.plan_margins.touchdown_vz_mps");
+        assert_eq!(l.with_margins(&PlanMargins::NONE).unwrap(), l);
+    }
+
+    #[test]
     fn the_default_set_is_valid_and_bad_distributions_are_named() {
         DispersionSpec::default().validate("$.dispersions").unwrap();
         for (text, path) in [
