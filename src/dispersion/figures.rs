@@ -112,8 +112,8 @@ pub fn trajectory_panel(a: &Assessor, flights: &[(u64, Flight)]) -> Panel {
 }
 
 /// Writes the three figures into `dir` as `STEM_touchdown`, `STEM_stop`
-/// and `STEM_flights` (PNG and SVG); the flights are the worst samples and
-/// the first ones, flown again.
+/// and `STEM_flights` (PNG and SVG); the flights are the two worst samples
+/// and the first two that landed, flown again.
 pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
     let limits = &a.nominal.file.limits;
@@ -127,11 +127,9 @@ pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Res
     if let Some(p) = stop_panel(r) {
         files.extend(write_panels(&dir.join(format!("{stem}_stop")), (900, 600), "", vec![p], 1)?);
     }
+    // The two worst, then the first two that landed.
     let mut picks: Vec<u64> = r.worst.iter().take(2).map(|w| w.index).collect();
-    for s in r.samples.iter().take(6) {
-        if picks.len() >= 4 {
-            break;
-        }
+    for s in r.samples.iter().filter(|s| s.landed).take(2) {
         if !picks.contains(&s.index) {
             picks.push(s.index);
         }
