@@ -106,35 +106,17 @@ impl<'a> Assessor<'a> {
     /// gain, bit for bit). A results file is resumed or merged only into
     /// an assessment of the same fingerprint.
     pub fn fingerprint(&self) -> String {
-        use std::hash::{Hash, Hasher};
-        // FNV-1a, not the standard hasher: its output is fixed across
-        // Rust releases.
-        struct Fnv(u64);
-        impl Hasher for Fnv {
-            fn finish(&self) -> u64 {
-                self.0
-            }
-            fn write(&mut self, bytes: &[u8]) {
-                for b in bytes {
-                    self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
-                }
-            }
-        }
-        let mut h = Fnv(0xcbf2_9ce4_8422_2325);
-        env!("CARGO_PKG_VERSION").hash(&mut h);
+        // The version, a separator, then every value's bits.
+        let mut bytes: Vec<u8> = env!("CARGO_PKG_VERSION").as_bytes().to_vec();
+        bytes.push(0xff);
         for p in &self.tracker.phases {
-            for x in p.plan.x.iter().chain(&p.plan.u) {
-                for v in x {
-                    v.to_bits().hash(&mut h);
-                }
-            }
-            for k in &p.gains {
-                for v in k.iter() {
-                    v.to_bits().hash(&mut h);
-                }
+            let values =
+                p.plan.x.iter().chain(&p.plan.u).flatten().chain(p.gains.iter().flat_map(|k| k.iter()));
+            for v in values {
+                bytes.extend_from_slice(&v.to_bits().to_le_bytes());
             }
         }
-        format!("{:016x}", h.finish())
+        crate::io::digest(&bytes)
     }
 
     /// Sample `index`'s draws.

@@ -8,7 +8,7 @@
 //! quantity leaves the other quantities' draws as they were.
 
 use crate::io::dispersions::{DispersionSet, Dist, Turbulence, AERO_NAMES};
-use crate::io::problem::{AeroSource, Problem, ProblemFile};
+use crate::io::problem::{Problem, ProblemFile};
 use crate::model::aero::AeroFactors;
 use crate::model::dynamics::{air_ix, Model, Shear, ShearProfile, AIR_NX};
 use crate::model::vehicle::Vehicle;
@@ -232,16 +232,12 @@ impl Sample {
     /// solve` (a replay, or the replan assessment): every vehicle field
     /// written out, the database named by its absolute path.
     pub fn problem_file(&self, nominal: &Problem) -> ProblemFile {
-        let mut f = nominal.file.clone();
+        let mut f = nominal.file_with_absolute_aero();
         let model = self.model(&nominal.model);
         f.name = format!("{}_sample_{}", nominal.file.name, self.index);
         f.vehicle = model.vehicle.spec();
         f.environment = model.env;
         f.aero_factors = model.uncertainty;
-        if let AeroSource::File(rel) = &f.aero {
-            let p = crate::io::parent_dir(&nominal.path).join(rel);
-            f.aero = AeroSource::File(std::fs::canonicalize(&p).unwrap_or(p).display().to_string());
-        }
         let e = &self.entry;
         let i = &mut f.initial;
         i.x_m += e.downrange_m;

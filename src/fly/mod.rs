@@ -16,9 +16,7 @@
 
 use crate::control::Tracker;
 use crate::io::problem::Problem;
-use crate::model::dynamics::{
-    air_ix, brake_ix, derot_ix, Gust, Model, PhaseKind, AIR_NX, BRAKE_NX, DEROT_NX,
-};
+use crate::model::dynamics::{air_ix, brake_ix, derot_ix, Gust, Model, PhaseKind, AIR_NX, DEROT_NX};
 use crate::model::jet::Jet;
 use crate::ocp::elastic::Limit;
 use crate::ocp::phase_spec;
@@ -500,14 +498,5 @@ pub fn nominal_start(tracker: &Tracker) -> Option<Start> {
         PhaseKind::Glide => Some(Start::Glide(std::array::from_fn(|i| x[i]))),
         PhaseKind::Derotation => Some(Start::Derotation(std::array::from_fn(|i| x[i]))),
         _ => None,
-    }
-}
-
-/// The number of states of each phase.
-pub fn nx(kind: PhaseKind) -> usize {
-    match kind {
-        PhaseKind::Glide | PhaseKind::Flare => AIR_NX,
-        PhaseKind::Derotation => DEROT_NX,
-        PhaseKind::Braking => BRAKE_NX,
     }
 }

@@ -1380,12 +1380,18 @@ impl Problem {
     /// and the aerodynamic database named by its absolute path, which the
     /// results writer makes relative to the results file.
     pub fn echo(&self) -> serde_json::Value {
+        serde_json::to_value(self.file_with_absolute_aero()).unwrap_or_default()
+    }
+
+    /// The file, its aerodynamic database named by its absolute path (a
+    /// copy that reads the same database from any directory).
+    pub fn file_with_absolute_aero(&self) -> ProblemFile {
         let mut file = self.file.clone();
         if let AeroSource::File(rel) = &file.aero {
             let p = crate::io::parent_dir(&self.path).join(rel);
             file.aero = AeroSource::File(std::fs::canonicalize(&p).unwrap_or(p).display().to_string());
         }
-        serde_json::to_value(&file).unwrap_or_default()
+        file
     }
 
     /// Every file this problem reads: the problem file and its aerodynamic
