@@ -111,9 +111,39 @@ enum Command {
         /// Fixed values of another vehicle field, FIELD=V1,V2,... (repeatable).
         #[arg(long)]
         at: Vec<String>,
-        /// Requirement file to write (default: results/NAME_FIELD.json).
+        /// Requirement file to write (default: results/NAME_FIELD.json, with
+        /// `_pP` for a robust run). An existing file of the same run is resumed.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The robust requirement: the value whose probability of landing
+        /// in `fly` mode under the problem's dispersions has a lower
+        /// confidence bound of at least P.
+        #[arg(long)]
+        probability: Option<f64>,
+        /// Flights per trial value (the same samples at every value).
+        #[arg(long, default_value_t = 1000)]
+        samples: u64,
+        /// Seed of the samples.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Confidence level of the two-sided Clopper-Pearson interval.
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+        /// The bisection stops at a bracket narrower than this fraction of its passing end.
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
+        /// The bracketing ladder's step factor from the nominal requirement.
+        #[arg(long, default_value_t = 1.25)]
+        ratio: f64,
+        /// Threads for the flights (default: all cores; the records do not depend on it).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Solve only curve slice K of N (1-based; a curve runs along the grid's first axis).
+        #[arg(long)]
+        shard: Option<String>,
+        /// Merge these shards' requirement files into --out (solves nothing).
+        #[arg(long, num_args = 1..)]
+        merge: Vec<PathBuf>,
     },
     /// Solve a grid of configurations in worker processes; resume a stopped run.
     Sweep {
@@ -275,14 +305,39 @@ fn main() -> ExitCode {
         Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
             cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into(), retry_failed)
         }
-        Command::Requirement { file, minimize, maximize, range, at, out } => cli::requirement(
-            &file,
-            minimize.as_deref(),
-            maximize.as_deref(),
-            range.as_deref(),
-            &at,
-            out.as_deref(),
-        ),
+        Command::Requirement {
+            file,
+            minimize,
+            maximize,
+            range,
+            at,
+            out,
+            probability,
+            samples,
+            seed,
+            confidence,
+            tolerance,
+            ratio,
+            jobs,
+            shard,
+            merge,
+        } => cli::requirement::run(&cli::requirement::Args {
+            file: &file,
+            minimize: minimize.as_deref(),
+            maximize: maximize.as_deref(),
+            range: range.as_deref(),
+            at: &at,
+            out: out.as_deref(),
+            probability,
+            samples,
+            seed,
+            confidence,
+            tolerance,
+            ratio,
+            jobs,
+            shard: shard.as_deref(),
+            merge: &merge,
+        }),
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
         Command::Merge { dirs, partial } => cli::merge(&dirs, partial),
         Command::Dispersions {

@@ -141,13 +141,7 @@ fn plan_of(
     if let Some(p) = a.plan {
         return Ok((Results::read(p)?, p.display().to_string()));
     }
-    let mut file = problem.file.clone();
-    file.limits = file
-        .limits
-        .with_margins(&set.plan_margins)
-        .map_err(|(at, why)| anyhow::anyhow!("{}: {at}: {why}", a.problem.display()))?;
-    file.name = format!("{}_plan", problem.file.name);
-    let plan_problem = Problem::from_file(file, a.problem)?;
+    let plan_problem = touchdown::dispersion::plan_problem(problem, set)?;
     let plan_out = out.with_file_name(format!("{}_plan.json", touchdown::io::file_stem(out, "dispersions")));
     touchdown::io::check_output(&plan_out, inputs, false)?;
     eprintln!("solving the plan of {} with its margins ...", a.problem.display());

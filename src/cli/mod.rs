@@ -17,6 +17,7 @@ macro_rules! outln {
 
 pub mod dispersions;
 mod print;
+pub mod requirement;
 
 use anyhow::{bail, Context, Result};
 use std::io::{IsTerminal, Write};
@@ -416,6 +417,19 @@ fn default_jobs(jobs: Option<usize>) -> usize {
     jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
+/// `--shard K/N` read as `(K, N)`, 1-based.
+pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N"))?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
+        n.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
+    );
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {s}: expected 1 <= K <= N");
+    }
+    Ok((k, n))
+}
+
 /// `touchdown sweep`.
 pub fn sweep(
     path: &Path,
@@ -425,19 +439,7 @@ pub fn sweep(
     method: Method,
     retry_failed: bool,
 ) -> Result<()> {
-    let shard = shard
-        .map(|s| -> Result<(usize, usize)> {
-            let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N"))?;
-            let (k, n): (usize, usize) = (
-                k.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
-                n.trim().parse().with_context(|| format!("--shard {s}: expected K/N"))?,
-            );
-            if n == 0 || k == 0 || k > n {
-                bail!("--shard {s}: expected 1 <= K <= N");
-            }
-            Ok((k, n))
-        })
-        .transpose()?;
+    let shard = shard.map(parse_shard).transpose()?;
     let sw = touchdown::io::sweep::Sweep::load(path)?;
     let name =
         if sw.file.name.is_empty() { touchdown::io::file_stem(path, "sweep") } else { sw.file.name.clone() };
@@ -480,104 +482,6 @@ pub fn compare(path: &Path, out: Option<&Path>, jobs: Option<usize>) -> Result<(
             c.rows.len()
         ))
         .into());
-    }
-    Ok(())
-}
-
-/// `touchdown requirement`.
-pub fn requirement(
-    path: &Path,
-    minimize: Option<&str>,
-    maximize: Option<&str>,
-    range: Option<&[f64]>,
-    at: &[String],
-    out: Option<&Path>,
-) -> Result<()> {
-    use touchdown::model::vehicle::DesignParam;
-    let (field, max) = match (minimize, maximize) {
-        (Some(f), None) => (f, false),
-        (None, Some(f)) => (f, true),
-        _ => bail!("give one of --minimize FIELD and --maximize FIELD"),
-    };
-    let param = DesignParam::from_field(field).with_context(|| {
-        format!("--{}imize {field}: expected wing_area_m2, xld or mass_kg", if max { "max" } else { "min" })
-    })?;
-    // The directions that mean something: the smallest wing or lift
-    // factor that lands, the largest mass, and the band of lift factors
-    // (a larger wing and a lighter vehicle only land more easily).
-    match (param, max) {
-        (DesignParam::Mass, false) => bail!(
-            "--minimize mass_kg: a lighter vehicle lands more easily, so the smallest mass that lands is the \
-             range's low end; --maximize mass_kg gives the largest mass that lands"
-        ),
-        (DesignParam::WingArea, true) => bail!(
-            "--maximize wing_area_m2: a larger wing lands more easily, so the largest wing that lands is the \
-             range's high end; --minimize wing_area_m2 gives the smallest wing that lands"
-        ),
-        _ => {}
-    }
-    // Repeated --at of one field add values (mass_kg=8000 and mass_kg=9000
-    // is mass_kg=8000,9000).
-    let mut fixed: Vec<(String, Vec<f64>)> = Vec::new();
-    for a in at {
-        let (f, vs) = a.split_once('=').with_context(|| format!("--at {a}: expected FIELD=V1,V2,..."))?;
-        let values = vs
-            .split(',')
-            .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0))
-            .collect::<Option<Vec<f64>>>()
-            .with_context(|| format!("--at {a}: every value must be a positive number"))?;
-        let field = f.trim().to_string();
-        match fixed.iter_mut().find(|(g, _)| *g == field) {
-            Some((_, old)) => old.extend(values.into_iter().filter(|v| !old.contains(v)).collect::<Vec<_>>()),
-            None => fixed.push((field, values)),
-        }
-    }
-    let touchdown::requirement::Points { name, points, own_values: axis } =
-        touchdown::requirement::load_points(path, param, &fixed)?;
-    let range = match (range, axis) {
-        (Some(r), _) => {
-            if r.len() != 2 || !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] < r[1]) {
-                bail!("--range {r:?}: expected LO,HI with 0 < LO < HI");
-            }
-            [r[0], r[1]]
-        }
-        (None, Some(v)) if v.len() >= 2 => {
-            [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(0.0, f64::max)]
-        }
-        _ => match param {
-            DesignParam::WingArea => [50.0, 500.0],
-            DesignParam::Xld => [0.5, 3.0],
-            DesignParam::Mass => [5e3, 3e5],
-        },
-    };
-    let out = out
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| Path::new("results").join(format!("{name}_{field}.json")));
-    let mut files = vec![path.to_path_buf()];
-    files.extend(points.first().map(|gp| gp.problem.input_files()).unwrap_or_default());
-    touchdown::io::check_output(&out, &paths(&files), false)?;
-    let goal =
-        touchdown::requirement::Goal { param, maximize: max, range, weight: touchdown::requirement::WEIGHT };
-    outln!(
-        "{} {field} in [{}, {}] at {} point(s), one solve at a time:",
-        if max { "largest" } else { "smallest" },
-        range[0],
-        range[1],
-        points.len()
-    )?;
-    let n = points.len();
-    // Written after every point (atomically): a stopped run keeps what it solved.
-    let file = touchdown::requirement::run(&name, &points, &goal, &mut |f| {
-        if let Some(p) = f.points.last() {
-            let _ = outln!("{}", print::requirement_row(f.points.len() - 1, n, field, p));
-        }
-        Ok(f.write(&out)?)
-    })?;
-    out!("{}", print::requirement_table(&file))?;
-    outln!("wrote {}", out.display())?;
-    let open = file.points.iter().filter(|p| p.verdict == Verdict::Undecided).count();
-    if open > 0 {
-        return Err(NoVerdict(format!("{}: {open} of {n} points without a verdict", out.display())).into());
     }
     Ok(())
 }

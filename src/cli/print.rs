@@ -413,7 +413,31 @@ pub fn comparison(c: &Comparison) -> String {
 
 /// The fixed parameters of a requirement point, `mass_kg 55000, xld 1.5`.
 fn point_at(p: &RequirementPoint) -> String {
-    p.at.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+    at_label(&p.at)
+}
+
+/// A grid point's fixed parameters, `field value, ...`.
+pub fn at_label(at: &std::collections::BTreeMap<String, f64>) -> String {
+    at.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+}
+
+/// The robust search's answer, in a few words.
+fn robust_answer(field: &str, r: &touchdown::io::requirement::RobustPoint) -> String {
+    use touchdown::io::requirement::RobustVerdict;
+    let p = format!("{}/{} [{:.4}, {:.4}]", r.landed, r.samples, r.interval[0], r.interval[1]);
+    match (r.verdict, r.value) {
+        (RobustVerdict::Reached, Some(v)) => format!(
+            "robust {field} {v:.4} (margin {:+.4}), landed {p}{}",
+            r.margin.unwrap_or(f64::NAN),
+            if r.monotone { "" } else { ", NOT MONOTONE" }
+        ),
+        (RobustVerdict::NotReached, _) => format!(
+            "robust: not reached; best {} landed {p}{}",
+            r.best_value.map_or("-".to_string(), |v| format!("{v:.4}")),
+            r.failing_below.first().map_or(String::new(), |(l, n)| format!(", most failed {l} ({n})"))
+        ),
+        _ => "robust: no nominal requirement".to_string(),
+    }
 }
 
 /// What a requirement point found, in a few words.
@@ -431,8 +455,11 @@ fn point_answer(field: &str, p: &RequirementPoint) -> String {
 
 /// One line as a requirement point finishes.
 pub fn requirement_row(i: usize, n: usize, field: &str, p: &RequirementPoint) -> String {
+    let robust = p.robust.as_ref().map_or(String::new(), |r| {
+        format!("; {} ({} flights, {:.1} s)", robust_answer(field, r), r.flights, r.wall_time_s)
+    });
     format!(
-        "  [{}/{n}] {}: {} ({} iterations, {:.1} s)",
+        "  [{}/{n}] {}: {} ({} iterations, {:.1} s){robust}",
         i + 1,
         point_at(p),
         point_answer(field, p),
@@ -459,6 +486,18 @@ pub fn requirement_table(f: &RequirementFile) -> String {
         let by: Vec<&str> = p.binding.iter().take(2).map(|b| b.name.as_str()).collect();
         let _ =
             writeln!(s, "  {:<32} {:<10} {:>14}  {}", point_at(p), p.verdict.as_str(), value, by.join(", "));
+    }
+    if let Some(r) = &f.robust {
+        let _ = writeln!(
+            s,
+            "robust at P >= {} ({} confidence, {} flights per trial, seed {}):",
+            r.probability, r.confidence, r.samples, r.seed
+        );
+        for p in &f.points {
+            if let Some(rp) = &p.robust {
+                let _ = writeln!(s, "  {:<32} {}", point_at(p), robust_answer(field, rp));
+            }
+        }
     }
     if f.points.iter().any(|p| p.at_range_end) {
         let _ = writeln!(s, "  * the end of the searched range: the requirement is there or beyond it");

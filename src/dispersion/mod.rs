@@ -11,10 +11,12 @@
 pub mod assess;
 pub mod dryden;
 pub mod figures;
+pub mod plan;
 pub mod report;
 pub mod sample;
 pub mod stats;
 
 pub use assess::{assess, AssessError, AssessMode, Assessor};
+pub use plan::{plan_problem, solve_plan};
 pub use report::{DispersionResults, SampleRecord, DISPERSIONS_SCHEMA};
 pub use sample::Sample;

@@ -1307,7 +1307,7 @@ impl ProblemFile {
                 ("$.landing.touchdown.elevon_deg", ld.elevon_deg, l.elevon_range_deg),
                 ("$.landing.touchdown.bodyflap_deg", ld.bodyflap_deg, l.bodyflap_range_deg),
                 ("$.landing.touchdown.vz_mps", ld.vz_mps, Some(l.touchdown.vz_range_mps)),
-                ("$.landing.touchdown.vx_mps", ld.vx_mps, Some([f64::MIN_POSITIVE, l.touchdown.vx_max_mps])),
+                ("$.landing.touchdown.vx_mps", ld.vx_mps, Some([0.0, l.touchdown.vx_max_mps])),
             ]
         } else {
             Vec::new()
@@ -1315,6 +1315,10 @@ impl ProblemFile {
         for (at, v, range) in landing {
             if !v.is_finite() {
                 return fail(at, format!("{} must be a finite number", shown(v)));
+            }
+            // The vehicle rolls forward at touchdown: zero is not a landing.
+            if at == "$.landing.touchdown.vx_mps" && v <= 0.0 {
+                return fail(at, format!("{} must be positive", shown(v)));
             }
             if let Some([lo, hi]) = range.filter(|[lo, hi]| !(*lo..=*hi).contains(&v)) {
                 return fail(at, format!("{} lies outside its limit range [{lo}, {hi}]", shown(v)));

@@ -28,6 +28,10 @@ use crate::solve::{
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+pub mod robust;
+
+pub use robust::{robust_point, TrialContext};
+
 /// Weight of the parameter term `p / p_ref` in the objective. The problem's
 /// own cost is O(1) on the baseline; with this weight a 1 % change of the
 /// parameter outweighs it, and the boundary value does not depend on the
@@ -397,16 +401,70 @@ pub struct GridPoint {
     pub at: BTreeMap<String, f64>,
     /// The ordinary problem at them.
     pub problem: Problem,
+    /// Its curve: the points that differ only along the grid's first axis
+    /// share one, and continuation runs within a curve only (so a curve
+    /// gives the same answers whichever shard solves it).
+    pub curve: usize,
 }
 
-/// Solves every point in order, each starting from the previous answer;
-/// `progress` sees the file after each point (the points so far, the wall
-/// time so far), so that a long run can be written as it goes.
+/// How a run goes beyond the nominal requirement.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// The robust search's settings (`--probability`).
+    pub robust: Option<RequirementRobust>,
+    /// Points of an earlier run of this file: each is kept when its
+    /// fingerprint is this run's for that point.
+    pub resume: Vec<RequirementPoint>,
+    /// Solve only the curves `k` of every `n` (`(k, n)`, `k` from 0).
+    pub shard: Option<(usize, usize)>,
+}
+
+/// The robust search's settings and its threads.
+#[derive(Debug, Clone, Copy)]
+pub struct RequirementRobust {
+    /// As written to the file.
+    pub settings: crate::io::requirement::RobustSettings,
+    /// Threads for the flights (they do not change a record).
+    pub jobs: usize,
+}
+
+/// What a point's answer depends on: its problem (the aero database by
+/// content), the goal, the robust settings and this program's version.
+pub fn fingerprint(
+    problem: &Problem,
+    goal: &Goal,
+    robust: Option<&crate::io::requirement::RobustSettings>,
+) -> String {
+    let mut file = serde_json::to_value(&problem.file).unwrap_or_default();
+    if let Some(aero) = problem.input_files().get(1) {
+        let bytes = std::fs::read(aero).unwrap_or_default();
+        file["aero"] = serde_json::Value::from(format!("digest:{}", crate::io::digest(&bytes)));
+    }
+    let text = format!(
+        "{}|{:?}|{}|{:?}|{}|{}|touchdown {}",
+        crate::io::canonical_json(&file),
+        goal.param,
+        goal.maximize,
+        goal.range,
+        goal.weight,
+        robust.map(|r| serde_json::to_string(r).unwrap_or_default()).unwrap_or_default(),
+        env!("CARGO_PKG_VERSION")
+    );
+    crate::io::digest(text.as_bytes())
+}
+
+/// Solves every point in order (of the shard's curves), each starting
+/// from the previous answer on its curve; with `robust`, searches its
+/// robust requirement from the nominal one. `progress` sees the file after
+/// each point, so that a long run can be written as it goes; `on_trial`
+/// each robust trial as it ends.
 pub fn run(
     name: &str,
     points: &[GridPoint],
     goal: &Goal,
+    opts: &RunOptions,
     progress: &mut dyn FnMut(&RequirementFile) -> Result<(), RequirementError>,
+    on_trial: &mut dyn FnMut(&GridPoint, &crate::io::requirement::Trial),
 ) -> Result<RequirementFile, RequirementError> {
     let t0 = Instant::now();
     let mut out = RequirementFile {
@@ -416,17 +474,76 @@ pub fn run(
         maximize: goal.maximize,
         range: goal.range,
         weight: goal.weight,
+        robust: opts.robust.map(|r| r.settings),
+        shard: opts.shard.map(|(k, n)| format!("{}/{n}", k + 1)),
         ..Default::default()
     };
-    for gp in points {
-        let mut p = solve_point(&gp.problem, goal, out.points.last())?;
-        p.at = gp.at.clone();
+    let mine = |gp: &GridPoint| opts.shard.is_none_or(|(k, n)| gp.curve % n == k);
+    let mut last: Option<(usize, RequirementPoint)> = None;
+    for gp in points.iter().filter(|gp| mine(gp)) {
+        let fp = fingerprint(&gp.problem, goal, opts.robust.as_ref().map(|r| &r.settings));
+        let kept =
+            opts.resume.iter().find(|p| p.at == gp.at && p.fingerprint.as_deref() == Some(fp.as_str()));
+        let p = match kept {
+            Some(p) => p.clone(),
+            None => {
+                let warm = last.as_ref().filter(|(c, _)| *c == gp.curve).map(|(_, p)| p);
+                let mut p = solve_point(&gp.problem, goal, warm)?;
+                p.at = gp.at.clone();
+                p.fingerprint = Some(fp);
+                if let Some(r) = &opts.robust {
+                    p.robust = Some(robust_of(gp, goal, r, &p, on_trial)?);
+                }
+                p
+            }
+        };
+        last = Some((gp.curve, p.clone()));
         out.points.push(p);
         out.wall_time_s = t0.elapsed().as_secs_f64();
         progress(&out)?;
     }
     out.wall_time_s = t0.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// A point's robust requirement, from its nominal answer `p`.
+fn robust_of(
+    gp: &GridPoint,
+    goal: &Goal,
+    r: &RequirementRobust,
+    p: &RequirementPoint,
+    on_trial: &mut dyn FnMut(&GridPoint, &crate::io::requirement::Trial),
+) -> Result<crate::io::requirement::RobustPoint, RequirementError> {
+    use crate::io::requirement::{RobustPoint, RobustVerdict};
+    let s = &r.settings;
+    let Some(nominal) = p.value.filter(|_| p.verdict == Verdict::Feasible) else {
+        return Ok(RobustPoint {
+            verdict: RobustVerdict::NoNominal,
+            notes: vec![format!(
+                "the nominal requirement is {}: no plan to fly",
+                format!("{:?}", p.verdict).to_lowercase()
+            )],
+            ..Default::default()
+        });
+    };
+    let allowed = robust::max_failures(s.samples, s.probability, s.confidence).ok_or_else(|| {
+        RequirementError::Unsupported(format!(
+            "--samples {}: too few to show P >= {} at {} confidence even if all land (at least {})",
+            s.samples,
+            s.probability,
+            s.confidence,
+            robust::samples_needed(s.probability, s.confidence)
+        ))
+    })?;
+    let cx = TrialContext {
+        problem: &gp.problem,
+        goal,
+        settings: s,
+        set: gp.problem.file.dispersions.unwrap_or_default().resolve(),
+        jobs: r.jobs,
+        allowed,
+    };
+    robust_point(&cx, nominal, &mut |t| on_trial(gp, t))
 }
 
 /// The points of a requirement run, as [`load_points`] reads them.
@@ -513,7 +630,7 @@ pub fn load_points(
         )
         .into());
     }
-    let mut points = vec![GridPoint { at: BTreeMap::new(), problem }];
+    let mut points = vec![GridPoint { at: BTreeMap::new(), problem, curve: 0 }];
     for (field, values) in axes.iter().rev() {
         let p = DesignParam::from_field(field).unwrap_or(param);
         let mut next = Vec::with_capacity(points.len().saturating_mul(values.len()));
@@ -521,10 +638,15 @@ pub fn load_points(
             for &v in values {
                 let mut at = gp.at.clone();
                 at.insert(field.clone(), v);
-                next.push(GridPoint { at, problem: gp.problem.at_design(p, v)? });
+                next.push(GridPoint { at, problem: gp.problem.at_design(p, v)?, curve: 0 });
             }
         }
         points = next;
+    }
+    // The first axis varies fastest: a curve is a run of its length.
+    let along = axes.first().map_or(1, |(_, v)| v.len().max(1));
+    for (i, gp) in points.iter_mut().enumerate() {
+        gp.curve = i / along;
     }
     Ok(Points { name, points, own_values: param_values })
 }
