@@ -184,17 +184,17 @@ enum Command {
     Dispersions {
         /// Problem file (its `dispersions` section, or the default set).
         problem: PathBuf,
-        /// How many samples.
-        #[arg(long, default_value_t = 1000)]
-        samples: u64,
+        /// How many samples (default: the problem's `dispersions.samples`, else 1000).
+        #[arg(long)]
+        samples: Option<u64>,
         /// The first sample's index (a split of the samples: run 0..N and
         /// N..2N apart, then `--merge` them).
         #[arg(long, default_value_t = 0)]
         first: u64,
         /// Seed: sample i of seed s is the same on any machine and with
-        /// any --jobs.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        /// any --jobs (default: the problem's `dispersions.seed`, else 1).
+        #[arg(long)]
+        seed: Option<u64>,
         /// `fly` (closed loop, the default) or `replan`.
         #[arg(long, value_enum, default_value_t = AssessArg::Fly)]
         mode: AssessArg,

@@ -7,7 +7,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use touchdown::dispersion::report::Context;
 use touchdown::dispersion::{assess, AssessMode, Assessor, DispersionResults, SampleRecord};
-use touchdown::io::dispersions::DispersionSet;
+use touchdown::io::dispersions::{DispersionSet, DEFAULT_SAMPLES, MAX_SAMPLES};
 use touchdown::io::problem::Problem;
 use touchdown::io::results::Results;
 use touchdown::solve::{solve_problem, SolveOptions};
@@ -16,12 +16,12 @@ use touchdown::solve::{solve_problem, SolveOptions};
 pub struct Args<'a> {
     /// Problem file.
     pub problem: &'a Path,
-    /// Samples to assess.
-    pub samples: u64,
+    /// Samples to assess (default: the problem's).
+    pub samples: Option<u64>,
     /// The first sample's index.
     pub first: u64,
-    /// Seed.
-    pub seed: u64,
+    /// Seed (default: the problem's).
+    pub seed: Option<u64>,
     /// Fly or replan.
     pub mode: AssessMode,
     /// Threads (fly).
@@ -41,9 +41,6 @@ pub struct Args<'a> {
     pub world: Option<u64>,
 }
 
-/// The most samples one run may ask for: every sample's record is kept.
-pub const MAX_SAMPLES: u64 = 1_000_000;
-
 /// How many samples between the results file's checkpoints.
 const CHECKPOINT: usize = 250;
 
@@ -53,11 +50,14 @@ pub fn run(a: &Args) -> Result<()> {
     if problem.file.name.is_empty() {
         problem.file.name = touchdown::io::file_stem(a.problem, "problem");
     }
-    if a.samples == 0 || a.samples > MAX_SAMPLES {
-        bail!("--samples {}: expected 1 to {MAX_SAMPLES}", a.samples);
+    let spec = problem.file.dispersions.unwrap_or_default();
+    let (samples, seed) =
+        (a.samples.or(spec.samples).unwrap_or(DEFAULT_SAMPLES), a.seed.or(spec.seed).unwrap_or(1));
+    if samples == 0 || samples > MAX_SAMPLES {
+        bail!("--samples {samples}: expected 1 to {MAX_SAMPLES}");
     }
-    if a.first.checked_add(a.samples).is_none() {
-        bail!("--first {} with --samples {}: the indices overflow", a.first, a.samples);
+    if a.first.checked_add(samples).is_none() {
+        bail!("--first {} with --samples {samples}: the indices overflow", a.first);
     }
     let out = a.out.map(Path::to_path_buf).unwrap_or_else(|| {
         PathBuf::from("results").join(format!("{}_dispersions_{}.json", problem.file.name, a.mode.name()))
@@ -69,10 +69,10 @@ pub fn run(a: &Args) -> Result<()> {
     touchdown::io::check_output(&out, &inputs, false)?;
     let set = problem.file.dispersions.unwrap_or_default().resolve();
     if let Some(i) = a.world {
-        return write_world(&problem, &set, a.seed, i, &out);
+        return write_world(&problem, &set, seed, i, &out);
     }
     let (plan, plan_name) = plan_of(a, &problem, &set, &out, &inputs)?;
-    let mut assessor = Assessor::new(&problem, &plan, set, a.seed, a.mode)
+    let mut assessor = Assessor::new(&problem, &plan, set, seed, a.mode)
         .with_context(|| format!("{}", a.problem.display()))?;
     assessor.warm = a.warm;
     let problem_name = a.problem.display().to_string();
@@ -81,12 +81,13 @@ pub fn run(a: &Args) -> Result<()> {
         problem: &problem_name,
         plan: &plan_name,
         mode: a.mode.name(),
-        seed: a.seed,
+        seed,
         fingerprint: assessor.fingerprint(),
         set,
         stop_limit_m: problem.file.limits.stop_distance_max_m,
     };
-    let records = if a.merge.is_empty() { run_samples(a, &assessor, &ctx, &out)? } else { merged(a, &ctx)? };
+    let records =
+        if a.merge.is_empty() { run_samples(a, samples, &assessor, &ctx, &out)? } else { merged(a, &ctx)? };
     let mut res = DispersionResults::from_records(&ctx, records);
     res.notes.push(
         "probability: landed samples over assessed ones; intervals at 95 %: Clopper-Pearson (exact, conservative) \
@@ -176,9 +177,15 @@ fn merged(a: &Args, ctx: &Context) -> Result<Vec<SampleRecord>> {
 
 /// The samples `first .. first + samples` assessed, resuming from `out`
 /// when it holds this assessment, checkpointed into it as they go.
-fn run_samples(a: &Args, assessor: &Assessor, ctx: &Context, out: &Path) -> Result<Vec<SampleRecord>> {
+fn run_samples(
+    a: &Args,
+    samples: u64,
+    assessor: &Assessor,
+    ctx: &Context,
+    out: &Path,
+) -> Result<Vec<SampleRecord>> {
     let mut records: Vec<SampleRecord> = Vec::new();
-    let range = a.first..a.first + a.samples;
+    let range = a.first..a.first + samples;
     if out.exists() {
         let old = DispersionResults::read(out)?;
         DispersionResults::from_records(ctx, Vec::new()).same_assessment(&old).map_err(|why| {
@@ -186,13 +193,13 @@ fn run_samples(a: &Args, assessor: &Assessor, ctx: &Context, out: &Path) -> Resu
         })?;
         records = old.samples.into_iter().filter(|r| range.contains(&r.index)).collect();
         if !records.is_empty() {
-            eprintln!("resuming: {} of {} samples already in {}", records.len(), a.samples, out.display());
+            eprintln!("resuming: {} of {} samples already in {}", records.len(), samples, out.display());
         }
     }
     let have: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
     let todo: Vec<u64> = range.filter(|i| !have.contains(i)).collect();
     let bar = if std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::new(a.samples)
+        indicatif::ProgressBar::new(samples)
     } else {
         indicatif::ProgressBar::hidden()
     };

@@ -252,6 +252,8 @@ pub fn run(a: &Args) -> Result<()> {
         },
         &mut on_trial,
     )?;
+    // Also when this shard held no point: its file says so.
+    file.write(&out)?;
     out!("{}", print::requirement_table(&file))?;
     outln!("wrote {}", out.display())?;
     let open = file.points.iter().filter(|p| p.verdict == Verdict::Undecided).count();

@@ -46,3 +46,51 @@ pub enum PlanSolveError {
     #[error(transparent)]
     Collocation(#[from] CollocationError),
 }
+
+/// A problem's landing under its own dispersions, as a sweep case reports
+/// it: the plan solved with its margins, then samples `0..N` of the
+/// problem's seed flown by its tracker on `jobs` threads (`N` and the seed
+/// from its `dispersions` section). What keeps a case from flying (no
+/// feasible plan, no tracker) is a note, not an error: the nominal verdict
+/// beside it stands.
+pub fn assess_case(problem: &Problem, jobs: usize) -> crate::io::results::CaseDispersions {
+    use crate::io::dispersions::DEFAULT_SAMPLES;
+    use crate::io::results::{CaseDispersions, Verdict};
+    let t0 = std::time::Instant::now();
+    let spec = problem.file.dispersions.unwrap_or_default();
+    let set = spec.resolve();
+    let (samples, seed) = (spec.samples.unwrap_or(DEFAULT_SAMPLES), spec.seed.unwrap_or(1));
+    let mut out = CaseDispersions { seed, ..Default::default() };
+    let done = |mut out: CaseDispersions, note: String| {
+        out.notes.push(note);
+        out.wall_time_s = t0.elapsed().as_secs_f64();
+        out
+    };
+    let plan = match solve_plan(problem, &set) {
+        Ok(p) => p,
+        Err(e) => return done(out, format!("the plan could not be solved: {e}")),
+    };
+    out.plan = plan.verdict.unwrap_or_default();
+    if out.plan != Verdict::Feasible {
+        let v = format!("{:?}", out.plan).to_lowercase();
+        return done(out, format!("the plan with its margins is {v}: no flight"));
+    }
+    let a = match super::Assessor::new(problem, &plan, set, seed, super::AssessMode::Fly) {
+        Ok(a) => a,
+        Err(e) => return done(out, format!("no tracker: {e}")),
+    };
+    let indices: Vec<u64> = (0..samples).collect();
+    let records = super::assess(&a, &indices, jobs, &|| {});
+    out.samples = records.len() as u64;
+    out.landed = records.iter().filter(|r| r.landed).count() as u64;
+    for r in &records {
+        for f in &r.failures {
+            *out.failures.entry(f.limit.clone()).or_default() += 1;
+        }
+    }
+    let ci = super::stats::clopper_pearson(out.landed, out.samples, 0.95);
+    out.estimate = (out.samples > 0).then(|| out.landed as f64 / out.samples as f64);
+    out.interval = (out.samples > 0).then_some([ci.low, ci.high]);
+    out.wall_time_s = t0.elapsed().as_secs_f64();
+    out
+}

@@ -147,7 +147,20 @@ pub struct DispersionSpec {
     /// by).
     #[serde(default)]
     pub plan_margins: PlanMargins,
+    /// Flights per assessment when none is asked for on the command line,
+    /// and per case of a sweep (default [`DEFAULT_SAMPLES`]).
+    pub samples: Option<u64>,
+    /// The samples' seed, likewise (default 1).
+    pub seed: Option<u64>,
 }
+
+/// Flights per assessment when neither the command line nor the problem
+/// says.
+pub const DEFAULT_SAMPLES: u64 = 1000;
+
+/// The most samples one assessment may ask for: every sample's record is
+/// kept.
+pub const MAX_SAMPLES: u64 = 1_000_000;
 
 /// The plan's margins to the limits: the plan flown under dispersions is
 /// the solution of the problem with each limit moved inward by its margin;
@@ -338,6 +351,11 @@ impl DispersionSpec {
     /// path (under `at`) and the reason.
     pub fn validate(&self, at: &str) -> Result<(), (String, String)> {
         self.plan_margins.check()?;
+        // Every sample's record is kept: a bound on the count bounds the
+        // memory a problem file can ask for.
+        if let Some(n) = self.samples.filter(|&n| n == 0 || n > MAX_SAMPLES) {
+            return Err((format!("{at}.samples"), format!("{n}: expected 1 to {MAX_SAMPLES}")));
+        }
         let s = self.resolve();
         // Each quantity's largest magnitude a draw may have: beyond it the
         // world is not one the model describes (a negative mass, a

@@ -568,6 +568,36 @@ pub struct Results {
     /// version): a resumed sweep reuses the file only under the same one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fingerprint: Option<String>,
+    /// A sweep case's probability of landing under its problem's
+    /// dispersions (a case whose problem has a `dispersions` section).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dispersions: Option<CaseDispersions>,
+}
+
+/// A sweep case's landing under dispersions: its plan (the case solved
+/// with the plan's margins) flown by its tracker through samples
+/// `0..samples` of `seed` (`fly` mode).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CaseDispersions {
+    /// The plan's verdict; no flight without a feasible plan.
+    pub plan: Verdict,
+    /// The samples' seed.
+    pub seed: u64,
+    /// Flights flown.
+    pub samples: u64,
+    /// Flights that landed.
+    pub landed: u64,
+    /// `landed / samples` (null without flights).
+    pub estimate: Option<f64>,
+    /// Two-sided 95 % Clopper–Pearson interval (null without flights).
+    pub interval: Option<[f64; 2]>,
+    /// Failed flights by limit (a flight may fail several).
+    pub failures: BTreeMap<String, u64>,
+    /// What else to know (why there was no flight).
+    #[serde(default)]
+    pub notes: Vec<String>,
+    /// Wall time of the plan and the flights, s.
+    pub wall_time_s: f64,
 }
 
 impl Results {

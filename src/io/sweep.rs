@@ -633,6 +633,10 @@ pub struct CaseSummary {
     pub wall_time_s: f64,
     /// Case it warm-started from.
     pub warm_start_from: Option<usize>,
+    /// The case's landing under its problem's dispersions (a sweep whose
+    /// problem carries them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dispersions: Option<super::results::CaseDispersions>,
     /// Error message of a failed case.
     pub error: Option<String>,
 }

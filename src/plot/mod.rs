@@ -20,6 +20,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
+mod probability;
+
 /// Why figures could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -239,6 +241,7 @@ enum Figure {
     Grid { title: String, panels: Vec<Panel>, cols: usize },
     Map(MapFigure),
     Bars(BarFigure),
+    Probability(probability::ProbabilityFigure),
 }
 
 fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), DrawError> {
@@ -246,6 +249,7 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
         Figure::Grid { title, panels, cols } => draw_grid(root, title, panels, *cols),
         Figure::Map(m) => draw_map(root, m),
         Figure::Bars(b) => draw_bars(root, b),
+        Figure::Probability(m) => probability::draw(root, m),
     }
 }
 
@@ -996,6 +1000,13 @@ fn plot_with(
                 let title = format!("{}: the landing against {}", s.name, axis_label(&axis));
                 let fig = Figure::Grid { title, panels, cols: 2 };
                 written.extend(write_figure(&out.join(format!("{stem}_trend")), (1400, 560), fig)?);
+            }
+            if let Some(pm) = probability::figure(&s, requirements) {
+                written.extend(write_figure(
+                    &out.join(format!("{stem}_probability")),
+                    (1600, 660),
+                    Figure::Probability(pm),
+                )?);
             }
             let m = with_curves(map_figure(&s, None));
             let default_x = field(&m.x_axis).to_string();

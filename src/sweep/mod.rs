@@ -191,6 +191,21 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
         }
     };
     res.fingerprint = job.fingerprint.clone();
+    // A case whose problem carries dispersions is also flown through
+    // them, about its own plan, on this worker's one thread (the sweep
+    // runs a worker per job).
+    if job.method != Method::Shooting && p.file.dispersions.is_some() {
+        res.dispersions = Some(match res.verdict {
+            Some(Verdict::Feasible) => crate::dispersion::plan::assess_case(&p, 1),
+            v => crate::io::results::CaseDispersions {
+                notes: vec![format!(
+                    "the nominal case is {}: no plan to fly",
+                    v.map_or("undecided".into(), |v| format!("{v:?}").to_lowercase())
+                )],
+                ..Default::default()
+            },
+        });
+    }
     if let Some(n) = job.retry_from {
         // The retry's cost includes the cold attempt's: its passes come
         // first in the history and its time is added.
@@ -343,6 +358,7 @@ fn summarize_case(case: &Case, source: Option<usize>, files: CaseFiles) -> Optio
             s.binding = binding(&s.margins);
             s.iterations = r.mesh_history.iter().map(|m| m.iterations).sum();
             s.wall_time_s = r.total_time_s;
+            s.dispersions = r.dispersions;
         }
         CaseFiles::Ended(f) => {
             s.status = f.status.into();
