@@ -2,7 +2,8 @@
 # Regenerates the example results and their figures:
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
 # QUICK=1 skips the long runs (the thesis sweep, about 32 min on 2 cores, its
-# requirement curves, the dispersions of the baselines, about 20 min, and
+# requirement curves, the dispersions of the baselines, about 20 min, the
+# robust requirements and the thesis grid under dispersions, about 2 h, and
 # the shooting comparison, a few minutes) and keeps the rest. A requirement run with undecided points exits 2 and is kept.
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
 # BENCH=1 first runs the benchmark into results/bench.json (a few minutes;
@@ -60,7 +61,25 @@ if [[ -z "${QUICK:-}" ]]; then
   done
   "$TOUCHDOWN" sweep problems/sweep_wind.json --out "$out/sweep_wind" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_wind/summary.json"  # into sweep_wind/figures
-  "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" "$out"/sweep_thesis_wing_area_m2_*.json \
-    "$out"/sweep_thesis_xld_*.json --out "$out/figures"
+  "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" "$out"/sweep_thesis_wing_area_m2_xld1.json \
+    "$out"/sweep_thesis_wing_area_m2_xld1.5-2.json "$out"/sweep_thesis_xld_*.json --out "$out/figures"
+  # Under dispersions: the robust wing at P = 0.99, one lift factor per
+  # shard (about 35 min on 2 cores), the robust wing at P = 0.5 at XLD 1,
+  # and the thesis grid with each case flown 500 times.
+  rreq="requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,500 --probability 0.99 --samples 1000 --jobs 1"
+  for k in 1 2 3; do
+    rm -f "$out/robust_shard$k.json"
+    "$TOUCHDOWN" $rreq --shard "$k/3" --out "$out/robust_shard$k.json" &
+  done
+  wait
+  rm -f "$out/sweep_thesis_wing_area_m2_p0.99.json"
+  "$TOUCHDOWN" $rreq --merge "$out"/robust_shard{1,2,3}.json --out "$out/sweep_thesis_wing_area_m2_p0.99.json"
+  rm -f "$out"/robust_shard{1,2,3}.json
+  rm -f "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"
+  "$TOUCHDOWN" requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,500 \
+    --probability 0.5 --samples 200 --at xld=1 --out "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"
+  "$TOUCHDOWN" sweep problems/sweep_thesis_dispersions.json --out "$out/sweep_thesis_dispersions" --jobs 2
+  "$TOUCHDOWN" plot "$out/sweep_thesis_dispersions/summary.json" "$out/sweep_thesis_wing_area_m2_p0.99.json" \
+    "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"  # the probability map into sweep_thesis_dispersions/figures
 fi
 echo "results and figures in $out"

@@ -13,6 +13,10 @@ use plotters::prelude::*;
 /// The contour levels drawn, with their line widths.
 pub const LEVELS: [(f64, u32); 3] = [(0.5, 1), (0.9, 2), (0.99, 4)];
 
+/// A panel's requirement curves: (panel value, nominal, robust), each
+/// `(x, y)` ordered along y.
+type PanelCurves = (f64, Vec<(f64, f64)>, Vec<(f64, f64)>);
+
 /// A probability map's content.
 #[derive(Debug, Clone)]
 pub struct ProbabilityFigure {
@@ -26,8 +30,8 @@ pub struct ProbabilityFigure {
     pub(super) ys: Vec<f64>,
     /// (panel value, x, y, estimate: none without flights, samples).
     pub(super) cells: Vec<(f64, f64, f64, Option<f64>, u64)>,
-    /// (panel value, nominal curve, robust curve) from requirement files.
-    pub(super) curves: Vec<(f64, Vec<(f64, f64)>, Vec<(f64, f64)>)>,
+    /// The nominal and robust curves of requirement files.
+    pub(super) curves: Vec<PanelCurves>,
     /// The robust curves' probability, for the legend.
     pub(super) robust_p: Option<f64>,
 }

@@ -370,7 +370,7 @@ mod tests {
         assert!(!ok);
         assert!(notes[0].contains("land at 1") && notes[0].contains("at 2"), "{notes:?}");
         // Toward smaller values (a mass), the same outcomes read backwards.
-        assert!(monotonicity(&rising, false).0 == false);
+        assert!(!monotonicity(&rising, false).0);
         // A pass nearer the nominal than a failure.
         let skip = [trial(1.0, "1111", true), trial(2.0, "1111", false)];
         assert!(!monotonicity(&skip, true).0);
