@@ -300,9 +300,14 @@ pub fn sweep_summary(summary: &Summary) -> String {
         summary.wall_time_s
     );
     for c in &summary.cases {
+        // Under dispersions: the probability of landing beside the verdict.
+        let p = c.dispersions.as_ref().map_or(String::new(), |d| match (d.estimate, d.interval) {
+            (Some(e), Some([lo, hi])) => format!("; P(land) {e:.3} [{lo:.3}, {hi:.3}] of {}", d.samples),
+            _ => format!("; P(land) -: {}", d.notes.join("; ")),
+        });
         let _ = writeln!(
             s,
-            "  {:03} {:<48} {:<10} {:<26} {}",
+            "  {:03} {:<48} {:<10} {:<26} {}{p}",
             c.index,
             config(c),
             c.verdict.as_str(),
