@@ -213,9 +213,14 @@ enum Command {
         #[arg(long)]
         figures: Option<PathBuf>,
         /// Merge these results files of one assessment into --out instead
-        /// of assessing.
+        /// of assessing (every sample of --first .. --first + --samples
+        /// must be in one of them).
         #[arg(long)]
         merge: Vec<PathBuf>,
+        /// With --merge: write the merged file even when samples are
+        /// missing (its notes list them).
+        #[arg(long)]
+        partial: bool,
         /// Write sample I's world as a problem file to --out instead.
         #[arg(long)]
         world: Option<u64>,
@@ -233,6 +238,46 @@ enum Command {
         /// without it a merge of an incomplete sweep is refused.
         #[arg(long)]
         partial: bool,
+        /// Write the summary here instead of into the first directory.
+        #[arg(long)]
+        summary: Option<PathBuf>,
+    },
+    /// Spread a sweep, a dispersion run or a requirement run over a Slurm
+    /// job array with a merge job after it; submitting again runs only what
+    /// is missing or failed.
+    Submit {
+        /// Array tasks.
+        #[arg(long, default_value_t = 2)]
+        tasks: usize,
+        /// Cores per task (each task's --jobs).
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Slurm time limit per task (e.g. 2:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Slurm memory per task (e.g. 2G).
+        #[arg(long)]
+        mem: Option<String>,
+        /// Output directory of the parts, the scripts, the logs and the merge
+        /// (default: results/slurm_NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the job scripts; write and submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// The run, after `--`: `sweep SWEEP.json ...`, `dispersions PROBLEM.json ...`
+        /// or `requirement FILE ...` (without --out, --jobs, --shard or --merge).
+        #[arg(last = true, required = true)]
+        command: Vec<String>,
+    },
+    /// What a submitted run's directory holds: each task's cases, samples or
+    /// points done, running, failed, and what is missing (from the files).
+    Status {
+        /// The directory `touchdown submit` wrote.
+        dir: PathBuf,
     },
     /// Draw the figures of results files, sweep summaries or comparisons
     /// (PNG and SVG).
@@ -285,6 +330,101 @@ enum Command {
 /// The exit code of a command line that does not parse (sysexits'
 /// `EX_USAGE`): apart from 2, which says "done, but undecided".
 const EXIT_USAGE: u8 = 64;
+
+/// The run `touchdown submit` spreads, parsed as this program parses it,
+/// with the flags each task sets itself refused.
+fn work_of(command: &[String]) -> anyhow::Result<cli::submit::Work> {
+    use cli::submit::Work;
+    let cli = Cli::try_parse_from(std::iter::once("touchdown".to_string()).chain(command.iter().cloned()))
+        .map_err(|e| anyhow::anyhow!("the command after --: {}", e.render().to_string().trim()))?;
+    let own = |set: bool, flag: &str| -> anyhow::Result<()> {
+        if set {
+            anyhow::bail!("the command after --: {flag} is set by touchdown submit for each task; leave it out");
+        }
+        Ok(())
+    };
+    let s = |v: &dyn std::fmt::Display| v.to_string();
+    match cli.command {
+        Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
+            own(jobs.is_some(), "--jobs")?;
+            own(out.is_some(), "--out")?;
+            own(shard.is_some(), "--shard")?;
+            let mut extra = Vec::new();
+            if method == MethodArg::Shooting {
+                extra.extend(["--method".into(), "shooting".into()]);
+            }
+            if retry_failed {
+                extra.push("--retry-failed".into());
+            }
+            Ok(Work::Sweep { file: sweep, extra })
+        }
+        Command::Dispersions {
+            problem, samples, first, seed, mode, jobs, out, plan, figures, merge, partial, world, warm,
+        } => {
+            own(jobs.is_some(), "--jobs")?;
+            own(out.is_some(), "--out")?;
+            own(!merge.is_empty() || partial, "--merge")?;
+            own(world.is_some(), "--world")?;
+            own(figures.is_some(), "--figures (draw them from the merged file)")?;
+            let mut extra = Vec::new();
+            if let Some(seed) = seed {
+                extra.extend(["--seed".into(), s(&seed)]);
+            }
+            if mode == AssessArg::Replan {
+                extra.extend(["--mode".into(), "replan".into()]);
+            }
+            if let Some(p) = plan {
+                extra.extend(["--plan".into(), p.display().to_string()]);
+            }
+            if warm {
+                extra.push("--warm".into());
+            }
+            Ok(Work::Dispersions { problem, samples, first, extra })
+        }
+        Command::Requirement {
+            file,
+            minimize,
+            maximize,
+            range,
+            at,
+            out,
+            probability,
+            samples,
+            seed,
+            confidence,
+            tolerance,
+            ratio,
+            jobs,
+            shard,
+            merge,
+        } => {
+            own(jobs.is_some(), "--jobs")?;
+            own(out.is_some(), "--out")?;
+            own(shard.is_some(), "--shard")?;
+            own(!merge.is_empty(), "--merge")?;
+            let mut extra = Vec::new();
+            for (flag, v) in [("--minimize", minimize), ("--maximize", maximize)] {
+                if let Some(v) = v {
+                    extra.extend([flag.into(), v]);
+                }
+            }
+            if let Some(r) = range {
+                extra.extend(["--range".into(), r.iter().map(|v| s(v)).collect::<Vec<_>>().join(",")]);
+            }
+            for a in at {
+                extra.extend(["--at".into(), a]);
+            }
+            if let Some(p) = probability {
+                extra.extend(["--probability".into(), s(&p)]);
+                extra.extend(["--samples".into(), s(&samples), "--seed".into(), s(&seed)]);
+                extra.extend(["--confidence".into(), s(&confidence), "--tolerance".into(), s(&tolerance)]);
+                extra.extend(["--ratio".into(), s(&ratio)]);
+            }
+            Ok(Work::Requirement { file, extra })
+        }
+        _ => anyhow::bail!("the command after --: expected sweep, dispersions or requirement"),
+    }
+}
 
 fn main() -> ExitCode {
     let args = match Cli::try_parse() {
@@ -339,7 +479,7 @@ fn main() -> ExitCode {
             merge: &merge,
         }),
         Command::Compare { file, out, jobs } => cli::compare(&file, out.as_deref(), jobs),
-        Command::Merge { dirs, partial } => cli::merge(&dirs, partial),
+        Command::Merge { dirs, partial, summary } => cli::merge(&dirs, partial, summary.as_deref()),
         Command::Dispersions {
             problem,
             samples,
@@ -351,6 +491,7 @@ fn main() -> ExitCode {
             plan,
             figures,
             merge,
+            partial,
             world,
             warm,
         } => cli::dispersions::run(&cli::dispersions::Args {
@@ -367,10 +508,28 @@ fn main() -> ExitCode {
             plan: plan.as_deref(),
             figures: figures.as_deref(),
             merge: &merge,
+            partial,
             world,
             warm,
         }),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
+        Command::Submit { tasks, cpus_per_task, partition, time, mem, out, dry_run, command } => {
+            work_of(&command).and_then(|w| {
+                cli::submit::run(
+                    &w,
+                    &cli::submit::Args {
+                        tasks,
+                        cpus_per_task,
+                        partition: partition.as_deref(),
+                        time: time.as_deref(),
+                        mem: mem.as_deref(),
+                        out: out.as_deref(),
+                        dry_run,
+                    },
+                )
+            })
+        }
+        Command::Status { dir } => cli::submit::status(&dir),
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             cli::trim(&problem, &mach, bodyflap_deg, altitude_m)
         }

@@ -34,6 +34,8 @@ pub struct Args<'a> {
     pub figures: Option<&'a Path>,
     /// Results files to merge instead of assessing.
     pub merge: &'a [PathBuf],
+    /// A merge may lack samples.
+    pub partial: bool,
     /// `replan` warm-started from the plan.
     pub warm: bool,
     /// Write this sample's world as a problem file instead (its steady
@@ -88,7 +90,19 @@ pub fn run(a: &Args) -> Result<()> {
     };
     let records =
         if a.merge.is_empty() { run_samples(a, samples, &assessor, &ctx, &out)? } else { merged(a, &ctx)? };
+    // A merge covers the samples asked for, or says which are missing.
+    let have: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
+    let missing: Vec<u64> = (a.first..a.first + samples).filter(|i| !have.contains(i)).collect();
+    let missing_note = (!a.merge.is_empty() && !missing.is_empty()).then(|| {
+        format!("{} of samples {}..{} missing: {}", missing.len(), a.first, a.first + samples, ranges(&missing))
+    });
+    if let Some(m) = missing_note.as_ref().filter(|_| !a.partial) {
+        bail!("--merge: {m}; merge the other parts too, or pass --partial to write what there is");
+    }
     let mut res = DispersionResults::from_records(&ctx, records);
+    if let Some(m) = missing_note {
+        res.notes.push(format!("partial: {m}"));
+    }
     res.notes.push(
         "probability: landed samples over assessed ones; intervals at 95 %: Clopper-Pearson (exact, conservative) \
          and Wilson; lower_bound_90 is the one-sided Clopper-Pearson bound at 90 %"
@@ -117,6 +131,21 @@ pub fn run(a: &Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Sample indices as runs, `0-9, 12` (at most 20 runs, then how many more).
+fn ranges(v: &[u64]) -> String {
+    let mut runs: Vec<(u64, u64)> = Vec::new();
+    for &i in v {
+        match runs.last_mut() {
+            Some((_, hi)) if *hi + 1 == i => *hi = i,
+            _ => runs.push((i, i)),
+        }
+    }
+    let text: Vec<String> =
+        runs.iter().take(20).map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") }).collect();
+    let more = if runs.len() > 20 { format!(" and {} more runs", runs.len() - 20) } else { String::new() };
+    format!("{}{more}", text.join(", "))
 }
 
 /// `--world I`: sample I's steady world as a problem file.

@@ -18,6 +18,7 @@ macro_rules! outln {
 pub mod dispersions;
 mod print;
 pub mod requirement;
+pub mod submit;
 
 use anyhow::{bail, Context, Result};
 use std::io::{IsTerminal, Write};
@@ -499,8 +500,8 @@ pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
 }
 
 /// `touchdown merge`.
-pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<()> {
-    let summary = touchdown::sweep::merge(dirs, partial)?;
+pub fn merge(dirs: &[PathBuf], partial: bool, summary_path: Option<&Path>) -> Result<()> {
+    let summary = touchdown::sweep::merge(dirs, partial, summary_path)?;
     if !summary.missing.is_empty() {
         outln!(
             "partial: {} case(s) missing: {}",
@@ -509,8 +510,10 @@ pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<()> {
         )?;
     }
     out!("{}", print::sweep_summary(&summary))?;
-    if let Some(d) = dirs.first() {
-        outln!("wrote {}", d.join("summary.json").display())?;
+    match (summary_path, dirs.first()) {
+        (Some(p), _) => outln!("wrote {}", p.display())?,
+        (None, Some(d)) => outln!("wrote {}", d.join("summary.json").display())?,
+        _ => {}
     }
     Ok(())
 }

@@ -309,9 +309,9 @@ impl DispersionResults {
                 other.fingerprint, self.fingerprint
             ));
         }
-        if self.plan != other.plan {
-            return Err(format!("another plan ({}, not {})", other.plan, self.plan));
-        }
+        // The plan's file name is not compared: the fingerprint holds the
+        // plan's points and the gains bit for bit, so the same plan solved
+        // by two tasks of an array (two files) is one assessment.
         Ok(())
     }
 }

@@ -805,13 +805,21 @@ pub fn missing_cases(sweep: &Sweep, dirs: &[PathBuf]) -> Vec<usize> {
         .collect()
 }
 
+/// Whether a sweep runs into `dir` now: its lock is held by a process
+/// (the lock is released when that process ends, however it ends).
+pub fn is_running(dir: &Path) -> bool {
+    let Ok(f) = std::fs::OpenOptions::new().write(true).open(dir.join(".lock")) else { return false };
+    matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock))
+}
+
 /// Combines the case files of several output directories (shards) into one
-/// summary written to the first directory. Every directory must hold the
+/// summary written to `target` (default: the first directory's
+/// `summary.json`). Every directory must hold the
 /// same sweep (the same case fingerprints), every case must have a file
 /// in one of them unless `partial` (the summary then lists the missing
 /// cases), and a summary that would list fewer finished cases than the one
 /// it replaces is not written.
-pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<Summary, SweepError> {
+pub fn merge(dirs: &[PathBuf], partial: bool, target: Option<&Path>) -> Result<Summary, SweepError> {
     let Some(first) = dirs.first() else { return Err(SweepError::NoDirectories) };
     let sweep = sweep_of_dir(first)?;
     let prints = |s: &Sweep| -> Vec<Option<String>> {
@@ -840,7 +848,7 @@ pub fn merge(dirs: &[PathBuf], partial: bool) -> Result<Summary, SweepError> {
     }
     let mut summary = summarize(&sweep, dirs, 0.0, None);
     summary.missing = missing;
-    let path = first.join("summary.json");
+    let path = target.map_or_else(|| first.join("summary.json"), Path::to_path_buf);
     if path.exists() {
         let old = Summary::read(&path)?;
         if old.finished > summary.finished {
