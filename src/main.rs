@@ -339,7 +339,9 @@ fn work_of(command: &[String]) -> anyhow::Result<cli::submit::Work> {
         .map_err(|e| anyhow::anyhow!("the command after --: {}", e.render().to_string().trim()))?;
     let own = |set: bool, flag: &str| -> anyhow::Result<()> {
         if set {
-            anyhow::bail!("the command after --: {flag} is set by touchdown submit for each task; leave it out");
+            anyhow::bail!(
+                "the command after --: {flag} is set by touchdown submit for each task; leave it out"
+            );
         }
         Ok(())
     };
@@ -359,7 +361,19 @@ fn work_of(command: &[String]) -> anyhow::Result<cli::submit::Work> {
             Ok(Work::Sweep { file: sweep, extra })
         }
         Command::Dispersions {
-            problem, samples, first, seed, mode, jobs, out, plan, figures, merge, partial, world, warm,
+            problem,
+            samples,
+            first,
+            seed,
+            mode,
+            jobs,
+            out,
+            plan,
+            figures,
+            merge,
+            partial,
+            world,
+            warm,
         } => {
             own(jobs.is_some(), "--jobs")?;
             own(out.is_some(), "--out")?;

@@ -94,7 +94,13 @@ pub fn run(a: &Args) -> Result<()> {
     let have: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
     let missing: Vec<u64> = (a.first..a.first + samples).filter(|i| !have.contains(i)).collect();
     let missing_note = (!a.merge.is_empty() && !missing.is_empty()).then(|| {
-        format!("{} of samples {}..{} missing: {}", missing.len(), a.first, a.first + samples, ranges(&missing))
+        format!(
+            "{} of samples {}..{} missing: {}",
+            missing.len(),
+            a.first,
+            a.first + samples,
+            ranges(&missing)
+        )
     });
     if let Some(m) = missing_note.as_ref().filter(|_| !a.partial) {
         bail!("--merge: {m}; merge the other parts too, or pass --partial to write what there is");

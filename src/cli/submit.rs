@@ -117,7 +117,10 @@ fn quote(arg: &str) -> String {
 }
 
 fn line(exe: &Path, args: &[String]) -> String {
-    std::iter::once(quote(&exe.display().to_string())).chain(args.iter().map(|a| quote(a))).collect::<Vec<_>>().join(" ")
+    std::iter::once(quote(&exe.display().to_string()))
+        .chain(args.iter().map(|a| quote(a)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The tasks, their parts and the merge of `work` into `dir`.
@@ -143,7 +146,14 @@ fn plan(work: &Work, a: &Args, dir: &Path) -> Result<SubmitFile> {
                 let part = s(&dir.join(format!("task_{k}")));
                 let mut t = vec!["sweep".into(), input.clone()];
                 t.extend(extra.iter().cloned());
-                t.extend(["--shard".into(), format!("{k}/{n}"), "--jobs".into(), jobs.clone(), "--out".into(), part.clone()]);
+                t.extend([
+                    "--shard".into(),
+                    format!("{k}/{n}"),
+                    "--jobs".into(),
+                    jobs.clone(),
+                    "--out".into(),
+                    part.clone(),
+                ]);
                 f.tasks.push(t);
                 f.parts.push(part);
             }
@@ -197,7 +207,14 @@ fn plan(work: &Work, a: &Args, dir: &Path) -> Result<SubmitFile> {
                 let part = s(&dir.join(format!("part_{k}.json")));
                 let mut t = vec!["requirement".into(), input.clone()];
                 t.extend(extra.iter().cloned());
-                t.extend(["--shard".into(), format!("{k}/{n}"), "--jobs".into(), jobs.clone(), "--out".into(), part.clone()]);
+                t.extend([
+                    "--shard".into(),
+                    format!("{k}/{n}"),
+                    "--jobs".into(),
+                    jobs.clone(),
+                    "--out".into(),
+                    part.clone(),
+                ]);
                 f.tasks.push(t);
                 f.parts.push(part);
             }
@@ -352,7 +369,8 @@ pub fn status(dir: &Path) -> Result<()> {
     match f.kind.as_str() {
         "sweep" => {
             let dirs: Vec<PathBuf> = f.parts.iter().map(PathBuf::from).collect();
-            let started: Vec<PathBuf> = dirs.iter().filter(|d| d.join("manifest.json").exists()).cloned().collect();
+            let started: Vec<PathBuf> =
+                dirs.iter().filter(|d| d.join("manifest.json").exists()).cloned().collect();
             let sweep = match started.first() {
                 Some(d) => touchdown::sweep::sweep_of_dir(d)?,
                 None => touchdown::io::sweep::Sweep::load(Path::new(&f.input))?,
@@ -381,7 +399,12 @@ pub fn status(dir: &Path) -> Result<()> {
             missing_line = if missing.is_empty() {
                 format!("every one of the {} cases has a file", sweep.n_cases)
             } else {
-                format!("{} of {} cases missing: {}", missing.len(), sweep.n_cases, touchdown::sweep::list_cases(&missing))
+                format!(
+                    "{} of {} cases missing: {}",
+                    missing.len(),
+                    sweep.n_cases,
+                    touchdown::sweep::list_cases(&missing)
+                )
             };
         }
         "dispersions" => {
@@ -409,13 +432,21 @@ pub fn status(dir: &Path) -> Result<()> {
                 let (done, undecided) = match touchdown::io::requirement::RequirementFile::read(path) {
                     Ok(r) => (
                         r.points.len() as u64,
-                        r.points.iter().filter(|p| p.verdict == touchdown::io::results::Verdict::Undecided).count()
-                            as u64,
+                        r.points
+                            .iter()
+                            .filter(|p| p.verdict == touchdown::io::results::Verdict::Undecided)
+                            .count() as u64,
                     ),
                     Err(_) => (0, 0),
                 };
                 let state = if path.exists() { "written" } else { "not started" };
-                parts.push(PartState { label: format!("task {}", k + 1), done, of: None, failed: undecided, state });
+                parts.push(PartState {
+                    label: format!("task {}", k + 1),
+                    done,
+                    of: None,
+                    failed: undecided,
+                    state,
+                });
             }
         }
     }
