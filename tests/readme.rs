@@ -200,6 +200,25 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             "bench problems/shuttle_landing.json --scales 1",
             s(&["bench", "problems/shuttle_landing.json", "--scales", "1"]),
         ),
+        (
+            "requirement problems/shuttle_landing.json --minimize wing_area_m2 --probability 0.9 --samples 40",
+            s(&[
+                "requirement",
+                "problems/shuttle_landing.json",
+                "--minimize",
+                "wing_area_m2",
+                "--probability",
+                "0.9",
+                "--samples",
+                "40",
+                "--out",
+                &t("robust.json"),
+            ]),
+        ),
+        (
+            "submit --tasks 4 --dry-run -- sweep problems/sweep_thesis_dispersions.json",
+            s(&["submit", "--tasks", "4", "--dry-run", "--", "sweep", "problems/sweep_thesis_dispersions.json"]),
+        ),
     ];
     let mut variants = variants;
     variants.extend(dispersion_variants(&t));

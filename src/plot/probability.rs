@@ -17,6 +17,10 @@ pub const LEVELS: [(f64, u32); 3] = [(0.5, 1), (0.9, 2), (0.99, 4)];
 /// `(x, y)` ordered along y.
 type PanelCurves = (f64, Vec<(f64, f64)>, Vec<(f64, f64)>);
 
+/// A case's cell: (panel value, x, y, estimate (none without flights),
+/// samples, what the cell says without an estimate).
+type Cell = (f64, f64, f64, Option<f64>, u64, String);
+
 /// A probability map's content.
 #[derive(Debug, Clone)]
 pub struct ProbabilityFigure {
@@ -28,12 +32,14 @@ pub struct ProbabilityFigure {
     /// The grid's values along x and y.
     pub(super) xs: Vec<f64>,
     pub(super) ys: Vec<f64>,
-    /// (panel value, x, y, estimate: none without flights, samples).
-    pub(super) cells: Vec<(f64, f64, f64, Option<f64>, u64)>,
+    /// (panel value, x, y, estimate: none without flights, samples, why
+    /// none).
+    pub(super) cells: Vec<Cell>,
     /// The nominal and robust curves of requirement files.
     pub(super) curves: Vec<PanelCurves>,
-    /// The robust curves' probability, for the legend.
-    pub(super) robust_p: Option<f64>,
+    /// Each requirement file's probability, and whether any of its robust
+    /// values was reached (for the legend).
+    pub(super) robust_p: Vec<(f64, bool)>,
 }
 
 /// The figure of `s`, or `None` when no case carries a probability.
@@ -57,7 +63,22 @@ pub fn figure(s: &Summary, requirements: &[RequirementFile]) -> Option<Probabili
         .map(|c| {
             let pv = panel_axis.as_ref().map_or(0.0, |a| val(c, a));
             let d = c.dispersions.as_ref();
-            (pv, val(c, &x_axis), val(c, &y_axis), d.and_then(|d| d.estimate), d.map_or(0, |d| d.samples))
+            // Without flights: the nominal case does not land, or its plan
+            // (with the margins) does not.
+            let why = match d {
+                Some(d) if d.notes.iter().any(|n| n.starts_with("the nominal case")) => "infeasible",
+                Some(d) if d.estimate.is_none() => "no plan",
+                Some(_) => "",
+                None => "not flown",
+            };
+            (
+                pv,
+                val(c, &x_axis),
+                val(c, &y_axis),
+                d.and_then(|d| d.estimate),
+                d.map_or(0, |d| d.samples),
+                why.to_string(),
+            )
         })
         .collect::<Vec<_>>();
     let samples: Vec<u64> = cells.iter().map(|c| c.4).filter(|&n| n > 0).collect();
@@ -67,7 +88,7 @@ pub fn figure(s: &Summary, requirements: &[RequirementFile]) -> Option<Probabili
         _ => "no flights".into(),
     };
     let mut curves = Vec::new();
-    let mut robust_p = None;
+    let mut robust_p = Vec::new();
     for r in requirements.iter().filter(|r| r.param.map(|p| p.field()) == Some(field(&x_axis))) {
         for pv in &panel_values {
             let on = |p: &&crate::io::requirement::RequirementPoint| {
@@ -96,7 +117,13 @@ pub fn figure(s: &Summary, requirements: &[RequirementFile]) -> Option<Probabili
                 curves.push((*pv, nominal, robust));
             }
         }
-        robust_p = robust_p.or(r.robust.map(|s| s.probability));
+        if let Some(s) = r.robust {
+            let reached = r
+                .points
+                .iter()
+                .any(|p| p.robust.as_ref().is_some_and(|rp| rp.verdict == RobustVerdict::Reached));
+            robust_p.push((s.probability, reached));
+        }
     }
     Some(ProbabilityFigure {
         title: format!("{}: probability of landing under dispersions (fly mode, {n})", s.name),
@@ -252,9 +279,9 @@ pub fn draw<DB: DrawingBackend>(
                     fill.filled(),
                 )))
                 .map_err(e)?;
-            let label = c.3.map_or("no plan".to_string(), |p| format!("{p:.2}"));
+            let label = c.3.map_or(c.5.clone(), |p| format!("{p:.2}"));
             chart
-                .draw_series(std::iter::once(Text::new(label, (c.1 - 0.3 * xl, c.2), (SANS, 13))))
+                .draw_series(std::iter::once(Text::new(label, (c.1 - 0.45 * xl, c.2), (SANS, 13))))
                 .map_err(e)?;
             if let (Some(i), Some(j)) = (xs.iter().position(|&x| x == c.1), ys.iter().position(|&y| y == c.2))
             {
@@ -291,7 +318,13 @@ pub fn draw<DB: DrawingBackend>(
         legend.draw(&PathElement::new([(x, 28), (x, 34)], BLACK)).map_err(e)?;
         legend.draw(&Text::new(text, (x - 6, 38), (SANS, 12))).map_err(e)?;
     }
-    legend.draw(&Text::new("estimated P(land); grey: no plan", (bx, 54), (SANS, 13))).map_err(e)?;
+    legend
+        .draw(&Text::new(
+            "estimated P(land); grey: no flight (nominal infeasible, or no plan within the margins; 0 for the contours)",
+            (bx, 54),
+            (SANS, 13),
+        ))
+        .map_err(e)?;
     let mut x = bx + bw + 30;
     for (level, width) in LEVELS {
         legend.draw(&PathElement::new([(x, 18), (x + 24, 18)], BLACK.stroke_width(width))).map_err(e)?;
@@ -301,7 +334,16 @@ pub fn draw<DB: DrawingBackend>(
     legend.draw(&PathElement::new([(x, 18), (x + 24, 18)], nominal.stroke_width(3))).map_err(e)?;
     legend.draw(&Text::new("nominal requirement", (x + 30, 10), (SANS, 14))).map_err(e)?;
     x += 190;
-    let rp = m.robust_p.map_or("robust requirement".to_string(), |p| format!("robust requirement, P >= {p}"));
+    let said: Vec<String> = m
+        .robust_p
+        .iter()
+        .map(|&(p, reached)| if reached { format!("P >= {p}") } else { format!("P >= {p} not reached") })
+        .collect();
+    let rp = if said.is_empty() {
+        "robust requirement".to_string()
+    } else {
+        format!("robust: {}", said.join("; "))
+    };
     legend.draw(&PathElement::new([(x, 18), (x + 24, 18)], robust.stroke_width(3))).map_err(e)?;
     legend.draw(&Text::new(rp, (x + 30, 10), (SANS, 14))).map_err(e)?;
     root.present().map_err(e)
