@@ -183,7 +183,11 @@ fn the_shipped_wing_requirement_lies_within_the_grid_s_brackets() {
         let path = e.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         if name.starts_with("sweep_thesis_wing_area_m2") && name.ends_with(".json") {
-            points.extend(RequirementFile::read(&path).unwrap().points);
+            let f = RequirementFile::read(&path).unwrap();
+            // The robust runs repeat the nominal points (checked below).
+            if f.robust.is_none() {
+                points.extend(f.points);
+            }
         }
     }
     assert_eq!(points.len(), 15, "the five thesis masses at three XLD values");
@@ -222,6 +226,17 @@ fn the_shipped_wing_requirement_lies_within_the_grid_s_brackets() {
         }
     }
     assert_eq!(decided, points.len(), "every point decided");
+    // The robust runs solved each point's nominal requirement again (from
+    // other starts: continuation within a curve only): the same answers.
+    for name in ["sweep_thesis_wing_area_m2_p0.99.json", "sweep_thesis_wing_area_m2_xld1_p0.5.json"] {
+        let f = RequirementFile::read(&root().join("results").join(name)).unwrap();
+        assert!(f.robust.is_some(), "{name}");
+        for p in &f.points {
+            let twin = points.iter().find(|q| q.at == p.at).unwrap();
+            let (a, b) = (p.value.unwrap(), twin.value.unwrap());
+            assert!((a - b).abs() <= 1e-3 * b, "{name} {:?}: nominal {a} against {b}", p.at);
+        }
+    }
 }
 
 #[test]

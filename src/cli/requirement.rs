@@ -170,7 +170,7 @@ pub fn run(a: &Args) -> Result<()> {
         a.merge.to_vec()
     };
     for f in &sources {
-        let old = RequirementFile::read(f)?;
+        let old = RequirementFile::read_to_rewrite(f)?;
         if old.param != Some(param) || old.maximize != max || old.robust != robust {
             bail!(
                 "{}: holds another requirement run (its parameter, direction or robust settings differ); \

@@ -203,6 +203,18 @@ impl RequirementFile {
         super::read_schema(path, REQUIREMENT_SCHEMA)
     }
 
+    /// Reads a requirement file whose points will be written into another
+    /// file (a resume, a merge of shards): each point's `$.problem.aero`
+    /// made absolute, so that the writer can make it relative to its own
+    /// directory.
+    pub fn read_to_rewrite(path: &Path) -> Result<RequirementFile, FileError> {
+        let mut f = Self::read(path)?;
+        for r in f.points.iter_mut().filter_map(|p| p.results.as_mut()) {
+            r.absolute_aero(path);
+        }
+        Ok(f)
+    }
+
     /// Writes the file atomically, each point's `$.problem.aero` made
     /// relative to the file's directory (no absolute path of this machine
     /// is written).

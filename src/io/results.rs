@@ -635,6 +635,18 @@ impl Results {
         Ok(())
     }
 
+    /// Makes a relative `$.problem.aero` absolute, read as relative to
+    /// the directory of `path` (the file these results were read from):
+    /// before they are written into another directory.
+    pub fn absolute_aero(&mut self, path: &Path) {
+        if let Some(a) = self.problem.get_mut("aero") {
+            if let Some(s) = a.as_str().filter(|s| !Path::new(s).is_absolute()) {
+                let p = super::parent_dir(path).join(s);
+                *a = std::fs::canonicalize(&p).unwrap_or(p).display().to_string().into();
+            }
+        }
+    }
+
     /// Writes the file atomically, with `$.problem.aero` made relative to
     /// the file's directory so that no absolute path of this machine is
     /// written.
