@@ -94,13 +94,7 @@ pub fn run(a: &Args) -> Result<()> {
     let have: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
     let missing: Vec<u64> = (a.first..a.first + samples).filter(|i| !have.contains(i)).collect();
     let missing_note = (!a.merge.is_empty() && !missing.is_empty()).then(|| {
-        format!(
-            "{} of samples {}..{} missing: {}",
-            missing.len(),
-            a.first,
-            a.first + samples,
-            ranges(&missing)
-        )
+        format!("{} of samples {}..{} missing: {}", missing.len(), a.first, a.first + samples, runs(&missing))
     });
     if let Some(m) = missing_note.as_ref().filter(|_| !a.partial) {
         bail!("--merge: {m}; merge the other parts too, or pass --partial to write what there is");
@@ -139,19 +133,10 @@ pub fn run(a: &Args) -> Result<()> {
     Ok(())
 }
 
-/// Sample indices as runs, `0-9, 12` (at most 20 runs, then how many more).
-fn ranges(v: &[u64]) -> String {
-    let mut runs: Vec<(u64, u64)> = Vec::new();
-    for &i in v {
-        match runs.last_mut() {
-            Some((_, hi)) if *hi + 1 == i => *hi = i,
-            _ => runs.push((i, i)),
-        }
-    }
-    let text: Vec<String> =
-        runs.iter().take(20).map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") }).collect();
-    let more = if runs.len() > 20 { format!(" and {} more runs", runs.len() - 20) } else { String::new() };
-    format!("{}{more}", text.join(", "))
+/// Sample indices as runs, `0-9, 12` (the sweep's case lists' form).
+fn runs(v: &[u64]) -> String {
+    let v: Vec<usize> = v.iter().map(|&i| usize::try_from(i).unwrap_or(usize::MAX)).collect();
+    touchdown::sweep::list_cases(&v)
 }
 
 /// `--world I`: sample I's steady world as a problem file.

@@ -701,6 +701,46 @@ fn axis_label(name: &str) -> String {
     }
 }
 
+/// A map panel's chart: `x` across, `y` up, each axis named by its field,
+/// with the light grid or without it.
+fn map_panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: String,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (x_axis, y_axis): (&str, &str),
+    grid: bool,
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    DrawError,
+> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (SANS, 17))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(axis_label(x_axis))
+        .y_desc(axis_label(y_axis))
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((SANS, 13))
+        .axis_desc_style((SANS, 14))
+        .light_line_style(RGBColor(235, 235, 235));
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.draw().map_err(e)?;
+    Ok(chart)
+}
+
 fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> Result<(), DrawError> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     root.fill(&WHITE).map_err(e)?;
@@ -716,24 +756,7 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
     let grey = RGBColor(150, 150, 150);
     for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
         let title = m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {pv}", axis_label(a)));
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, (SANS, 17))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc(axis_label(&m.x_axis))
-            .y_desc(axis_label(&m.y_axis))
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style((SANS, 13))
-            .axis_desc_style((SANS, 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
+        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), true)?;
         if let Some((_, line)) = m.boundary.iter().find(|b| b.0 == pv) {
             if line.len() > 1 {
                 chart

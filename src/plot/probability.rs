@@ -4,7 +4,7 @@
 //! squares, linear along each cell edge), and the nominal and robust
 //! requirement curves of requirement files drawn over it.
 
-use super::{axis_label, field, tick, DrawError, SANS};
+use super::{axis_label, field, map_panel, DrawError, SANS};
 use crate::io::requirement::{RequirementFile, RobustVerdict};
 use crate::io::sweep::Summary;
 use plotters::coord::Shift;
@@ -250,24 +250,7 @@ pub fn draw<DB: DrawingBackend>(
     let robust = RGBColor(150, 30, 150);
     for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
         let title = m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {pv}", axis_label(a)));
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, (SANS, 17))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc(axis_label(&m.x_axis))
-            .y_desc(axis_label(&m.y_axis))
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style((SANS, 13))
-            .axis_desc_style((SANS, 14))
-            .disable_mesh()
-            .draw()
-            .map_err(e)?;
+        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), false)?;
         let mut z = vec![vec![0.0; xs.len()]; ys.len()];
         for c in m.cells.iter().filter(|c| c.0 == pv) {
             let (xl, xh) = half_widths(&xs, c.1);
