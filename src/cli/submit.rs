@@ -123,6 +123,32 @@ fn line(exe: &Path, args: &[String]) -> String {
         .join(" ")
 }
 
+/// The tasks of a run split by `--shard K/N` (a sweep, a requirement):
+/// task K is `command INPUT EXTRA --shard K/N --jobs C --out part(K)`.
+fn sharded(
+    f: &mut SubmitFile,
+    command: &str,
+    extra: &[String],
+    (n, jobs): (usize, &str),
+    part: &dyn Fn(usize) -> String,
+) {
+    for k in 1..=n {
+        let out = part(k);
+        let mut t = vec![command.to_string(), f.input.clone()];
+        t.extend(extra.iter().cloned());
+        t.extend([
+            "--shard".into(),
+            format!("{k}/{n}"),
+            "--jobs".into(),
+            jobs.to_string(),
+            "--out".into(),
+            out.clone(),
+        ]);
+        f.tasks.push(t);
+        f.parts.push(out);
+    }
+}
+
 /// The tasks, their parts and the merge of `work` into `dir`.
 fn plan(work: &Work, a: &Args, dir: &Path) -> Result<SubmitFile> {
     let s = |p: &Path| p.display().to_string();
@@ -142,21 +168,7 @@ fn plan(work: &Work, a: &Args, dir: &Path) -> Result<SubmitFile> {
     };
     match work {
         Work::Sweep { extra, .. } => {
-            for k in 1..=n {
-                let part = s(&dir.join(format!("task_{k}")));
-                let mut t = vec!["sweep".into(), input.clone()];
-                t.extend(extra.iter().cloned());
-                t.extend([
-                    "--shard".into(),
-                    format!("{k}/{n}"),
-                    "--jobs".into(),
-                    jobs.clone(),
-                    "--out".into(),
-                    part.clone(),
-                ]);
-                f.tasks.push(t);
-                f.parts.push(part);
-            }
+            sharded(&mut f, "sweep", extra, (n, &jobs), &|k| s(&dir.join(format!("task_{k}"))));
             f.merged = s(&dir.join("summary.json"));
             f.merge = vec!["merge".into()];
             f.merge.extend(f.parts.iter().cloned());
@@ -203,21 +215,7 @@ fn plan(work: &Work, a: &Args, dir: &Path) -> Result<SubmitFile> {
             f.merge.extend(["--out".into(), f.merged.clone()]);
         }
         Work::Requirement { extra, .. } => {
-            for k in 1..=n {
-                let part = s(&dir.join(format!("part_{k}.json")));
-                let mut t = vec!["requirement".into(), input.clone()];
-                t.extend(extra.iter().cloned());
-                t.extend([
-                    "--shard".into(),
-                    format!("{k}/{n}"),
-                    "--jobs".into(),
-                    jobs.clone(),
-                    "--out".into(),
-                    part.clone(),
-                ]);
-                f.tasks.push(t);
-                f.parts.push(part);
-            }
+            sharded(&mut f, "requirement", extra, (n, &jobs), &|k| s(&dir.join(format!("part_{k}.json"))));
             f.merged = s(&dir.join("requirement.json"));
             f.merge = vec!["requirement".into(), input.clone()];
             f.merge.extend(extra.iter().cloned());

@@ -72,8 +72,8 @@ pub fn assess_case(problem: &Problem, jobs: usize) -> crate::io::results::CaseDi
     };
     out.plan = plan.verdict.unwrap_or_default();
     if out.plan != Verdict::Feasible {
-        let v = format!("{:?}", out.plan).to_lowercase();
-        return done(out, format!("the plan with its margins is {v}: no flight"));
+        let note = format!("the plan with its margins is {}: no flight", out.plan.as_str());
+        return done(out, note);
     }
     let a = match super::Assessor::new(problem, &plan, set, seed, super::AssessMode::Fly) {
         Ok(a) => a,
@@ -83,11 +83,7 @@ pub fn assess_case(problem: &Problem, jobs: usize) -> crate::io::results::CaseDi
     let records = super::assess(&a, &indices, jobs, &|| {});
     out.samples = records.len() as u64;
     out.landed = records.iter().filter(|r| r.landed).count() as u64;
-    for r in &records {
-        for f in &r.failures {
-            *out.failures.entry(f.limit.clone()).or_default() += 1;
-        }
-    }
+    out.failures = super::report::failure_counts(&records);
     let ci = super::stats::clopper_pearson(out.landed, out.samples, 0.95);
     out.estimate = (out.samples > 0).then(|| out.landed as f64 / out.samples as f64);
     out.interval = (out.samples > 0).then_some([ci.low, ci.high]);

@@ -157,6 +157,17 @@ pub struct DispersionResults {
 /// How many samples [`DispersionResults::worst`] lists.
 pub const WORST_LISTED: usize = 10;
 
+/// How many records failed each limit (a record may fail several).
+pub fn failure_counts(records: &[SampleRecord]) -> BTreeMap<String, u64> {
+    let mut failures = BTreeMap::new();
+    for r in records {
+        for f in &r.failures {
+            *failures.entry(f.limit.clone()).or_insert(0) += 1;
+        }
+    }
+    failures
+}
+
 /// The runway's end as the judge sees it, and the confidence level.
 pub struct Context<'a> {
     /// Problem name.
@@ -185,12 +196,7 @@ impl DispersionResults {
         records.dedup_by_key(|r| r.index);
         let n = records.len() as u64;
         let landed = records.iter().filter(|r| r.landed).count() as u64;
-        let mut failures = BTreeMap::new();
-        for r in &records {
-            for f in &r.failures {
-                *failures.entry(f.limit.clone()).or_insert(0) += 1;
-            }
-        }
+        let failures = failure_counts(&records);
         let incomplete = records.iter().filter(|r| r.incomplete.is_some()).count() as u64;
         let tds: Vec<TouchdownRecord> = records.iter().filter_map(|r| r.touchdown).collect();
         let col = |f: fn(&TouchdownRecord) -> f64| tds.iter().map(f).collect::<Vec<_>>();

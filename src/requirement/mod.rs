@@ -54,6 +54,9 @@ pub enum RequirementError {
     /// A solve failed outright.
     #[error(transparent)]
     Collocation(#[from] CollocationError),
+    /// A robust trial's plan could not be posed or solved.
+    #[error(transparent)]
+    Plan(#[from] crate::dispersion::plan::PlanSolveError),
 }
 
 /// What to solve for.
@@ -519,10 +522,7 @@ fn robust_of(
     let Some(nominal) = p.value.filter(|_| p.verdict == Verdict::Feasible) else {
         return Ok(RobustPoint {
             verdict: RobustVerdict::NoNominal,
-            notes: vec![format!(
-                "the nominal requirement is {}: no plan to fly",
-                format!("{:?}", p.verdict).to_lowercase()
-            )],
+            notes: vec![format!("the nominal requirement is {}: no plan to fly", p.verdict.as_str())],
             ..Default::default()
         });
     };

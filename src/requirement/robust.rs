@@ -28,14 +28,13 @@
 //! a note naming the values.
 
 use super::{Goal, RequirementError};
-use crate::dispersion::report::SampleRecord;
+use crate::dispersion::report::{failure_counts, SampleRecord};
 use crate::dispersion::stats::clopper_pearson;
 use crate::dispersion::{assess, solve_plan, AssessMode, Assessor};
 use crate::io::dispersions::DispersionSet;
 use crate::io::problem::Problem;
 use crate::io::requirement::{RobustPoint, RobustSettings, RobustVerdict, Trial};
 use crate::io::results::Verdict;
-use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// The most flights a trial may ask for: the early-stop rule's bound is
@@ -108,17 +107,10 @@ impl TrialContext<'_> {
         let s = self.settings;
         let at = self.problem.at_design(self.goal.param, v)?;
         let mut t = Trial { value: v, interval: [0.0, 1.0], ..Default::default() };
-        let plan = match solve_plan(&at, &self.set) {
-            Ok(p) => p,
-            Err(crate::dispersion::plan::PlanSolveError::Input(e)) => return Err(e.into()),
-            Err(crate::dispersion::plan::PlanSolveError::Collocation(e)) => return Err(e.into()),
-        };
+        let plan = solve_plan(&at, &self.set)?;
         t.plan = plan.verdict.unwrap_or_default();
         if t.plan != Verdict::Feasible {
-            t.notes.push(format!(
-                "the plan with its margins is {}: no flight",
-                format!("{:?}", t.plan).to_lowercase()
-            ));
+            t.notes.push(format!("the plan with its margins is {}: no flight", t.plan.as_str()));
             t.wall_time_s = t0.elapsed().as_secs_f64();
             return Ok(t);
         }
@@ -145,10 +137,8 @@ impl TrialContext<'_> {
         t.samples = records.len() as u64;
         t.landed = records.iter().filter(|r| r.landed).count() as u64;
         t.outcomes = records.iter().map(|r| if r.landed { '1' } else { '0' }).collect();
+        t.failures = failure_counts(&records);
         for r in &records {
-            for f in &r.failures {
-                *t.failures.entry(f.limit.clone()).or_default() += 1;
-            }
             if r.incomplete.is_some() && r.failures.is_empty() {
                 *t.failures.entry("incomplete".into()).or_default() += 1;
             }
@@ -306,7 +296,7 @@ pub fn monotonicity(trials: &[Trial], up: bool) -> (bool, Vec<String>) {
             notes.push(format!(
                 "not monotone: the plan at {} is {} though the plan at {} flew",
                 b.value,
-                format!("{:?}", b.plan).to_lowercase(),
+                b.plan.as_str(),
                 a.value
             ));
         }
@@ -320,17 +310,6 @@ pub fn monotonicity(trials: &[Trial], up: bool) -> (bool, Vec<String>) {
         }
     }
     (notes.is_empty(), notes)
-}
-
-/// Failure counts of `trials` by limit, summed (for a table).
-pub fn failures_of(trials: &[Trial]) -> BTreeMap<String, u64> {
-    let mut m = BTreeMap::new();
-    for t in trials {
-        for (k, v) in &t.failures {
-            *m.entry(k.clone()).or_default() += v;
-        }
-    }
-    m
 }
 
 #[cfg(test)]

@@ -200,7 +200,7 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
             v => crate::io::results::CaseDispersions {
                 notes: vec![format!(
                     "the nominal case is {}: no plan to fly",
-                    v.map_or("undecided".into(), |v| format!("{v:?}").to_lowercase())
+                    v.unwrap_or_default().as_str()
                 )],
                 ..Default::default()
             },
