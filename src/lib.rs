@@ -47,6 +47,7 @@ pub mod ipopt;
 pub mod model;
 pub mod nlp;
 pub mod ocp;
+pub mod page;
 pub mod plot;
 pub mod report;
 pub mod requirement;
@@ -99,4 +100,7 @@ pub enum Error {
     /// Figures could not be drawn.
     #[error(transparent)]
     Plot(#[from] plot::PlotError),
+    /// A report page.
+    #[error(transparent)]
+    Page(#[from] page::PageError),
 }

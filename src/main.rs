@@ -289,6 +289,19 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Write one self-contained HTML page (figures inline as SVG) for a
+    /// results file, a sweep (its directory or summary), a requirement file
+    /// or a comparison.
+    Report {
+        /// The file or directory.
+        path: PathBuf,
+        /// Requirement files drawn over a sweep's map.
+        requirements: Vec<PathBuf>,
+        /// The page (default: `report.html` in a directory given, else
+        /// `NAME_report.html` beside the file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print the trim elevon versus angle of attack.
     Trim {
         /// Problem file (vehicle and aerodynamics).
@@ -527,6 +540,7 @@ fn main() -> ExitCode {
             warm,
         }),
         Command::Plot { files, out } => cli::plot(&files, out.as_deref()),
+        Command::Report { path, requirements, out } => cli::report(&path, &requirements, out.as_deref()),
         Command::Submit { tasks, cpus_per_task, partition, time, mem, out, dry_run, command } => {
             work_of(&command).and_then(|w| {
                 cli::submit::run(

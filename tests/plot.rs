@@ -48,32 +48,37 @@ fn a_sequential_result_gives_the_descent_and_the_landing_figures() {
             "shuttle_sequential_descent.png",
             "shuttle_sequential_descent.svg",
             "shuttle_sequential_landing.png",
-            "shuttle_sequential_landing.svg"
+            "shuttle_sequential_landing.svg",
+            "shuttle_sequential_mesh.png",
+            "shuttle_sequential_mesh.svg"
         ]
     );
     assert_png_and_svg(&files, "Angle of attack");
     let landing = std::fs::read_to_string(&files[3]).unwrap();
-    assert!(landing.contains("Pitch rate") && landing.contains("nose-contact q limit"));
+    assert!(landing.contains("Pitch rate") && landing.contains("at nose-gear contact"));
+    let mesh = std::fs::read_to_string(&files[5]).unwrap();
+    assert!(mesh.contains("Intervals per phase") && mesh.contains("local tolerance"));
 }
 
 #[test]
 fn a_landing_result_gives_only_the_landing_figure() {
     let tmp = tempfile::tempdir().unwrap();
     let files = touchdown::plot::plot(&root().join("results/shuttle_landing.json"), tmp.path()).unwrap();
-    assert_eq!(files.len(), 2);
-    assert_png_and_svg(&files, "Distance from touchdown");
+    assert_eq!(files.len(), 4, "the landing and the mesh history");
+    assert_png_and_svg(&files[..2], "Distance from touchdown");
 }
 
 #[test]
 fn a_sweep_summary_gives_the_feasibility_map() {
     let tmp = tempfile::tempdir().unwrap();
     let files = touchdown::plot::plot(&root().join("results/sweep_thesis/summary.json"), tmp.path()).unwrap();
-    assert_png_and_svg(&files, "feasible (binding margin)");
+    assert_png_and_svg(&files, "feasible (binding limit, margin)");
     let svg = std::fs::read_to_string(&files[1]).unwrap();
-    // The shipped summary predates verdicts: its verified cases are drawn
-    // feasible with their binding margin (nz_max binds at 10 t).
-    assert!(svg.contains("nz"), "no binding margin on the map");
-    for panel in ["= 1.5", "wing area, m^2", "mass, kg"] {
+    // Each feasible cell names its binding limit (nz_max binds at 10 t),
+    // each infeasible one its violated limits with the amounts.
+    assert!(svg.contains("binds: nz max"), "no binding limit on the map");
+    assert!(svg.contains("nose q +"), "no violation amount on the map");
+    for panel in ["= 1.5", "wing area, m²", "mass, kg"] {
         assert!(svg.contains(panel), "{panel}");
     }
 }
@@ -224,7 +229,7 @@ fn an_xld_requirement_is_drawn_on_the_map_turned_to_xld() {
     let svg = |f: &std::path::Path| std::fs::read_to_string(f).unwrap();
     assert!(!svg(&files[1]).contains("requirement solved"));
     let turned = svg(&files[3]);
-    for text in ["requirement solved", "XLD (lift factor)", "wing area, m^2 = 200"] {
+    for text in ["requirement solved", "XLD (lift factor)", "wing area, m² = 200"] {
         assert!(turned.contains(text), "{text}");
     }
     assert!(!turned.contains("dashed: smallest feasible"));

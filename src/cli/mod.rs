@@ -499,6 +499,14 @@ pub fn plot(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
     Ok(())
 }
 
+/// `touchdown report`.
+pub fn report(path: &Path, requirements: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    let out = out.map_or_else(|| touchdown::page::default_out(path), Path::to_path_buf);
+    touchdown::page::write(path, requirements, &out)?;
+    outln!("wrote {}", out.display())?;
+    Ok(())
+}
+
 /// `touchdown merge`.
 pub fn merge(dirs: &[PathBuf], partial: bool, summary_path: Option<&Path>) -> Result<()> {
     let summary = touchdown::sweep::merge(dirs, partial, summary_path)?;

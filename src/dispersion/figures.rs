@@ -44,6 +44,7 @@ pub fn touchdown_panel(r: &DispersionResults, limits: &Limits) -> Panel {
         limits: vec![(lo, format!("vz min {lo}")), (hi, format!("vz max {hi}"))],
         events: vec![(0.0, "plan".into())],
         points: vec![series("landed", ok.0, ok.1), series("failed", bad.0, bad.1)],
+        ..Default::default()
     }
 }
 
@@ -77,7 +78,7 @@ pub fn stop_panel(r: &DispersionResults) -> Option<Panel> {
         series: vec![series("samples", x, y)],
         limits: Vec::new(),
         events: vec![(st.limit_m, "runway end".into())],
-        points: Vec::new(),
+        ..Default::default()
     })
 }
 

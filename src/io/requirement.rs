@@ -132,6 +132,17 @@ pub enum RobustVerdict {
     NoNominal,
 }
 
+impl RobustVerdict {
+    /// The word the file uses.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RobustVerdict::Reached => "reached",
+            RobustVerdict::NotReached => "not_reached",
+            RobustVerdict::NoNominal => "no_nominal",
+        }
+    }
+}
+
 /// The robust requirement of one point.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobustPoint {

@@ -312,6 +312,16 @@ pub fn margin_scale(name: &str) -> f64 {
     }
 }
 
+/// The binding margin: the one smallest relative to its [`margin_scale`],
+/// with its value in its own unit. Every table, summary and map uses this
+/// rule.
+pub fn binding(margins: &BTreeMap<String, f64>) -> Option<(String, f64)> {
+    margins
+        .iter()
+        .min_by(|a, b| (a.1 / margin_scale(a.0)).total_cmp(&(b.1 / margin_scale(b.0))))
+        .map(|(k, v)| (k.clone(), *v))
+}
+
 /// Where IPOPT's CPU time went, from its own timing statistics
 /// (`print_timing_statistics`): the whole algorithm, the search direction
 /// (the KKT system: MUMPS' factorisations and solves, and IPOPT's

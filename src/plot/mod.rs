@@ -9,17 +9,19 @@
 //! render the same on a machine without fonts.
 
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
-use crate::io::problem::{Limits, ProblemFile};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
 use crate::io::results::{
-    margin_scale, CaseStatus, IpoptCode, PhaseResult, Results, Status, Stop, Verdict, RESULTS_SCHEMA,
+    margin_scale, CaseStatus, IpoptCode, Results, Status, Stop, Verdict, RESULTS_SCHEMA,
 };
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
+mod history;
+mod mesh;
 mod probability;
 
 /// Why figures could not be drawn.
@@ -111,6 +113,62 @@ pub struct Panel {
     /// Point sets, drawn as dots (a scatter): the first green, the second
     /// red.
     pub points: Vec<Series>,
+    /// Shaded spans of the abscissa (the phases of a flight).
+    pub shades: Vec<Shade>,
+    /// Limits that hold over part of the abscissa only (a path limit of
+    /// the flight, not of the roll).
+    pub spans: Vec<Span>,
+    /// Limits that hold at one instant (at touchdown, at nose-gear
+    /// contact, at the stop), drawn as an allowed interval there.
+    pub bars: Vec<Bar>,
+    /// Marked points (the touchdown, the binding value).
+    pub marks: Vec<Mark>,
+}
+
+/// A shaded span of the abscissa with its name.
+#[derive(Debug, Clone)]
+pub struct Shade {
+    /// Start and end.
+    pub x: [f64; 2],
+    /// Name written at the top.
+    pub label: String,
+}
+
+/// A limit `value` that holds for abscissae in `x`.
+#[derive(Debug, Clone)]
+pub struct Span {
+    /// Where it holds.
+    pub x: [f64; 2],
+    /// The limit.
+    pub value: f64,
+    /// Label.
+    pub label: String,
+}
+
+/// An allowed interval `[lo, hi]` at abscissa `x` (an open end infinite).
+#[derive(Debug, Clone)]
+pub struct Bar {
+    /// Where it holds.
+    pub x: f64,
+    /// Lower end (`-inf`: none).
+    pub lo: f64,
+    /// Upper end (`inf`: none).
+    pub hi: f64,
+    /// Label.
+    pub label: String,
+}
+
+/// A marked point; `bad` draws it red (a violated limit), else black.
+#[derive(Debug, Clone)]
+pub struct Mark {
+    /// Abscissa.
+    pub x: f64,
+    /// Ordinate.
+    pub y: f64,
+    /// Label.
+    pub label: String,
+    /// A violation.
+    pub bad: bool,
 }
 
 /// Tick text: at most three decimals, trailing zeros dropped.
@@ -135,13 +193,133 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The corner of the plot area with the fewest data points, for the
+/// legend: it covers no curve where one can be avoided.
+fn legend_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    let corners = [
+        (SeriesLabelPosition::UpperRight, (0.55, 1.0), (0.65, 1.0)),
+        (SeriesLabelPosition::UpperLeft, (0.0, 0.45), (0.65, 1.0)),
+        (SeriesLabelPosition::LowerRight, (0.55, 1.0), (0.0, 0.35)),
+        (SeriesLabelPosition::LowerLeft, (0.0, 0.45), (0.0, 0.35)),
+    ];
+    let count = |(a, b): (f64, f64), (c, d): (f64, f64)| {
+        p.series
+            .iter()
+            .chain(&p.points)
+            .flat_map(|s| s.x.iter().zip(&s.y))
+            .filter(|(x, y)| {
+                let u = (**x - x0) / (x1 - x0);
+                let v = (**y - y0) / (y1 - y0);
+                u >= a && u <= b && v >= c && v <= d
+            })
+            .count()
+    };
+    let mut best = (SeriesLabelPosition::UpperRight, usize::MAX);
+    for (pos, xs, ys) in corners {
+        let n = count(xs, ys);
+        if n < best.1 {
+            best = (pos, n);
+        }
+    }
+    best.0
+}
+
+/// Finite ends of a bar, for the axis range.
+fn bar_ends(b: &Bar) -> impl Iterator<Item = f64> {
+    [b.lo, b.hi].into_iter().filter(|v| v.is_finite())
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A panel's limits at one instant (bars) and its marked points.
+fn draw_instants<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &Panel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<(), DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
+    let small = (SANS, 12).into_font().color(&LIMIT);
+    // Text beside a point in the right half of the plot goes to its left,
+    // so that it stays inside the plot.
+    let right = |x: f64| x > x0 + 0.6 * (x1 - x0);
+    let beside = |x: f64, style: TextStyle<'static>| {
+        if right(x) {
+            style.pos(Pos::new(HPos::Right, VPos::Top))
+        } else {
+            style
+        }
+    };
+    let black = RGBColor(20, 20, 20);
+    for b in &p.bars {
+        // The allowed interval at one instant: a thick bar with end ticks.
+        let lo = if b.lo.is_finite() { b.lo } else { y0 };
+        let hi = if b.hi.is_finite() { b.hi } else { y1 };
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                [(b.x, lo), (b.x, hi)],
+                LIMIT.mix(0.5).stroke_width(6),
+            )))
+            .map_err(e)?;
+        for end in [b.lo, b.hi].into_iter().filter(|v| v.is_finite()) {
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((b.x, end)) + PathElement::new([(-7, 0), (7, 0)], LIMIT.stroke_width(2)),
+                ))
+                .map_err(e)?;
+        }
+        let top = if b.hi.is_finite() { b.hi } else { lo };
+        let dx = if right(b.x) { -10 } else { 10 };
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at((b.x, top))
+                    + Text::new(b.label.clone(), (dx, -16), beside(b.x, small.clone())),
+            ))
+            .map_err(e)?;
+    }
+    for m in &p.marks {
+        let c = if m.bad { RGBColor(214, 39, 40) } else { black };
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at((m.x, m.y))
+                    + Circle::new((0, 0), 5, c.filled())
+                    + Text::new(
+                        m.label.clone(),
+                        (if right(m.x) { -9 } else { 9 }, 2),
+                        beside(m.x, (SANS, 12).into_font().color(&c)),
+                    ),
+            ))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), DrawError> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     let all = || p.series.iter().chain(&p.points);
-    let (x0, x1) = range(all().flat_map(|s| s.x.iter().copied()).chain(p.events.iter().map(|l| l.0)));
-    let (y0, y1) = range(all().flat_map(|s| s.y.iter().copied()).chain(p.limits.iter().map(|l| l.0)));
+    let (x0, x1) = range(
+        all()
+            .flat_map(|s| s.x.iter().copied())
+            .chain(p.events.iter().map(|l| l.0))
+            .chain(p.shades.iter().flat_map(|s| s.x))
+            .chain(p.bars.iter().map(|b| b.x)),
+    );
+    let (y0, y1) = range(
+        all()
+            .flat_map(|s| s.y.iter().copied())
+            .chain(p.limits.iter().map(|l| l.0))
+            .chain(p.spans.iter().map(|l| l.value))
+            .chain(p.bars.iter().flat_map(bar_ends))
+            .chain(p.marks.iter().map(|m| m.y)),
+    );
+    // Room above the data for the phase names.
+    let y1 = if p.shades.is_empty() { y1 } else { y1 + 0.08 * (y1 - y0) };
     let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, (SANS, 17))
+        .caption(&p.title, (SANS, 16))
         .margin(10)
         .x_label_area_size(38)
         .y_label_area_size(62)
@@ -155,20 +333,47 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         .y_label_formatter(&tick)
         .label_style((SANS, 13))
         .axis_desc_style((SANS, 14))
-        .light_line_style(RGBColor(235, 235, 235))
+        // Shaded phases carry no fine grid: it would show only between them.
+        .light_line_style(if p.shades.is_empty() { RGBColor(235, 235, 235).mix(1.0) } else { WHITE.mix(0.0) })
         .draw()
         .map_err(e)?;
+    let small = (SANS, 12).into_font().color(&LIMIT);
+    // A label sits above its line, shifted in pixels, so that the line
+    // does not strike it through.
+    let above = |label: &str, at: (f64, f64)| {
+        EmptyElement::at(at) + Text::new(label.to_string(), (3, -15), small.clone())
+    };
+    for (k, sh) in p.shades.iter().enumerate() {
+        let fill = if k % 2 == 0 { RGBColor(242, 242, 250) } else { RGBColor(250, 246, 238) };
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(sh.x[0], y0), (sh.x[1], y1)], fill.filled())))
+            .map_err(e)?;
+        // A phase too short to hold its name goes unnamed (its neighbours
+        // and the event lines tell it).
+        if sh.x[1] - sh.x[0] > 0.12 * (x1 - x0) {
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((sh.x[0], y1)) + Text::new(sh.label.clone(), (3, 3), small.clone()),
+                ))
+                .map_err(e)?;
+        }
+    }
     for (v, label) in &p.limits {
         chart
             .draw_series(DashedLineSeries::new([(x0, *v), (x1, *v)], 8, 5, LIMIT.stroke_width(1)))
             .map_err(e)?;
+        chart.draw_series(std::iter::once(above(label, (x0, *v)))).map_err(e)?;
+    }
+    for sp in &p.spans {
         chart
-            .draw_series(std::iter::once(Text::new(
-                label.clone(),
-                (x0 + 0.01 * (x1 - x0), *v),
-                (SANS, 12).into_font().color(&LIMIT),
-            )))
+            .draw_series(DashedLineSeries::new(
+                [(sp.x[0], sp.value), (sp.x[1], sp.value)],
+                8,
+                5,
+                LIMIT.stroke_width(1),
+            ))
             .map_err(e)?;
+        chart.draw_series(std::iter::once(above(&sp.label, (sp.x[0], sp.value)))).map_err(e)?;
     }
     for (v, label) in &p.events {
         chart
@@ -180,21 +385,33 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             ))
             .map_err(e)?;
         chart
-            .draw_series(std::iter::once(Text::new(
-                label.clone(),
-                (*v + 0.005 * (x1 - x0), y1 - 0.15 * (y1 - y0)),
-                (SANS, 12).into_font().color(&LIMIT),
-            )))
+            .draw_series(std::iter::once(
+                EmptyElement::at((*v, y1)) + Text::new(label.clone(), (3, 18), small.clone()),
+            ))
             .map_err(e)?;
     }
     for (k, s) in p.series.iter().enumerate() {
         let c = PALETTE[k % PALETTE.len()];
+        // The first series is drawn widest and last, on top: it is the
+        // flown one, the others (commands, profiles) sit under it.
         chart
-            .draw_series(LineSeries::new(s.x.iter().copied().zip(s.y.iter().copied()), c.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                s.x.iter().copied().zip(s.y.iter().copied()),
+                c.stroke_width(if k == 0 { 2 } else { 1 }),
+            ))
             .map_err(e)?
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
     }
+    if let Some(s) = p.series.first().filter(|_| p.series.len() > 1) {
+        chart
+            .draw_series(LineSeries::new(
+                s.x.iter().copied().zip(s.y.iter().copied()),
+                PALETTE[0].stroke_width(2),
+            ))
+            .map_err(e)?;
+    }
+    draw_instants(&mut chart, p, (x0, x1), (y0, y1))?;
     // The last set first, so that the first (what passed) is not hidden
     // under the others.
     for (k, s) in p.points.iter().enumerate().rev() {
@@ -208,7 +425,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     if p.series.len() + p.points.len() > 1 {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(p, (x0, x1), (y0, y1)))
             .label_font((SANS, 12))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(200, 200, 200))
@@ -300,139 +517,6 @@ fn series(label: &str, x: &[f64], y: &[f64]) -> Series {
     Series { label: label.into(), x: x.to_vec(), y: y.to_vec() }
 }
 
-fn get(ph: &[&PhaseResult], key: &str) -> Vec<f64> {
-    ph.iter()
-        .flat_map(|p| {
-            let v = p.states.get(key).or_else(|| p.derived.get(key)).or_else(|| p.controls.get(key));
-            v.cloned().unwrap_or_else(|| vec![0.0; p.t.len()])
-        })
-        .collect()
-}
-
-fn limits_of(res: &Results) -> Limits {
-    serde_json::from_value::<ProblemFile>(res.problem.clone()).map(|p| p.limits).unwrap_or_default()
-}
-
-fn pair(r: impl Into<Option<[f64; 2]>>, what: &str) -> Vec<(f64, String)> {
-    r.into().map_or_else(Vec::new, |r| vec![(r[0], format!("{what} min")), (r[1], format!("{what} max"))])
-}
-
-/// Panels of the descent (glide and flare), thesis Figures 5.5-5.13.
-pub fn descent_panels(res: &Results) -> Option<Vec<Panel>> {
-    let ph: Vec<&PhaseResult> =
-        res.phases.iter().filter(|p| p.name == "glide" || p.name == "flare").collect();
-    if ph.is_empty() {
-        return None;
-    }
-    let l = limits_of(res);
-    let t: Vec<f64> = ph.iter().flat_map(|p| p.t.iter().copied()).collect();
-    let flare = res.phases.iter().find(|p| p.name == "flare").and_then(|p| p.t.first().copied());
-    let events: Vec<(f64, String)> = flare.map(|f| vec![(f, "flare".to_string())]).unwrap_or_default();
-    let time = "time, s";
-    let mk = |title: &str, y: &str, s: Vec<Series>, limits: Vec<(f64, String)>| Panel {
-        title: title.into(),
-        x_label: time.into(),
-        y_label: y.into(),
-        series: s,
-        limits,
-        events: events.clone(),
-        points: Vec::new(),
-    };
-    let td = &l.touchdown;
-    let mut alpha = vec![series("alpha", &t, &get(&ph, "alpha_deg"))];
-    if let Some(sh) = &res.shooting {
-        if sh.alpha_command_deg.len() == t.len() {
-            alpha.push(series("alpha_id(z), PID command", &t, &sh.alpha_command_deg));
-        }
-        alpha.push(series("guidance profile (point mass)", &sh.guidance.t, &sh.guidance.alpha_deg));
-    }
-    let mut gamma_limits = Vec::new();
-    if let Some(g0) = res.parameters.get("gamma0_deg") {
-        gamma_limits.push((*g0, "gamma0".to_string()));
-    }
-    Some(vec![
-        mk("Altitude of the CG", "z, m", vec![series("z", &t, &get(&ph, "z_m"))], vec![]),
-        mk(
-            "Velocity",
-            "m/s",
-            vec![series("vx", &t, &get(&ph, "vx_mps")), series("vz", &t, &get(&ph, "vz_mps"))],
-            vec![(td.vx_max_mps, "touchdown vx max".into())],
-        ),
-        mk(
-            "Pitch attitude",
-            "theta, deg",
-            vec![series("theta", &t, &get(&ph, "theta_deg"))],
-            pair(td.theta_range_deg, "touchdown theta"),
-        ),
-        mk("Angle of attack", "alpha, deg", alpha, pair(l.alpha_deg, "alpha")),
-        mk(
-            "Flight-path angle",
-            "gamma, deg",
-            vec![series("gamma", &t, &get(&ph, "gamma_deg"))],
-            gamma_limits,
-        ),
-        mk(
-            "Pitch rate",
-            "q, deg/s",
-            vec![series("q", &t, &get(&ph, "q_degps"))],
-            vec![(-l.q_max_degps, "q min".into()), (l.q_max_degps, "q max".into())],
-        ),
-        mk(
-            "Body flap",
-            "deg",
-            vec![series("body flap", &t, &get(&ph, "bodyflap_deg"))],
-            pair(l.bodyflap_range_deg, "body flap"),
-        ),
-        mk(
-            "Elevon",
-            "deg",
-            vec![series("elevon", &t, &get(&ph, "elevon_deg"))],
-            pair(l.elevon_range_deg, "elevon"),
-        ),
-        mk(
-            "Load factor and Mach",
-            "-",
-            vec![series("nz", &t, &get(&ph, "nz")), series("Mach", &t, &get(&ph, "mach"))],
-            vec![(l.nz_max, "nz max".into()), (l.mach_max, "Mach max".into())],
-        ),
-    ])
-}
-
-/// Panels of the landing (derotation and braking), thesis Figures 5.14-5.19.
-pub fn landing_panels(res: &Results) -> Option<Vec<Panel>> {
-    let ph: Vec<&PhaseResult> =
-        res.phases.iter().filter(|p| p.name == "derotation" || p.name == "braking").collect();
-    let t0 = ph.first()?.t.first().copied()?;
-    let l = limits_of(res);
-    let t: Vec<f64> = ph.iter().flat_map(|p| p.t.iter().map(|t| t - t0)).collect();
-    let nose = res.phases.iter().find(|p| p.name == "braking").and_then(|p| p.t.first()).map(|b| b - t0);
-    let events: Vec<(f64, String)> =
-        nose.map(|n| vec![(n, "nose gear down".to_string())]).unwrap_or_default();
-    let mk = |title: &str, y: &str, key: &str, limits: Vec<(f64, String)>| Panel {
-        title: title.into(),
-        x_label: "time from touchdown, s".into(),
-        y_label: y.into(),
-        series: vec![series(key, &t, &get(&ph, key))],
-        limits,
-        events: events.clone(),
-        points: Vec::new(),
-    };
-    let nq = l.nose_contact_q_max_degps;
-    Some(vec![
-        mk(
-            "Distance from touchdown",
-            "x, m",
-            "x_m",
-            vec![(l.stop_distance_max_m, "stop distance max".into())],
-        ),
-        mk("Speed", "vx, m/s", "vx_mps", vec![(l.stop_speed_mps, "stop speed".into())]),
-        mk("Pitch attitude", "theta, deg", "theta_deg", vec![]),
-        mk("Pitch rate", "q, deg/s", "q_degps", vec![(-nq, "nose-contact q limit".into())]),
-        mk("Body flap", "deg", "bodyflap_deg", pair(l.bodyflap_range_deg, "body flap")),
-        mk("Elevon", "deg", "elevon_deg", pair(l.elevon_range_deg, "elevon")),
-    ])
-}
-
 /// The feasibility map of a sweep summary.
 #[derive(Debug, Clone)]
 struct MapFigure {
@@ -441,27 +525,43 @@ struct MapFigure {
     y_axis: String,
     panel_axis: Option<String>,
     panel_values: Vec<f64>,
-    /// (panel value, x, y, verdict, label)
-    points: Vec<(f64, f64, f64, Verdict, String)>,
+    /// (panel value, x, y, verdict, the lines written in its cell)
+    points: Vec<(f64, f64, f64, Verdict, Vec<String>)>,
     /// (panel value, [(x_min_feasible, y)])
     boundary: Vec<(f64, Vec<(f64, f64)>)>,
     /// Requirement curves solved directly.
     curves: Vec<Curve>,
+    /// A requirement file's searched range (drawn alone, without cases).
+    x_range: Option<[f64; 2]>,
 }
 
-/// A requirement curve in one panel: (panel value, [(x, y)] along y, the
-/// points at the searched range's end).
-type Curve = (f64, Vec<(f64, f64)>, Vec<(f64, f64)>);
+/// A point of a requirement curve.
+#[derive(Debug, Clone)]
+struct CurvePoint {
+    x: f64,
+    y: f64,
+    /// The answer is the searched range's end: the requirement is there or
+    /// beyond, so the point is not joined to the curve.
+    at_end: bool,
+    /// The limit that binds there (from the multipliers).
+    binding: Option<String>,
+}
+
+/// A requirement curve in one panel: the panel value and its points along
+/// y.
+type Curve = (f64, Vec<CurvePoint>);
 
 fn short_margin(name: &str) -> String {
-    name.replace("touchdown_", "td ")
-        .replace("_max", "")
-        .replace("_min", "")
-        .replace("_mps", "")
-        .replace("_degps", "")
-        .replace("_deg", "")
-        .replace("_m", "")
-        .replace("_n", "")
+    let mut n = name;
+    for suffix in ["_degps", "_deg", "_mps", "_m", "_n"] {
+        if let Some(stem) = n.strip_suffix(suffix) {
+            n = stem;
+            break;
+        }
+    }
+    n.replace("touchdown_", "td ")
+        .replace("nose_contact_q", "nose q")
+        .replace("normal_load", "gear load")
         .replace('_', " ")
 }
 
@@ -485,6 +585,48 @@ fn short_status(status: &CaseStatus) -> String {
     }
 }
 
+/// The lines a case's cell of the map says: a feasible case's binding
+/// limit and its margin; an infeasible case's violated limits, largest
+/// relative move first, each with its amount (two at most, then how many
+/// more); an undecided case's reason.
+fn cell_lines(c: &CaseSummary) -> Vec<String> {
+    match c.verdict {
+        Verdict::Feasible => match &c.binding {
+            // A margin within a millionth of its scale is the limit itself
+            // (an active constraint), not a number to read.
+            Some((k, v)) if v.abs() < 1e-6 * margin_scale(k) => {
+                vec![format!("binds: {}", short_margin(k)), "on the limit".into()]
+            }
+            Some((k, v)) => vec![
+                format!("binds: {}", short_margin(k)),
+                format!("margin {}{}", history::num(*v), unit_suffix(history::margin_unit(k))),
+            ],
+            None => vec!["feasible".into()],
+        },
+        Verdict::Infeasible => {
+            let mut v = c.violations.clone();
+            v.sort_by(|a, b| {
+                (b.amount / margin_scale(&b.limit)).total_cmp(&(a.amount / margin_scale(&a.limit)))
+            });
+            let mut lines: Vec<String> = v
+                .iter()
+                .take(2)
+                .map(|x| {
+                    format!("{} +{}{}", short_margin(&x.limit), format_value(x.amount), unit_suffix(&x.unit))
+                })
+                .collect();
+            if v.len() > 2 {
+                lines.push(format!("and {} more (table)", v.len() - 2));
+            }
+            lines
+        }
+        Verdict::Undecided if c.status.status().is_some_and(Status::is_success) => {
+            vec!["not verified".into()]
+        }
+        Verdict::Undecided => vec![short_status(&c.status)],
+    }
+}
+
 /// The map of a sweep summary with the axis of field `across` (the wing
 /// area when `None`) across, the mass up and a third axis in panels.
 fn map_figure(s: &Summary, across: Option<&str>) -> MapFigure {
@@ -502,32 +644,7 @@ fn map_figure(s: &Summary, across: Option<&str>) -> MapFigure {
         .iter()
         .map(|c| {
             let pv = panel_axis.as_ref().map_or(0.0, |a| val(c, a));
-            let label = match c.verdict {
-                Verdict::Feasible => c.binding.as_ref().map(|(k, _)| short_margin(k)).unwrap_or_default(),
-                // The limits that must move, largest relative move first.
-                Verdict::Infeasible => {
-                    let mut v = c.violations.clone();
-                    v.sort_by(|a, b| {
-                        (b.amount / margin_scale(&b.limit)).total_cmp(&(a.amount / margin_scale(&a.limit)))
-                    });
-                    v.iter()
-                        .take(2)
-                        .map(|x| {
-                            format!(
-                                "{} +{}{}",
-                                short_margin(&x.limit),
-                                format_value(x.amount),
-                                unit_suffix(&x.unit)
-                            )
-                        })
-                        .collect::<Vec<_>>()
-                        .join("; ")
-                }
-                Verdict::Undecided if c.status.status().is_some_and(Status::is_success) => {
-                    "not verified".into()
-                }
-                Verdict::Undecided => short_status(&c.status),
-            };
+            let label = cell_lines(c);
             (pv, val(c, &x_axis), val(c, &y_axis), c.verdict, label)
         })
         .collect::<Vec<_>>();
@@ -565,13 +682,16 @@ fn map_figure(s: &Summary, across: Option<&str>) -> MapFigure {
         points,
         boundary,
         curves: Vec::new(),
+        x_range: None,
     }
 }
 
-/// A one-axis sweep's landing against its axis: the stopping distance and
-/// the touchdown ground speed of every case that reached the runway, with
-/// the limits (read back from a case's value and signed margin). `None`
-/// for grids of more axes, which the map shows.
+/// A one-axis sweep's landing against its axis: the stopping distance,
+/// the touchdown ground speed and the margin of every limit that some case
+/// violates, each case a marker (verified landings and nearest landings
+/// apart), the verdict boundary marked between the last feasible and the
+/// first infeasible value. `None` for grids of more axes, which the map
+/// shows.
 fn trend_panels(s: &Summary) -> Option<Vec<Panel>> {
     if s.axes.len() != 1 {
         return None;
@@ -579,44 +699,70 @@ fn trend_panels(s: &Summary) -> Option<Vec<Panel>> {
     let axis = s.axes.keys().next()?;
     let mut cases: Vec<&CaseSummary> = s.cases.iter().filter(|c| c.config.contains_key(axis)).collect();
     cases.sort_by(|a, b| a.config[axis].total_cmp(&b.config[axis]));
-    let panel = |title: &str, y_label: &str, value: &dyn Fn(&CaseSummary) -> Option<f64>, margin: &str| {
-        // Landings and nearest landings apart: an infeasible case's values
-        // are those of the nearest landing found, which no limit allows.
-        let (mut ok, mut near) = ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
-        let mut limit = None;
-        for c in &cases {
-            let Some(v) = value(c) else { continue };
-            let to = if c.verdict == Verdict::Feasible { &mut ok } else { &mut near };
-            to.0.push(c.config[axis]);
-            to.1.push(v);
-            if let (None, Some(m)) = (limit, c.margins.get(margin)) {
-                limit = Some(v + m);
+    // Where the verdict changes along the axis.
+    let boundaries: Vec<(f64, String)> = cases
+        .windows(2)
+        .filter(|w| (w[0].verdict == Verdict::Feasible) != (w[1].verdict == Verdict::Feasible))
+        .map(|w| {
+            let (a, b) = (w[0].config[axis], w[1].config[axis]);
+            ((a + b) / 2.0, format!("verdict changes between {} and {}", tick(&a), tick(&b)))
+        })
+        .collect();
+    let panel =
+        |title: &str, y_label: &str, value: &dyn Fn(&CaseSummary) -> Option<f64>, limit: Option<f64>| {
+            // Landings and nearest landings apart: an infeasible case's values
+            // are those of the nearest landing found, which no limit allows.
+            let (mut ok, mut near) = ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
+            for c in &cases {
+                let Some(v) = value(c) else { continue };
+                let to = if c.verdict == Verdict::Feasible { &mut ok } else { &mut near };
+                to.0.push(c.config[axis]);
+                to.1.push(v);
+            }
+            let title =
+                format!("{title}: {} cases, {} verified feasible", ok.0.len() + near.0.len(), ok.0.len());
+            Panel {
+                title,
+                x_label: axis_label(axis),
+                y_label: y_label.into(),
+                limits: limit.map(|l| vec![(l, "limit".to_string())]).unwrap_or_default(),
+                events: boundaries.clone(),
+                points: vec![
+                    Series { label: "verified feasible".into(), x: ok.0, y: ok.1 },
+                    Series { label: "infeasible: nearest landing found".into(), x: near.0, y: near.1 },
+                ],
+                ..Panel::default()
+            }
+        };
+    // A limit read back from a case's value and its signed margin.
+    let limit_of = |value: &dyn Fn(&CaseSummary) -> Option<f64>, margin: &str| {
+        cases.iter().find_map(|c| Some(value(c)? + c.margins.get(margin)?))
+    };
+    let stop = |c: &CaseSummary| c.stop_distance_m;
+    let vx = |c: &CaseSummary| c.touchdown.as_ref().map(|t| t.vx_mps);
+    let mut panels = vec![
+        panel("Stopping distance after touchdown", "distance, m", &stop, limit_of(&stop, "stop_distance_m")),
+        panel("Touchdown ground speed", "vx, m/s", &vx, limit_of(&vx, "touchdown_vx_max_mps")),
+    ];
+    let mut violated: Vec<&str> = Vec::new();
+    for c in &cases {
+        for v in &c.violations {
+            if !violated.contains(&v.limit.as_str()) {
+                violated.push(&v.limit);
             }
         }
-        let title = format!("{title}: {} cases, {} verified feasible", ok.0.len() + near.0.len(), ok.0.len());
-        let mut series = vec![Series { label: "verified feasible".into(), x: ok.0, y: ok.1 }];
-        if !near.0.is_empty() {
-            series.push(Series { label: "infeasible: nearest landing found".into(), x: near.0, y: near.1 });
-        }
-        Panel {
-            title,
-            x_label: axis_label(axis),
-            y_label: y_label.into(),
-            series,
-            limits: limit.map(|l| vec![(l, "limit".to_string())]).unwrap_or_default(),
-            events: Vec::new(),
-            points: Vec::new(),
-        }
-    };
-    Some(vec![
-        panel("Stopping distance after touchdown", "distance, m", &|c| c.stop_distance_m, "stop_distance_m"),
-        panel(
-            "Touchdown ground speed",
-            "vx, m/s",
-            &|c| c.touchdown.as_ref().map(|t| t.vx_mps),
-            "touchdown_vx_max_mps",
-        ),
-    ])
+    }
+    for k in violated {
+        let m = |c: &CaseSummary| c.margins.get(k).copied();
+        let unit = history::margin_unit(k);
+        panels.push(panel(
+            &format!("Margin to {k} (negative: violated)"),
+            &format!("margin, {unit}"),
+            &m,
+            Some(0.0),
+        ));
+    }
+    Some(panels)
 }
 
 /// The field name an axis stands for (`vehicle.mass_kg` -> `mass_kg`).
@@ -643,17 +789,21 @@ fn requirement_curves(
         let i = match curves.iter().position(|c| c.0 == pv) {
             Some(i) => i,
             None => {
-                curves.push((pv, Vec::new(), Vec::new()));
+                curves.push((pv, Vec::new()));
                 curves.len() - 1
             }
         };
-        curves[i].1.push((x, y));
-        if p.at_range_end {
-            curves[i].2.push((x, y));
-        }
+        // The touchdown's gear-height equality and the design variable's
+        // own bound are active at every point; the limit is the next one.
+        let binding = p
+            .binding
+            .iter()
+            .find(|b| !b.name.starts_with("design.") && !b.name.ends_with("gear_height"))
+            .map(|b| b.name.clone());
+        curves[i].1.push(CurvePoint { x, y, at_end: p.at_range_end, binding });
     }
     for c in &mut curves {
-        c.1.sort_by(|a, b| a.1.total_cmp(&b.1));
+        c.1.sort_by(|a, b| a.y.total_cmp(&b.y));
     }
     curves
 }
@@ -688,13 +838,14 @@ fn requirement_figure(r: &RequirementFile) -> MapFigure {
         panel_values,
         points: Vec::new(),
         boundary: Vec::new(),
+        x_range: Some(r.range),
     }
 }
 
 fn axis_label(name: &str) -> String {
     match name.rsplit('.').next().unwrap_or(name) {
         "mass_kg" => "mass, kg".into(),
-        "wing_area_m2" => "wing area, m^2".into(),
+        "wing_area_m2" => "wing area, m²".into(),
         "xld" => "XLD (lift factor)".into(),
         "headwind_mps" => "headwind, m/s (negative: tailwind)".into(),
         other => other.replace('_', " "),
@@ -741,81 +892,195 @@ fn map_panel<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
+/// An axis of the map's cells: the grid's values at cell centres 0, 1, ...;
+/// a value between or beyond them placed by linear interpolation (beyond
+/// the ends, at the end spacing), so that a requirement curve sits where
+/// its values fall between the grid's.
+struct CellAxis(Vec<f64>);
+
+impl CellAxis {
+    fn new(values: impl Iterator<Item = f64>) -> CellAxis {
+        let mut v: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        CellAxis(v)
+    }
+
+    fn at(&self, v: f64) -> f64 {
+        let g = &self.0;
+        match g.len() {
+            0 => 0.0,
+            1 => (v - g[0]) / g[0].abs().max(1.0),
+            n => {
+                let i = g.iter().position(|&x| x > v).unwrap_or(n).clamp(1, n - 1) - 1;
+                i as f64 + (v - g[i]) / (g[i + 1] - g[i])
+            }
+        }
+    }
+
+    /// The grid value at a cell centre, for tick labels; empty between.
+    fn label(&self, c: f64) -> String {
+        let k = c.round();
+        if (c - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < self.0.len() {
+            tick(&self.0[k as usize])
+        } else {
+            String::new()
+        }
+    }
+}
+
 fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> Result<(), DrawError> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(&m.title, (SANS, 22)).map_err(e)?;
     let (body, legend) = root.split_vertically(root.dim_in_pixel().1 as i32 - 40);
-    let curve_points = || m.curves.iter().flat_map(|c| c.1.iter().copied());
-    let (x0, x1) = range(m.points.iter().map(|p| p.1).chain(curve_points().map(|p| p.0)));
-    let (y0, y1) = range(m.points.iter().map(|p| p.2).chain(curve_points().map(|p| p.1)));
-    let (x0, x1) = (x0 - 0.12 * (x1 - x0), x1 + 0.2 * (x1 - x0));
-    let (y0, y1) = (y0 - 0.08 * (y1 - y0), y1 + 0.08 * (y1 - y0));
+    let curve_points = || m.curves.iter().flat_map(|c| c.1.iter());
+    // Grid cases sit in cells; a requirement file alone has no cases, and
+    // its parameter runs over the searched range.
+    let cells = !m.points.is_empty();
+    let xa = CellAxis::new(m.points.iter().map(|p| p.1));
+    let ya = CellAxis::new(m.points.iter().map(|p| p.2).chain(curve_points().map(|p| p.y)));
+    let fx = |x: f64| if cells { xa.at(x).clamp(-0.9, xa.0.len() as f64 - 0.1) } else { x };
+    let (x0, x1) = if cells {
+        // Curves may run beyond the grid by half a cell; points further out
+        // are drawn at the edge (their value is written beside them).
+        (-1.0, xa.0.len() as f64)
+    } else {
+        let [a, b] = m.x_range.unwrap_or([0.0, 1.0]);
+        (a - 0.04 * (b - a), b + 0.04 * (b - a))
+    };
+    let (y0, y1) = (-0.5, ya.0.len().max(1) as f64 - 0.5);
     let green = RGBColor(44, 160, 44);
     let red = RGBColor(214, 39, 40);
     let grey = RGBColor(150, 150, 150);
     for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
-        let title = m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {pv}", axis_label(a)));
-        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), true)?;
-        if let Some((_, line)) = m.boundary.iter().find(|b| b.0 == pv) {
-            if line.len() > 1 {
+        let title =
+            m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {}", axis_label(a), tick(&pv)));
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, (SANS, 17))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        let xl = |x: &f64| if cells { xa.label(*x) } else { tick(x) };
+        let yl = |y: &f64| ya.label(*y);
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc(axis_label(&m.x_axis))
+            .y_desc(axis_label(&m.y_axis))
+            .x_label_formatter(&xl)
+            .y_label_formatter(&yl)
+            .x_labels(if cells { 40 } else { 8 })
+            .y_labels(40)
+            .label_style((SANS, 13))
+            .axis_desc_style((SANS, 14))
+            .disable_mesh();
+        mesh.draw().map_err(e)?;
+        if let (false, Some([a, b])) = (cells, m.x_range) {
+            for v in [a, b] {
                 chart
-                    .draw_series(DashedLineSeries::new(line.clone(), 8, 5, LIMIT.stroke_width(2)))
+                    .draw_series(DashedLineSeries::new([(v, y0), (v, y1)], 6, 4, LIMIT.stroke_width(1)))
                     .map_err(e)?;
             }
-        }
-        for (_, line, ends) in m.curves.iter().filter(|c| c.0 == pv) {
-            chart.draw_series(LineSeries::new(line.clone(), CURVE.stroke_width(3))).map_err(e)?;
             chart
-                .draw_series(line.iter().map(|&(x, y)| Circle::new((x, y), 4, CURVE.filled())))
-                .map_err(e)?;
-            // At the searched range's end the requirement is there or beyond.
-            chart
-                .draw_series(ends.iter().map(|&(x, y)| Circle::new((x, y), 8, CURVE.stroke_width(2))))
+                .draw_series(std::iter::once(
+                    EmptyElement::at((a, y1))
+                        + Text::new("searched range", (4, 4), (SANS, 12).into_font().color(&LIMIT)),
+                ))
                 .map_err(e)?;
         }
         for p in m.points.iter().filter(|p| p.0 == pv) {
-            let c = match p.3 {
-                Verdict::Feasible => green,
-                Verdict::Infeasible => red,
-                Verdict::Undecided => grey,
+            let (fill, edge) = match p.3 {
+                Verdict::Feasible => (RGBColor(220, 242, 220), green),
+                Verdict::Infeasible => (RGBColor(250, 222, 222), red),
+                Verdict::Undecided => (RGBColor(234, 234, 234), grey),
             };
-            chart.draw_series(std::iter::once(Circle::new((p.1, p.2), 9, c.filled()))).map_err(e)?;
-            // One line per part (status, binding margin): a grid's columns
-            // leave room for short lines only.
-            for (k, part) in p.4.split("; ").enumerate() {
-                let y = p.2 + (0.025 - 0.03 * k as f64) * (y1 - y0);
+            let (cx, cy) = (xa.at(p.1), ya.at(p.2));
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(cx - 0.47, cy - 0.45), (cx + 0.47, cy + 0.45)],
+                    fill.filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(cx - 0.47, cy - 0.45), (cx + 0.47, cy + 0.45)],
+                    edge.stroke_width(1),
+                )))
+                .map_err(e)?;
+            let corner = (cx - 0.44, cy + 0.4);
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(corner) + Circle::new((5, 7), 5, edge.filled()),
+                ))
+                .map_err(e)?;
+            for (k, line) in p.4.iter().enumerate() {
                 chart
-                    .draw_series(std::iter::once(Text::new(
-                        part.to_string(),
-                        (p.1 + 0.035 * (x1 - x0), y),
-                        (SANS, 11),
-                    )))
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(corner)
+                            + Text::new(line.clone(), (14, 1 + 14 * k as i32), (SANS, 11)),
+                    ))
                     .map_err(e)?;
             }
         }
+        if let Some((_, line)) = m.boundary.iter().find(|b| b.0 == pv) {
+            // Along the left edges of the smallest feasible cells.
+            let line: Vec<(f64, f64)> = line.iter().map(|&(x, y)| (xa.at(x) - 0.5, ya.at(y))).collect();
+            if line.len() > 1 {
+                chart.draw_series(DashedLineSeries::new(line, 8, 5, LIMIT.stroke_width(2))).map_err(e)?;
+            }
+        }
+        for (_, points) in m.curves.iter().filter(|c| c.0 == pv) {
+            // Joined where solved inside the range; a range-end answer
+            // stands alone as a ring.
+            for run in points.split(|p| p.at_end).filter(|r| r.len() > 1) {
+                let xy: Vec<(f64, f64)> = run.iter().map(|p| (fx(p.x), ya.at(p.y))).collect();
+                chart.draw_series(LineSeries::new(xy, CURVE.stroke_width(3))).map_err(e)?;
+            }
+            for p in points {
+                let at = (fx(p.x), ya.at(p.y));
+                let style = if p.at_end { CURVE.stroke_width(2) } else { CURVE.filled() };
+                let size = if p.at_end { 7 } else { 4 };
+                chart.draw_series(std::iter::once(Circle::new(at, size, style))).map_err(e)?;
+                if !cells || at.0 != xa.at(p.x) {
+                    let words = format!(
+                        "{}{}",
+                        format_value(p.x),
+                        p.binding.as_ref().map_or(String::new(), |b| format!(": {b}"))
+                    );
+                    chart
+                        .draw_series(std::iter::once(
+                            EmptyElement::at(at) + Text::new(words, (10, -16), (SANS, 12)),
+                        ))
+                        .map_err(e)?;
+                }
+            }
+        }
     }
-    let mut items = vec![
-        (green, "feasible (binding margin)"),
-        (red, "infeasible (limit to move, by how much)"),
-        (grey, "undecided (why)"),
-    ];
+    let mut items: Vec<(RGBColor, &str, bool)> = Vec::new();
+    let has = |v: Verdict| m.points.iter().any(|p| p.3 == v);
+    if has(Verdict::Feasible) {
+        items.push((green, "feasible (binding limit, margin)", false));
+    }
+    if has(Verdict::Infeasible) {
+        items.push((red, "infeasible (limits to move, by how much)", false));
+    }
+    if has(Verdict::Undecided) {
+        items.push((grey, "undecided (why)", false));
+    }
     if m.boundary.iter().any(|b| b.1.len() > 1) {
-        items.push((LIMIT, "dashed: smallest feasible grid point"));
-    }
-    if m.points.is_empty() {
-        items.clear();
+        items.push((LIMIT, "dashed: smallest feasible grid wing", true));
     }
     if !m.curves.is_empty() {
-        items.push((CURVE, "solid: requirement solved (ring: range end)"));
+        items.push((CURVE, "requirement solved (ring: at the searched range's end)", true));
     }
     let w = legend.dim_in_pixel().0 as i32 / items.len().max(1) as i32;
-    for (k, (c, text)) in items.iter().enumerate() {
+    for (k, (c, text, is_line)) in items.iter().enumerate() {
         let x = 20 + k as i32 * w;
-        if *c == LIMIT || *c == CURVE {
+        if *is_line {
             legend.draw(&PathElement::new([(x - 8, 18), (x + 8, 18)], c.stroke_width(2))).map_err(e)?;
         } else {
-            legend.draw(&Circle::new((x, 18), 7, c.filled())).map_err(e)?;
+            legend.draw(&Rectangle::new([(x - 7, 11), (x + 7, 25)], c.filled())).map_err(e)?;
         }
         legend.draw(&Text::new(*text, (x + 14, 10), (SANS, 14))).map_err(e)?;
     }
@@ -976,6 +1241,35 @@ pub fn plot_as(path: &Path, out: &Path, stem: &str) -> Result<Vec<PathBuf>, Plot
     plot_with(path, out, stem, &[])
 }
 
+/// One figure a file gives: its name (`{stem}_descent`, ...), its size in
+/// pixels and what it is made of.
+#[derive(Debug, Clone)]
+pub struct NamedFigure {
+    /// The file name without extension.
+    pub name: String,
+    /// Width and height, px.
+    pub size: (u32, u32),
+    /// A one-line caption saying what the figure shows.
+    pub caption: String,
+    fig: Figure,
+}
+
+impl NamedFigure {
+    /// The figure as an SVG document (text drawn as SVG text, no external
+    /// references), for a page that inlines it.
+    pub fn svg(&self) -> Result<String, PlotError> {
+        register_font();
+        let mut text = String::new();
+        draw_figure(SVGBackend::with_string(&mut text, self.size).into_drawing_area(), &self.fig)
+            .map_err(|e| PlotError::Draw { path: self.name.clone(), reason: e.0 })?;
+        Ok(text)
+    }
+}
+
+fn named(name: String, size: (u32, u32), caption: String, fig: Figure) -> NamedFigure {
+    NamedFigure { name, size, caption, fig }
+}
+
 /// [`plot_as`] with requirement curves drawn over a sweep summary's map.
 fn plot_with(
     path: &Path,
@@ -983,29 +1277,32 @@ fn plot_with(
     stem: &str,
     requirements: &[RequirementFile],
 ) -> Result<Vec<PathBuf>, PlotError> {
+    let figures = figures_of(path, stem, requirements)?;
+    crate::io::create_dir(out)?;
+    let mut written = Vec::new();
+    for f in figures {
+        written.extend(write_figure(&out.join(&f.name), f.size, f.fig)?);
+    }
+    Ok(written)
+}
+
+/// Every figure of one file (a results file, a sweep summary, a requirement
+/// file or a comparison), named after `stem`, with `requirements` drawn over
+/// a summary's map; nothing is written.
+pub fn figures_of(
+    path: &Path,
+    stem: &str,
+    requirements: &[RequirementFile],
+) -> Result<Vec<NamedFigure>, PlotError> {
     let text = crate::io::read_text(path)?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| FileError::format(path, "$", format!("not JSON: {e}")))?;
     let schema = crate::io::schema_of(&v).unwrap_or_default();
-    crate::io::create_dir(out)?;
     let mut written = Vec::new();
     match schema.as_str() {
         RESULTS_SCHEMA => {
             let res = Results::read(path)?;
-            let who = format!(
-                "{} ({}, {})",
-                res.name,
-                res.method.as_str(),
-                if res.feasible { "verified feasible" } else { "not verified" }
-            );
-            if let Some(p) = descent_panels(&res) {
-                let fig = Figure::Grid { title: format!("Descent: {who}"), panels: p, cols: 3 };
-                written.extend(write_figure(&out.join(format!("{stem}_descent")), (1500, 1150), fig)?);
-            }
-            if let Some(p) = landing_panels(&res) {
-                let fig = Figure::Grid { title: format!("Landing: {who}"), panels: p, cols: 3 };
-                written.extend(write_figure(&out.join(format!("{stem}_landing")), (1500, 800), fig)?);
-            }
+            written.extend(history::figures(&res, stem));
             if written.is_empty() {
                 return Err(PlotError::Empty(path.display().to_string()));
             }
@@ -1021,55 +1318,47 @@ fn plot_with(
             if let Some(panels) = trend_panels(&s) {
                 let axis = s.axes.keys().next().cloned().unwrap_or_default();
                 let title = format!("{}: the landing against {}", s.name, axis_label(&axis));
+                let caption = format!("What binds along {}: each case's value and its limit.", axis_label(&axis));
                 let fig = Figure::Grid { title, panels, cols: 2 };
-                written.extend(write_figure(&out.join(format!("{stem}_trend")), (1400, 560), fig)?);
+                written.push(named(format!("{stem}_trend"), (1400, 900), caption, fig));
             }
             if let Some(pm) = probability::figure(&s, requirements) {
-                written.extend(write_figure(
-                    &out.join(format!("{stem}_probability")),
-                    (1600, 660),
-                    Figure::Probability(pm),
-                )?);
+                let caption = "Probability of landing per case under dispersions, with its contours.".into();
+                written.push(named(format!("{stem}_probability"), (1600, 660), caption, Figure::Probability(pm)));
             }
-            let m = with_curves(map_figure(&s, None));
-            let default_x = field(&m.x_axis).to_string();
-            written.extend(write_figure(&out.join(format!("{stem}_map")), (1600, 620), Figure::Map(m))?);
-            // A requirement on another axis of the grid (XLD_min at fixed
-            // wing areas) is drawn on the map turned to that axis.
-            let mut others: Vec<&str> = Vec::new();
-            for f in requirements.iter().filter_map(|r| r.param).map(|p| p.field()) {
-                let on_grid = s.axes.keys().any(|a| field(a) == f);
-                if on_grid && f != default_x && f != "mass_kg" && !others.contains(&f) {
-                    others.push(f);
+            if s.axes.len() > 1 {
+                let m = with_curves(map_figure(&s, None));
+                let default_x = field(&m.x_axis).to_string();
+                let caption = "Feasibility of every case: the binding margin of a feasible case, the limits an infeasible one must move.".into();
+                written.push(named(format!("{stem}_map"), (1800, 760), caption, Figure::Map(m)));
+                // A requirement on another axis of the grid (XLD_min at fixed
+                // wing areas) is drawn on the map turned to that axis.
+                let mut others: Vec<&str> = Vec::new();
+                for f in requirements.iter().filter_map(|r| r.param).map(|p| p.field()) {
+                    let on_grid = s.axes.keys().any(|a| field(a) == f);
+                    if on_grid && f != default_x && f != "mass_kg" && !others.contains(&f) {
+                        others.push(f);
+                    }
                 }
-            }
-            for f in others {
-                let mut m = with_curves(map_figure(&s, Some(f)));
-                // The dashed line marks the smallest feasible grid value,
-                // which is the requirement's side only for the wing area.
-                m.boundary.clear();
-                written.extend(write_figure(
-                    &out.join(format!("{stem}_map_{f}")),
-                    (1600, 620),
-                    Figure::Map(m),
-                )?);
+                for f in others {
+                    let mut m = with_curves(map_figure(&s, Some(f)));
+                    // The dashed line marks the smallest feasible grid value,
+                    // which is the requirement's side only for the wing area.
+                    m.boundary.clear();
+                    let caption = format!("The map turned to {} across.", axis_label(f));
+                    written.push(named(format!("{stem}_map_{f}"), (1800, 760), caption, Figure::Map(m)));
+                }
             }
         }
         REQUIREMENT_SCHEMA => {
             let r = RequirementFile::read(path)?;
-            written.extend(write_figure(
-                &out.join(format!("{stem}_curves")),
-                (1600, 620),
-                Figure::Map(requirement_figure(&r)),
-            )?);
+            let caption = "The requirement solved directly at each grid point.".into();
+            written.push(named(format!("{stem}_curves"), (1600, 660), caption, Figure::Map(requirement_figure(&r))));
         }
         COMPARISON_SCHEMA => {
             let c = Comparison::read(path)?;
-            written.extend(write_figure(
-                &out.join(format!("{stem}_bars")),
-                (1400, 520),
-                Figure::Bars(bar_figure(&c)),
-            )?);
+            let caption = "Both methods judged by the same rules.".into();
+            written.push(named(format!("{stem}_bars"), (1400, 520), caption, Figure::Bars(bar_figure(&c))));
         }
         other => {
             return Err(FileError::format(

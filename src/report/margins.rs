@@ -2,7 +2,7 @@
 //! unit, and the one rule that names the binding one.
 
 use crate::io::problem::Limits;
-pub use crate::io::results::margin_scale;
+pub use crate::io::results::{binding, margin_scale};
 use crate::io::results::{PhaseResult, StopResult, TouchdownResult};
 use std::collections::BTreeMap;
 
@@ -61,16 +61,6 @@ pub fn margins(
         }
     }
     m
-}
-
-/// The binding margin: the one smallest relative to its [`margin_scale`],
-/// with its value in its own unit. Every table, summary and map uses this
-/// rule.
-pub fn binding(margins: &BTreeMap<String, f64>) -> Option<(String, f64)> {
-    margins
-        .iter()
-        .min_by(|a, b| (a.1 / margin_scale(a.0)).total_cmp(&(b.1 / margin_scale(b.0))))
-        .map(|(k, v)| (k.clone(), *v))
 }
 
 #[cfg(test)]
