@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # Regenerates the example results and their figures:
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
-# QUICK=1 skips the long runs (the thesis sweep, about 32 min on 2 cores, its
-# requirement curves, the dispersions of the baselines, about 20 min, the
-# robust requirements and the thesis grid under dispersions, about 2 h, and
-# the shooting comparison, a few minutes) and keeps the rest. A requirement run with undecided points exits 2 and is kept.
+# About three hours on 2 cores in all. QUICK=1 skips the long runs (the
+# shooting comparison, about a minute; the thesis sweep under our limits and
+# under the thesis' own, about 5 and 30 min; its requirement curves, about
+# 12 min; the dispersions of the baselines, about 20 min; the robust
+# requirements and the thesis grid under dispersions, about 2 h) and keeps
+# the rest (a few minutes). A requirement run with undecided points exits 2
+# and is kept. COMPARE_GRID=1 also runs both methods over the thesis grid
+# (about an hour on 2 cores; not shipped).
 # TOUCHDOWN=path/to/binary uses that binary instead of building one.
 # BENCH=1 first runs the benchmark into results/bench.json (a few minutes;
 # its times mean something only on an otherwise idle machine).
@@ -24,6 +28,7 @@ for p in descent landing sequential merged; do
   "$TOUCHDOWN" plot "$out/shuttle_$p.json" --out "$out/figures"
 done
 "$TOUCHDOWN" solve problems/shuttle_wind_shear.json --out "$out/shuttle_wind_shear.json"
+"$TOUCHDOWN" plot "$out/shuttle_wind_shear.json" --out "$out/figures"
 # The HL-20 lifting body: its two solves (infeasible sequential, feasible
 # merged) and what the merged plan allows (about 20 s each).
 for p in sequential merged; do
@@ -34,6 +39,7 @@ done
   --out "$out/hl20_merged_wing_area_m2.json"
 "$TOUCHDOWN" requirement problems/hl20_merged.json --maximize mass_kg --range 3000,30000 \
   --out "$out/hl20_merged_mass_kg.json"
+"$TOUCHDOWN" plot "$out/hl20_merged_wing_area_m2.json" "$out/hl20_merged_mass_kg.json" --out "$out/figures"
 # The HL-20 merged at 9 to 14 t, its six results files shipped (about 35 s).
 "$TOUCHDOWN" sweep problems/sweep_hl20_mass.json --out "$out/sweep_hl20_mass" --jobs 2
 if [[ -z "${QUICK:-}" ]]; then
@@ -41,6 +47,10 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" plot "$out/compare_shuttle_sequential/comparison.json" \
     "$out/compare_shuttle_sequential/shooting.json" --out "$out/figures"
   "$TOUCHDOWN" sweep problems/sweep_thesis.json --out "$out/sweep_thesis" --jobs 2
+  # The same grid under the thesis' own constraint set (docs/thesis.md).
+  "$TOUCHDOWN" sweep problems/sweep_thesis_rules.json --out "$out/sweep_thesis_rules" --jobs 2
+  "$TOUCHDOWN" plot "$out/sweep_thesis_rules/summary.json"  # into sweep_thesis_rules/figures
+  "$TOUCHDOWN" report "$out/sweep_thesis_rules"
   # The wing requirement curves, one XLD group per core (about 20 min).
   req="requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,300"
   "$TOUCHDOWN" $req --at xld=1 --out "$out/sweep_thesis_wing_area_m2_xld1.json" &
@@ -63,6 +73,8 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" plot "$out/sweep_wind/summary.json"  # into sweep_wind/figures
   "$TOUCHDOWN" plot "$out/sweep_thesis/summary.json" "$out"/sweep_thesis_wing_area_m2_xld1.json \
     "$out"/sweep_thesis_wing_area_m2_xld1.5-2.json "$out"/sweep_thesis_xld_*.json --out "$out/figures"
+  "$TOUCHDOWN" report "$out/sweep_thesis" "$out"/sweep_thesis_wing_area_m2_xld1.json \
+    "$out"/sweep_thesis_wing_area_m2_xld1.5-2.json "$out"/sweep_thesis_xld_*.json
   # Under dispersions: the robust wing at P = 0.99, one lift factor per
   # shard (about 35 min on 2 cores), the robust wing at P = 0.5 at XLD 1,
   # and the thesis grid with each case flown 500 times.
@@ -81,5 +93,9 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" sweep problems/sweep_thesis_dispersions.json --out "$out/sweep_thesis_dispersions" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_thesis_dispersions/summary.json" "$out/sweep_thesis_wing_area_m2_p0.99.json" \
     "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"  # the probability map into sweep_thesis_dispersions/figures
+fi
+if [[ -n "${COMPARE_GRID:-}" ]]; then
+  "$TOUCHDOWN" compare problems/sweep_thesis.json --out "$out/compare_sweep_thesis" --jobs 2 || true
+  "$TOUCHDOWN" plot "$out/compare_sweep_thesis/comparison.json" --out "$out/compare_sweep_thesis/figures"
 fi
 echo "results and figures in $out"

@@ -49,6 +49,8 @@ fn a_sequential_result_gives_the_descent_and_the_landing_figures() {
             "shuttle_sequential_descent.svg",
             "shuttle_sequential_landing.png",
             "shuttle_sequential_landing.svg",
+            "shuttle_sequential_verification.png",
+            "shuttle_sequential_verification.svg",
             "shuttle_sequential_mesh.png",
             "shuttle_sequential_mesh.svg"
         ]
@@ -56,7 +58,7 @@ fn a_sequential_result_gives_the_descent_and_the_landing_figures() {
     assert_png_and_svg(&files, "Angle of attack");
     let landing = std::fs::read_to_string(&files[3]).unwrap();
     assert!(landing.contains("Pitch rate") && landing.contains("at nose-gear contact"));
-    let mesh = std::fs::read_to_string(&files[5]).unwrap();
+    let mesh = std::fs::read_to_string(&files[7]).unwrap();
     assert!(mesh.contains("Intervals per phase") && mesh.contains("local tolerance"));
 }
 
@@ -64,7 +66,7 @@ fn a_sequential_result_gives_the_descent_and_the_landing_figures() {
 fn a_landing_result_gives_only_the_landing_figure() {
     let tmp = tempfile::tempdir().unwrap();
     let files = touchdown::plot::plot(&root().join("results/shuttle_landing.json"), tmp.path()).unwrap();
-    assert_eq!(files.len(), 4, "the landing and the mesh history");
+    assert_eq!(files.len(), 6, "the landing, the re-integration check and the mesh history");
     assert_png_and_svg(&files[..2], "Distance from touchdown");
 }
 

@@ -148,6 +148,7 @@ fn every_readme_command_runs_and_writes_files_that_parse() {
             "plot results/sweep_thesis/summary.json",
             s(&["plot", &t("sweep/summary.json"), "--out", &t("fig")]),
         ),
+        ("report results/sweep_thesis", s(&["report", &t("sweep"), "--out", &t("page.html")])),
         (
             "requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,300",
             s(&[
@@ -268,9 +269,14 @@ fn check_outputs(dir: &std::path::Path) {
     let req = touchdown::io::requirement::RequirementFile::read(&dir.join("req.json")).unwrap();
     assert_eq!(req.points.len(), 2, "one point per mass of the sweep");
     assert!(req.points.iter().all(|p| p.verdict == touchdown::io::results::Verdict::Feasible));
-    for f in ["seq_descent.png", "seq_landing.svg", "summary_map.png", "summary_map.svg", "req_curves.png"] {
+    // The test's sweep has one axis (the mass): its figure is the trend.
+    for f in
+        ["seq_descent.png", "seq_landing.svg", "summary_trend.png", "summary_trend.svg", "req_curves.png"]
+    {
         assert!(dir.join("fig").join(f).exists(), "{f}");
     }
+    let page = std::fs::read_to_string(dir.join("page.html")).unwrap();
+    assert!(page.contains("data-feasible=\"2\"") && page.contains("<figure"), "the report page");
 }
 
 /// Opt-in (`cargo nextest run --release --run-ignored only`): it runs the

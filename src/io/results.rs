@@ -94,6 +94,19 @@ pub struct Violation {
     pub needed: f64,
 }
 
+/// One phase's re-integration check, interval by interval.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntervalChecks {
+    /// Scaled local error of each interval (worst state).
+    #[serde(with = "super::finite::list")]
+    pub local_error: Vec<f64>,
+    /// Worst scaled dense violation of each interval (0: every sample meets
+    /// every bound).
+    #[serde(with = "super::finite::list")]
+    pub dense: Vec<f64>,
+}
+
 /// One phase's time histories.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseResult {
@@ -271,6 +284,11 @@ pub struct Verification {
     /// Tolerance the dense and event violations are judged by.
     #[serde(default, with = "super::finite::num")]
     pub dense_tolerance: f64,
+    /// Per phase, each interval's re-integration against its end node: the
+    /// scaled local error and the worst scaled dense violation, interval by
+    /// interval (the re-integration check drawn along the flight).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub intervals: BTreeMap<String, IntervalChecks>,
 }
 
 /// A constraint violated on the re-integrated trajectory.

@@ -385,6 +385,10 @@ pub(super) fn figures(res: &Results, stem: &str) -> Vec<NamedFigure> {
         let fig = Figure::Grid { title: format!("Landing of {who}"), panels, cols: 4 };
         out.push(named(format!("{stem}_landing"), (1800, 800), caption.into(), fig));
     }
+    if let Some(fig) = super::mesh::verification_figure(res) {
+        let caption = "The verification: every interval re-integrated and compared, and the bounds checked between the nodes.";
+        out.push(named(format!("{stem}_verification"), (1600, 560), caption.into(), fig));
+    }
     if let Some(fig) = super::mesh::figure(res) {
         let caption =
             "Each pass of the mesh refinement: intervals, the largest local error and the dense violation.";

@@ -7,10 +7,11 @@
 use super::{series, Figure, Panel, Series, Shade, Span};
 use crate::io::results::{MeshPass, Results};
 
-/// `log10` of a positive number; a zero (exact) shows at -12.
+/// `log10` of a positive number, at least -12 (a zero, exact, shows
+/// there).
 fn lg(v: f64) -> f64 {
     if v > 0.0 {
-        v.log10()
+        v.log10().max(-12.0)
     } else {
         -12.0
     }
@@ -60,6 +61,7 @@ pub(super) fn figure(res: &Results) -> Option<Figure> {
         y_label: "log10 of the error".into(),
         series: vec![series("local error", &x, &local), series("dense violation", &x, &dense)],
         shades: shades.clone(),
+        markers: true,
         ..Panel::default()
     };
     if let Some(v) = &res.verification {
@@ -73,6 +75,7 @@ pub(super) fn figure(res: &Results) -> Option<Figure> {
             y_label: "intervals".into(),
             series: intervals,
             shades: shades.clone(),
+            markers: true,
             ..Panel::default()
         },
         errors,
@@ -82,6 +85,7 @@ pub(super) fn figure(res: &Results) -> Option<Figure> {
             y_label: "iterations".into(),
             series: vec![series("iterations", &x, &iterations)],
             shades,
+            markers: true,
             ..Panel::default()
         },
     ];
@@ -92,4 +96,72 @@ pub(super) fn figure(res: &Results) -> Option<Figure> {
         h.iter().map(|p| p.iterations).sum::<i64>()
     );
     Some(Figure::Grid { title, panels, cols: 3 })
+}
+
+/// The start time of each of `n` intervals of a phase whose nodes (and
+/// midpoints, for Hermite-Simpson) are at `t`.
+fn interval_starts(t: &[f64], n: usize) -> Option<Vec<f64>> {
+    if n == 0 {
+        return None;
+    }
+    let stride = if t.len() == 2 * n + 1 {
+        2
+    } else if t.len() == n + 1 {
+        1
+    } else {
+        return None;
+    };
+    Some((0..n).map(|k| t[k * stride]).collect())
+}
+
+/// The re-integration check along the flight: each interval integrated
+/// from its start node and compared with its end node (the scaled local
+/// error), and the worst bound violation along it, against the tolerances
+/// the verdict is judged by. The solution and its re-integration would be
+/// two coincident curves; their difference is what this figure draws.
+pub(super) fn verification_figure(res: &Results) -> Option<Figure> {
+    let v = res.verification.as_ref()?;
+    let mut local = Vec::new();
+    let mut dense = Vec::new();
+    let mut shades = Vec::new();
+    for p in &res.phases {
+        let Some(c) = v.intervals.get(&p.name) else { continue };
+        let Some(t) = interval_starts(&p.t, c.local_error.len()) else { continue };
+        local.push(series(&p.name, &t, &c.local_error.iter().map(|e| lg(*e)).collect::<Vec<_>>()));
+        let td = interval_starts(&p.t, c.dense.len()).unwrap_or_default();
+        dense.push(series(&p.name, &td, &c.dense.iter().map(|e| lg(*e)).collect::<Vec<_>>()));
+        if let (Some(a), Some(b)) = (p.t.first(), p.t.last()) {
+            shades.push(Shade { x: [*a, *b], label: p.name.clone() });
+        }
+    }
+    if local.is_empty() {
+        return None;
+    }
+    let span =
+        [shades.first().map_or(0.0, |s: &Shade| s.x[0]), shades.last().map_or(1.0, |s: &Shade| s.x[1])];
+    let panels = vec![
+        Panel {
+            title: format!("Local error per interval (largest {:.2e})", v.max_local_error),
+            x_label: "time, s".into(),
+            y_label: "log10 of the scaled error".into(),
+            series: local,
+            spans: vec![Span { x: span, value: lg(v.local_tolerance), label: "tolerance".into() }],
+            shades: shades.clone(),
+            markers: true,
+            ..Panel::default()
+        },
+        Panel {
+            title: format!("Worst bound violation between the nodes (largest {:.2e})", v.dense_violation),
+            x_label: "time, s".into(),
+            y_label: "log10 of the scaled violation (-12: none)".into(),
+            series: dense,
+            spans: vec![Span { x: span, value: lg(v.dense_tolerance), label: "tolerance".into() }],
+            shades,
+            markers: true,
+            ..Panel::default()
+        },
+    ];
+    let title =
+        format!("Re-integration of {}: each interval from its start node against its end node", res.name);
+    Some(Figure::Grid { title, panels, cols: 2 })
 }

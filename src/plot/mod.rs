@@ -123,6 +123,9 @@ pub struct Panel {
     pub bars: Vec<Bar>,
     /// Marked points (the touchdown, the binding value).
     pub marks: Vec<Mark>,
+    /// Draw each series' points as dots too (sparse data: one per pass or
+    /// interval).
+    pub markers: bool,
 }
 
 /// A shaded span of the abscissa with its name.
@@ -403,6 +406,14 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)));
     }
+    if p.markers {
+        for (k, s) in p.series.iter().enumerate() {
+            let c = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(s.x.iter().zip(&s.y).map(|(x, y)| Circle::new((*x, *y), 3, c.filled())))
+                .map_err(e)?;
+        }
+    }
     if let Some(s) = p.series.first().filter(|_| p.series.len() > 1) {
         chart
             .draw_series(LineSeries::new(
@@ -414,10 +425,13 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     draw_instants(&mut chart, p, (x0, x1), (y0, y1))?;
     // The last set first, so that the first (what passed) is not hidden
     // under the others.
+    // A few points (one per case) are drawn large, thousands (one per
+    // flight) small.
+    let r = if p.points.iter().map(|s| s.x.len()).sum::<usize>() < 200 { 4 } else { 2 };
     for (k, s) in p.points.iter().enumerate().rev() {
         let c = POINTS[k % POINTS.len()];
         chart
-            .draw_series(s.x.iter().zip(&s.y).map(|(x, y)| Circle::new((*x, *y), 2, c.mix(0.6).filled())))
+            .draw_series(s.x.iter().zip(&s.y).map(|(x, y)| Circle::new((*x, *y), r, c.mix(0.6).filled())))
             .map_err(e)?
             .label(s.label.clone())
             .legend(move |(x, y)| Circle::new((x + 9, y), 3, c.filled()));
@@ -587,8 +601,7 @@ fn short_status(status: &CaseStatus) -> String {
 
 /// The lines a case's cell of the map says: a feasible case's binding
 /// limit and its margin; an infeasible case's violated limits, largest
-/// relative move first, each with its amount (two at most, then how many
-/// more); an undecided case's reason.
+/// relative move first, each with its amount; an undecided case's reason.
 fn cell_lines(c: &CaseSummary) -> Vec<String> {
     match c.verdict {
         Verdict::Feasible => match &c.binding {
@@ -608,15 +621,17 @@ fn cell_lines(c: &CaseSummary) -> Vec<String> {
             v.sort_by(|a, b| {
                 (b.amount / margin_scale(&b.limit)).total_cmp(&(a.amount / margin_scale(&a.limit)))
             });
+            // Every one: a cell holds five lines (the cases table of the
+            // report has them all in any case).
             let mut lines: Vec<String> = v
                 .iter()
-                .take(2)
+                .take(5)
                 .map(|x| {
                     format!("{} +{}{}", short_margin(&x.limit), format_value(x.amount), unit_suffix(&x.unit))
                 })
                 .collect();
-            if v.len() > 2 {
-                lines.push(format!("and {} more (table)", v.len() - 2));
+            if v.len() > 5 {
+                lines.push(format!("and {} more", v.len() - 5));
             }
             lines
         }
@@ -784,7 +799,9 @@ fn requirement_curves(
     }
     let mut curves: Vec<Curve> = Vec::new();
     for p in r.points.iter().filter(|p| p.verdict == Verdict::Feasible) {
-        let (Some(x), Some(&y)) = (p.value, p.at.get(field(y_axis))) else { continue };
+        // A file of one point (no grid) draws it on a row of its own.
+        let y = if y_axis.is_empty() { Some(&0.0) } else { p.at.get(field(y_axis)) };
+        let (Some(x), Some(&y)) = (p.value, y) else { continue };
         let pv = panel_axis.and_then(|a| p.at.get(field(a)).copied()).unwrap_or(0.0);
         let i = match curves.iter().position(|c| c.0 == pv) {
             Some(i) => i,
@@ -825,10 +842,15 @@ fn requirement_figure(r: &RequirementFile) -> MapFigure {
     let decided = r.points.iter().filter(|p| p.verdict == Verdict::Feasible).count();
     MapFigure {
         title: format!(
-            "{}: {} {} solved directly ({decided} of {} points)",
+            "{}: the {} {} that lands, solved directly ({decided} of {} points verified)",
             r.name,
             if r.maximize { "largest" } else { "smallest" },
-            axis_label(&x_axis),
+            match field(&x_axis) {
+                "wing_area_m2" => "wing area",
+                "mass_kg" => "mass",
+                "xld" => "lift factor XLD",
+                other => other,
+            },
             r.points.len()
         ),
         curves: requirement_curves(r, &x_axis, &y_axis, panel_axis.as_deref()),
@@ -964,7 +986,7 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
         let xl = |x: &f64| if cells { xa.label(*x) } else { tick(x) };
-        let yl = |y: &f64| ya.label(*y);
+        let yl = |y: &f64| if m.y_axis.is_empty() { String::new() } else { ya.label(*y) };
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(axis_label(&m.x_axis))
             .y_desc(axis_label(&m.y_axis))

@@ -4,7 +4,7 @@
 
 use super::attempt::Solved;
 use crate::io::problem::Problem;
-use crate::io::results::{MeshPass, Method, Results, SolverStats, Status, WorstEntry};
+use crate::io::results::{IntervalChecks, MeshPass, Method, Results, SolverStats, Status, WorstEntry};
 use crate::model::dynamics::PhaseKind;
 use crate::report::{self, Samples};
 use crate::transcription::phase::PhaseTrajectory;
@@ -78,6 +78,10 @@ pub fn results(problem: &Problem, solved: &[Solved]) -> Results {
             ver.worst_local = worst(&c.name, c.worst_interval, &c.worst_state, c.max_local_error);
         }
         ver.drift.insert(c.name.clone(), c.drift);
+        ver.intervals.insert(
+            c.name.clone(),
+            IntervalChecks { local_error: c.local_errors.clone(), dense: c.dense_errors.clone() },
+        );
         if let Some((k, t, why)) = &c.drift_escape {
             res.notes.push(format!(
                 "{}: the open-loop replay (reported, not judged) left the model's domain in interval {k} \
