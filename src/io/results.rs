@@ -340,6 +340,23 @@ pub fn binding(margins: &BTreeMap<String, f64>) -> Option<(String, f64)> {
         .map(|(k, v)| (k.clone(), *v))
 }
 
+/// The unit of a margin, from its name's suffix.
+pub fn margin_unit(name: &str) -> &'static str {
+    if name.ends_with("_degps") {
+        "deg/s"
+    } else if name.ends_with("_deg") {
+        "deg"
+    } else if name.ends_with("_mps") {
+        "m/s"
+    } else if name.ends_with("_n") {
+        "N"
+    } else if name.ends_with("_m") {
+        "m"
+    } else {
+        ""
+    }
+}
+
 /// Where IPOPT's CPU time went, from its own timing statistics
 /// (`print_timing_statistics`): the whole algorithm, the search direction
 /// (the KKT system: MUMPS' factorisations and solves, and IPOPT's

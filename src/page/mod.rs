@@ -8,7 +8,9 @@
 
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
-use crate::io::results::{binding, margin_scale, Results, Verdict, Violation, RESULTS_SCHEMA};
+use crate::io::results::{
+    binding, margin_scale, margin_unit as unit, Results, Verdict, Violation, RESULTS_SCHEMA,
+};
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
 use crate::plot::{figures_of, PlotError};
@@ -55,23 +57,6 @@ fn num(v: Option<f64>) -> String {
                 format!("{v:.4}")
             }
         }
-    }
-}
-
-/// The unit of a margin, from its name.
-fn unit(name: &str) -> &'static str {
-    if name.ends_with("_degps") {
-        "deg/s"
-    } else if name.ends_with("_deg") {
-        "deg"
-    } else if name.ends_with("_mps") {
-        "m/s"
-    } else if name.ends_with("_n") {
-        "N"
-    } else if name.ends_with("_m") {
-        "m"
-    } else {
-        ""
     }
 }
 

@@ -11,24 +11,8 @@
 
 use super::{named, series, Bar, Figure, Mark, NamedFigure, Panel, Series, Shade, Span};
 use crate::io::problem::{Limits, ProblemFile};
+pub(super) use crate::io::results::margin_unit;
 use crate::io::results::{binding, PhaseResult, Results, Verdict, Violation};
-
-/// The unit of a margin, from its name's suffix.
-pub(super) fn margin_unit(name: &str) -> &'static str {
-    if name.ends_with("_degps") {
-        "deg/s"
-    } else if name.ends_with("_deg") {
-        "deg"
-    } else if name.ends_with("_mps") {
-        "m/s"
-    } else if name.ends_with("_n") {
-        "N"
-    } else if name.ends_with("_m") {
-        "m"
-    } else {
-        ""
-    }
-}
 
 /// A number with about four significant digits.
 pub(super) fn num(v: f64) -> String {

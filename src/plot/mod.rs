@@ -882,15 +882,8 @@ fn map_panel<'a, DB: DrawingBackend>(
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
     (x_axis, y_axis): (&str, &str),
-    grid: bool,
-) -> Result<
-    ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-    DrawError,
-> {
+    ticks: Option<Ticks>,
+) -> Result<Chart<'a, DB>, DrawError> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| DrawError(e.to_string());
     let mut chart = ChartBuilder::on(area)
         .caption(title, (SANS, 17))
@@ -902,16 +895,32 @@ fn map_panel<'a, DB: DrawingBackend>(
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(axis_label(x_axis))
         .y_desc(axis_label(y_axis))
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
         .label_style((SANS, 13))
         .axis_desc_style((SANS, 14))
         .light_line_style(RGBColor(235, 235, 235));
-    if !grid {
-        mesh.disable_mesh();
+    match &ticks {
+        // Cells: labels only at the cell centres, no grid lines through them.
+        Some(t) => {
+            mesh.x_label_formatter(&t.x)
+                .y_label_formatter(&t.y)
+                .x_labels(t.n.0)
+                .y_labels(t.n.1)
+                .disable_mesh();
+        }
+        None => {
+            mesh.x_label_formatter(&tick).y_label_formatter(&tick).disable_mesh();
+        }
     }
     mesh.draw().map_err(e)?;
     Ok(chart)
+}
+
+/// Tick labels of a map of cells: a formatter per axis and how many
+/// candidate positions each axis offers it.
+struct Ticks {
+    x: Box<dyn Fn(&f64) -> String>,
+    y: Box<dyn Fn(&f64) -> String>,
+    n: (usize, usize),
 }
 
 /// An axis of the map's cells: the grid's values at cell centres 0, 1, ...;
@@ -978,26 +987,14 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
     for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
         let title =
             m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {}", axis_label(a), tick(&pv)));
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, (SANS, 17))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        let xl = |x: &f64| if cells { xa.label(*x) } else { tick(x) };
-        let yl = |y: &f64| if m.y_axis.is_empty() { String::new() } else { ya.label(*y) };
-        let mut mesh = chart.configure_mesh();
-        mesh.x_desc(axis_label(&m.x_axis))
-            .y_desc(axis_label(&m.y_axis))
-            .x_label_formatter(&xl)
-            .y_label_formatter(&yl)
-            .x_labels(if cells { 40 } else { 8 })
-            .y_labels(40)
-            .label_style((SANS, 13))
-            .axis_desc_style((SANS, 14))
-            .disable_mesh();
-        mesh.draw().map_err(e)?;
+        let (xs, ys) = (CellAxis(xa.0.clone()), CellAxis(ya.0.clone()));
+        let no_y = m.y_axis.is_empty();
+        let ticks = Ticks {
+            x: if cells { Box::new(move |x: &f64| xs.label(*x)) } else { Box::new(tick) },
+            y: Box::new(move |y: &f64| if no_y { String::new() } else { ys.label(*y) }),
+            n: (if cells { 40 } else { 8 }, 40),
+        };
+        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), Some(ticks))?;
         if let (false, Some([a, b])) = (cells, m.x_range) {
             for v in [a, b] {
                 chart

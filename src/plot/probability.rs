@@ -250,7 +250,7 @@ pub fn draw<DB: DrawingBackend>(
     let robust = RGBColor(150, 30, 150);
     for (area, &pv) in body.split_evenly((1, m.panel_values.len().max(1))).iter().zip(&m.panel_values) {
         let title = m.panel_axis.as_ref().map_or(String::new(), |a| format!("{} = {pv}", axis_label(a)));
-        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), false)?;
+        let mut chart = map_panel(area, title, (x0, x1), (y0, y1), (&m.x_axis, &m.y_axis), None)?;
         let mut z = vec![vec![0.0; xs.len()]; ys.len()];
         for c in m.cells.iter().filter(|c| c.0 == pv) {
             let (xl, xh) = half_widths(&xs, c.1);
