@@ -12,7 +12,7 @@
 use super::{named, series, Bar, Figure, Mark, NamedFigure, Panel, Series, Shade, Span};
 use crate::io::problem::{Limits, ProblemFile};
 pub(super) use crate::io::results::margin_unit;
-use crate::io::results::{binding, PhaseResult, Results, Verdict, Violation};
+use crate::io::results::{binding, margin_scale, PhaseResult, Results, Verdict, Violation};
 
 /// A number with about four significant digits.
 pub(super) fn num(v: f64) -> String {
@@ -33,6 +33,10 @@ fn verdict_words(res: &Results) -> String {
     let verdict = res.verdict.unwrap_or(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
     match verdict {
         Verdict::Feasible => match binding(&res.margins) {
+            // Within the NLP's tolerance of its scale: on the limit.
+            Some((k, v)) if v.abs() < 1e-6 * margin_scale(&k) => {
+                format!("verified feasible; binding: {k} (on the limit)")
+            }
             Some((k, v)) => format!("verified feasible; binding: {k}, margin {} {}", num(v), margin_unit(&k)),
             None => "verified feasible".into(),
         },
@@ -87,27 +91,43 @@ impl Judged<'_> {
         self.res.violations.iter().find(|v| v.limit == key)
     }
 
+    /// A limit this trajectory misses without a verdict that says so (an
+    /// undecided solve): its margin is negative beyond the NLP's tolerance.
+    fn missed(&self, key: &str) -> Option<f64> {
+        let m = *self.res.margins.get(key)?;
+        (m < -1e-6 * margin_scale(key)).then_some(-m)
+    }
+
     /// The panel title with the binding margin or the violations among
     /// the panel's limits.
     fn title(&self, title: &str, keys: &[&str]) -> String {
-        let bad: Vec<String> = keys
+        let mut bad: Vec<String> = keys
             .iter()
             .filter_map(|k| self.violation(k))
             .map(|v| format!("{} violated by {} {}", v.limit, num(v.amount), v.unit))
             .collect();
+        if self.res.violations.is_empty() {
+            bad.extend(keys.iter().filter_map(|k| {
+                self.missed(k).map(|m| format!("{k} missed by {} {}", num(m), margin_unit(k)))
+            }));
+        }
         if !bad.is_empty() {
             return format!("{title}: {}", bad.join("; "));
         }
         match &self.binding {
             Some((k, v)) if keys.contains(&k.as_str()) && self.res.violations.is_empty() => {
-                format!("{title} (binding: margin {} {})", num(*v), margin_unit(k))
+                if v.abs() < 1e-6 * margin_scale(k) {
+                    format!("{title} (binding: on the limit)")
+                } else {
+                    format!("{title} (binding: margin {} {})", num(*v), margin_unit(k))
+                }
             }
             _ => title.to_string(),
         }
     }
 
     fn bad(&self, keys: &[&str]) -> bool {
-        keys.iter().any(|k| self.violation(k).is_some())
+        keys.iter().any(|k| self.violation(k).is_some() || self.missed(k).is_some())
     }
 }
 

@@ -1184,7 +1184,8 @@ fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &BarFigure) ->
                 .disable_x_mesh()
                 .x_labels(4 * n)
                 .x_label_formatter(&fmt)
-                .y_label_formatter(&tick)
+                // Counts: whole numbers only.
+                .y_label_formatter(&|v: &f64| if v.fract() == 0.0 { tick(v) } else { String::new() })
                 .y_desc(unit.as_str())
                 .label_style((SANS, 13))
                 .axis_desc_style((SANS, 14))
