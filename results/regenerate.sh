@@ -3,8 +3,8 @@
 #   bash results/regenerate.sh [OUT_DIR]        (default: results/)
 # About three hours on 2 cores in all. QUICK=1 skips the long runs (the
 # shooting comparison, about a minute; the thesis sweep under our limits and
-# under the thesis' own, about 5 and 30 min; its requirement curves, about
-# 12 min; the dispersions of the baselines, about 20 min; the robust
+# under the thesis' own, about 5 and 30 min; its requirement curves, a few
+# minutes; the dispersions of the baselines, about 20 min; the robust
 # requirements and the thesis grid under dispersions, about 2 h) and keeps
 # the rest (a few minutes). A requirement run with undecided points exits 2
 # and is kept. COMPARE_GRID=1 also runs both methods over the thesis grid
@@ -51,7 +51,7 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" sweep problems/sweep_thesis_rules.json --out "$out/sweep_thesis_rules" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_thesis_rules/summary.json"  # into sweep_thesis_rules/figures
   "$TOUCHDOWN" report "$out/sweep_thesis_rules"
-  # The wing requirement curves, one XLD group per core (about 20 min).
+  # The wing requirement curves, one XLD group per core (a few minutes).
   req="requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,300"
   "$TOUCHDOWN" $req --at xld=1 --out "$out/sweep_thesis_wing_area_m2_xld1.json" &
   "$TOUCHDOWN" $req --at xld=1.5,2 --out "$out/sweep_thesis_wing_area_m2_xld1.5-2.json" || true
