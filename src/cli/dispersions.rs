@@ -168,7 +168,8 @@ fn plan_of(
     eprintln!("solving the plan of {} with its margins ...", a.problem.display());
     let plan = solve_problem(&plan_problem, SolveOptions::default())?;
     plan.write(&plan_out)?;
-    eprintln!("wrote {} (verdict {:?})", plan_out.display(), plan.verdict);
+    let verdict = plan.verdict.map_or("none", touchdown::io::results::Verdict::as_str);
+    eprintln!("wrote {} (verdict {verdict})", plan_out.display());
     Ok((plan, plan_out.display().to_string()))
 }
 
