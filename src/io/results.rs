@@ -330,6 +330,14 @@ pub fn margin_scale(name: &str) -> f64 {
     }
 }
 
+/// Whether a margin is the limit itself (an active constraint): within the
+/// NLP's feasibility tolerance, a millionth of the limit's
+/// [`margin_scale`]. Such a margin is stated as "on the limit", not as a
+/// number to read; one below minus that is a limit missed.
+pub fn on_the_limit(name: &str, margin: f64) -> bool {
+    margin.abs() < 1e-6 * margin_scale(name)
+}
+
 /// The binding margin: the one smallest relative to its [`margin_scale`],
 /// with its value in its own unit. Every table, summary and map uses this
 /// rule.

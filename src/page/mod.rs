@@ -9,7 +9,7 @@
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
 use crate::io::results::{
-    binding, margin_scale, margin_unit as unit, Results, Verdict, Violation, RESULTS_SCHEMA,
+    binding, margin_unit as unit, on_the_limit, Results, Verdict, Violation, RESULTS_SCHEMA,
 };
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
@@ -71,7 +71,7 @@ fn violations_text(v: &[Violation]) -> String {
 fn judged(verdict: Verdict, binding: Option<&(String, f64)>, violations: &[Violation]) -> String {
     match verdict {
         Verdict::Feasible => binding.map_or(String::new(), |(k, v)| {
-            if v.abs() < 1e-6 * margin_scale(k) {
+            if on_the_limit(k, *v) {
                 format!("{k} (on the limit)")
             } else {
                 format!("{k}, margin {} {}", num(Some(*v)), unit(k))
@@ -124,8 +124,6 @@ impl Page {
         for f in figures_of(path, &stem, requirements)? {
             let svg = f.svg()?;
             // The SVG's own header, which a page does not need inside it.
-            let svg = svg.trim_start_matches(|c| c != '<');
-            let svg = if svg.starts_with("<?xml") { svg.split_once("?>").map_or(svg, |x| x.1) } else { svg };
             let _ = writeln!(
                 self.body,
                 "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
@@ -543,13 +541,13 @@ pub fn render(path: &Path, requirements: &[PathBuf]) -> Result<String, PageError
 /// Writes the page of `path` to `out` (by rename), replacing only a page
 /// this command wrote before.
 pub fn write(path: &Path, requirements: &[PathBuf], out: &Path) -> Result<(), PageError> {
-    let html = render(path, requirements)?;
     if out.exists() {
         let old = crate::io::read_text(out).unwrap_or_default();
         if !old.contains(&format!("<meta name=\"generator\" content=\"{GENERATOR}\">")) {
             return Err(PageError::Exists(out.display().to_string()));
         }
     }
+    let html = render(path, requirements)?;
     crate::io::write_text_atomic(out, &html)?;
     Ok(())
 }

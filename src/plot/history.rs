@@ -11,8 +11,7 @@
 
 use super::{named, series, Bar, Figure, Mark, NamedFigure, Panel, Series, Shade, Span};
 use crate::io::problem::{Limits, ProblemFile};
-pub(super) use crate::io::results::margin_unit;
-use crate::io::results::{binding, margin_scale, PhaseResult, Results, Verdict, Violation};
+use crate::io::results::{binding, margin_unit, on_the_limit, PhaseResult, Results, Verdict, Violation};
 
 /// A number with about four significant digits.
 pub(super) fn num(v: f64) -> String {
@@ -33,8 +32,7 @@ fn verdict_words(res: &Results) -> String {
     let verdict = res.verdict.unwrap_or(if res.feasible { Verdict::Feasible } else { Verdict::Undecided });
     match verdict {
         Verdict::Feasible => match binding(&res.margins) {
-            // Within the NLP's tolerance of its scale: on the limit.
-            Some((k, v)) if v.abs() < 1e-6 * margin_scale(&k) => {
+            Some((k, v)) if on_the_limit(&k, v) => {
                 format!("verified feasible; binding: {k} (on the limit)")
             }
             Some((k, v)) => format!("verified feasible; binding: {k}, margin {} {}", num(v), margin_unit(&k)),
@@ -95,7 +93,7 @@ impl Judged<'_> {
     /// undecided solve): its margin is negative beyond the NLP's tolerance.
     fn missed(&self, key: &str) -> Option<f64> {
         let m = *self.res.margins.get(key)?;
-        (m < -1e-6 * margin_scale(key)).then_some(-m)
+        (m < 0.0 && !on_the_limit(key, m)).then_some(-m)
     }
 
     /// The panel title with the binding margin or the violations among
@@ -116,7 +114,7 @@ impl Judged<'_> {
         }
         match &self.binding {
             Some((k, v)) if keys.contains(&k.as_str()) && self.res.violations.is_empty() => {
-                if v.abs() < 1e-6 * margin_scale(k) {
+                if on_the_limit(k, *v) {
                     format!("{title} (binding: on the limit)")
                 } else {
                     format!("{title} (binding: margin {} {})", num(*v), margin_unit(k))

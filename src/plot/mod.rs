@@ -11,7 +11,8 @@
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
 use crate::io::results::{
-    margin_scale, CaseStatus, IpoptCode, Results, Status, Stop, Verdict, RESULTS_SCHEMA,
+    margin_scale, margin_unit, on_the_limit, CaseStatus, IpoptCode, Results, Status, Stop, Verdict,
+    RESULTS_SCHEMA,
 };
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
@@ -605,14 +606,12 @@ fn short_status(status: &CaseStatus) -> String {
 fn cell_lines(c: &CaseSummary) -> Vec<String> {
     match c.verdict {
         Verdict::Feasible => match &c.binding {
-            // A margin within a millionth of its scale is the limit itself
-            // (an active constraint), not a number to read.
-            Some((k, v)) if v.abs() < 1e-6 * margin_scale(k) => {
+            Some((k, v)) if on_the_limit(k, *v) => {
                 vec![format!("binds: {}", short_margin(k)), "on the limit".into()]
             }
             Some((k, v)) => vec![
                 format!("binds: {}", short_margin(k)),
-                format!("margin {}{}", history::num(*v), unit_suffix(history::margin_unit(k))),
+                format!("margin {}{}", history::num(*v), unit_suffix(margin_unit(k))),
             ],
             None => vec!["feasible".into()],
         },
@@ -769,7 +768,7 @@ fn trend_panels(s: &Summary) -> Option<Vec<Panel>> {
     }
     for k in violated {
         let m = |c: &CaseSummary| c.margins.get(k).copied();
-        let unit = history::margin_unit(k);
+        let unit = margin_unit(k);
         panels.push(panel(
             &format!("Margin to {k} (negative: violated)"),
             &format!("margin, {unit}"),
