@@ -172,10 +172,11 @@ def main():
             "main_gear_rel_cg_m": {"aft": 0.6138, "below": 1.3475},
             "nose_gear_rel_cg_m": {"forward": 3.885, "below": 0.9873},
             # Wing flaps +-30 deg, the two lower body flaps 0..60 deg, both
-            # at TM-107580's actuator rate limit of 20 deg/s.
+            # at TM-107580's actuator rate limit of 20 deg/s; named as the
+            # vehicle has them (the elevon slot is its wing flaps).
             "surfaces": {
-                "elevon": {"travel_deg": [-30.0, 30.0], "rate_degps": 20.0},
-                "bodyflap": {"travel_deg": [0.0, 60.0], "rate_degps": 20.0},
+                "elevon": {"name": "wing flaps (elevon)", "travel_deg": [-30.0, 30.0], "rate_degps": 20.0},
+                "bodyflap": {"name": "lower body flaps", "travel_deg": [0.0, 60.0], "rate_degps": 20.0},
             },
         },
         "tables": {

@@ -17,7 +17,7 @@
 pub use super::status::{CaseStatus, Failure, IpoptCode, Status, Stop};
 use super::FileError;
 use crate::model::aero::Edges;
-use crate::model::vehicle::Vehicle;
+use crate::model::vehicle::{SurfaceNames, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -587,6 +587,10 @@ pub struct Results {
     pub problem: serde_json::Value,
     /// The resolved vehicle.
     pub vehicle: Option<Vehicle>,
+    /// The surfaces' names on this vehicle, when its database gives them
+    /// (absent: the Shuttle's elevon and body flap).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surfaces: Option<SurfaceNames>,
     /// Solver statistics.
     pub solver: Option<SolverStats>,
     /// Static parameters (e.g. `gamma0_deg`, `h_flare_m`).

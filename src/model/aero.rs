@@ -13,7 +13,7 @@
 
 use super::interp::{InterpError, Spline, SplineSet};
 use super::jet::Jet;
-use super::vehicle::{VehicleDefaults, VehicleDefaultsFile};
+use super::vehicle::{SurfaceNames, VehicleDefaults, VehicleDefaultsFile};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
@@ -218,6 +218,8 @@ pub struct Tables {
     /// The default vehicle of the file (`vehicle_defaults` with the
     /// reference geometry).
     pub vehicle: VehicleDefaults,
+    /// The surfaces' names, when the file gives them.
+    pub surface_names: Option<SurfaceNames>,
     /// Deflection coverage: (elevon min, max), (body flap min, max), deg.
     pub coverage_deg: [(f64, f64); 2],
 }
@@ -298,6 +300,14 @@ impl Aero {
                 let r = p.reference;
                 p.vehicle_defaults.with_reference(r.area_m2, r.chord_m, r.span_m)
             }
+        }
+    }
+
+    /// The surfaces' names, when the database gives them.
+    pub fn surface_names(&self) -> Option<SurfaceNames> {
+        match self {
+            Aero::Tables(t) => t.surface_names.clone(),
+            Aero::Polynomial(p) => p.vehicle_defaults.surface_names(),
         }
     }
 
@@ -562,7 +572,7 @@ impl Tables {
             chord_m: num("$.reference.cbar_m", r.and_then(|r| r.get("cbar_m")))?,
             span_m: num("$.reference.span_m", r.and_then(|r| r.get("span_m")))?,
         };
-        let vehicle = match v.get("vehicle_defaults") {
+        let defaults_file = match v.get("vehicle_defaults") {
             None => VehicleDefaultsFile::default(),
             Some(d) => serde_path_to_error::deserialize(d).map_err(|e| {
                 let inner = e.path().to_string();
@@ -573,8 +583,9 @@ impl Tables {
                 };
                 (at, e.into_inner().to_string())
             })?,
-        }
-        .with_reference(reference.area_m2, reference.chord_m, reference.span_m);
+        };
+        let vehicle = defaults_file.with_reference(reference.area_m2, reference.chord_m, reference.span_m);
+        let surface_names = defaults_file.surface_names();
         let ma = ["mach", "alpha_deg"];
         let clean = SplineSet::new([get("CL", &ma)?, get("CD", &ma)?, get("Cm", &ma)?]);
         let me = ["mach", "alpha_deg", "elevon_deg"];
@@ -631,6 +642,7 @@ impl Tables {
             reference,
             vehicle,
             coverage_deg,
+            surface_names,
         })
     }
 

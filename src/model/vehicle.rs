@@ -182,14 +182,53 @@ pub struct Friction {
     pub mu_brake: f64,
 }
 
+/// A control surface as a database file writes it: its travel and rate
+/// and, optionally, its name on this vehicle (the HL-20's "elevon" slot is
+/// its wing flaps).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceFile {
+    /// The surface's name on this vehicle, for figures and reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Travel (low, high), deg, positive trailing edge down.
+    pub travel_deg: [f64; 2],
+    /// Rate limit, deg/s.
+    pub rate_degps: f64,
+}
+
+impl SurfaceFile {
+    /// The travel and rate.
+    pub fn limits(&self) -> SurfaceDefaults {
+        SurfaceDefaults { travel_deg: self.travel_deg, rate_degps: self.rate_degps }
+    }
+}
+
 /// The two surfaces.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Surfaces {
     /// The elevon.
-    pub elevon: Option<SurfaceDefaults>,
+    pub elevon: Option<SurfaceFile>,
     /// The body flap.
-    pub bodyflap: Option<SurfaceDefaults>,
+    pub bodyflap: Option<SurfaceFile>,
+}
+
+/// What the two surfaces are called on a vehicle (figures, reports): the
+/// database's `vehicle_defaults.surfaces.*.name`, else "elevon" and "body
+/// flap", the Shuttle's.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SurfaceNames {
+    /// The surface in the elevon's slot (`elevon_deg`).
+    pub elevon: String,
+    /// The surface in the body flap's slot (`bodyflap_deg`).
+    pub bodyflap: String,
+}
+
+impl Default for SurfaceNames {
+    fn default() -> Self {
+        SurfaceNames { elevon: "elevon".into(), bodyflap: "body flap".into() }
+    }
 }
 
 impl VehicleDefaultsFile {
@@ -207,9 +246,22 @@ impl VehicleDefaultsFile {
             nose_gear_m: self.nose_gear_rel_cg_m.as_ref().map(|o| [o.forward, o.below]),
             mu_roll: self.friction.map(|f| f.mu_roll),
             mu_brake: self.friction.map(|f| f.mu_brake),
-            elevon: self.surfaces.and_then(|s| s.elevon),
-            bodyflap: self.surfaces.and_then(|s| s.bodyflap),
+            elevon: self.surfaces.as_ref().and_then(|s| s.elevon.as_ref()).map(SurfaceFile::limits),
+            bodyflap: self.surfaces.as_ref().and_then(|s| s.bodyflap.as_ref()).map(SurfaceFile::limits),
         }
+    }
+
+    /// The surfaces' names when the file names either (the other keeps the
+    /// Shuttle's); `None` when it names neither.
+    pub fn surface_names(&self) -> Option<SurfaceNames> {
+        let s = self.surfaces.as_ref()?;
+        let name = |f: &Option<SurfaceFile>| f.as_ref().and_then(|f| f.name.clone());
+        let (e, b) = (name(&s.elevon), name(&s.bodyflap));
+        if e.is_none() && b.is_none() {
+            return None;
+        }
+        let d = SurfaceNames::default();
+        Some(SurfaceNames { elevon: e.unwrap_or(d.elevon), bodyflap: b.unwrap_or(d.bodyflap) })
     }
 }
 
@@ -741,6 +793,40 @@ mod tests {
             elevon: Some(SurfaceDefaults { travel_deg: [-40.0, 25.0], rate_degps: 15.0 }),
             bodyflap: Some(SurfaceDefaults { travel_deg: [-25.0, 25.0], rate_degps: 4.5 }),
         }
+    }
+
+    #[test]
+    fn a_database_names_its_surfaces_or_they_keep_the_shuttles_names() {
+        let file = |json: &str| serde_json::from_str::<VehicleDefaultsFile>(json).unwrap();
+        let s = |name: &str| format!(r#"{{{name}"travel_deg": [-30, 30], "rate_degps": 20}}"#);
+        // Neither named: no names, and the travel is read as before.
+        let none = file(&format!(r#"{{"surfaces": {{"elevon": {}, "bodyflap": {}}}}}"#, s(""), s("")));
+        assert_eq!(none.surface_names(), None);
+        let d = none.with_reference(1.0, 1.0, 1.0);
+        assert_eq!(d.elevon, Some(SurfaceDefaults { travel_deg: [-30.0, 30.0], rate_degps: 20.0 }));
+        // One named: that one's name, the other's the Shuttle's.
+        let one = file(&format!(
+            r#"{{"surfaces": {{"elevon": {}, "bodyflap": {}}}}}"#,
+            s(r#""name": "wing flaps", "#),
+            s("")
+        ));
+        let n = one.surface_names().unwrap();
+        assert_eq!((n.elevon.as_str(), n.bodyflap.as_str()), ("wing flaps", "body flap"));
+        // A misspelt key is refused, not ignored.
+        let bad = format!(r#"{{"surfaces": {{"elevon": {}}}}}"#, s(r#""nmae": "x", "#));
+        assert!(serde_json::from_str::<VehicleDefaultsFile>(&bad).is_err());
+        // The shipped databases: the HL-20 names its flaps, the Shuttle
+        // database names nothing.
+        let load = |f: &str| {
+            let path = format!("{}/problems/aero/{f}", env!("CARGO_MANIFEST_DIR"));
+            crate::model::aero::Tables::load(std::path::Path::new(&path)).unwrap()
+        };
+        let hl20 = load("hl20_subsonic.json").surface_names.unwrap();
+        assert_eq!(
+            (hl20.elevon.as_str(), hl20.bodyflap.as_str()),
+            ("wing flaps (elevon)", "lower body flaps")
+        );
+        assert_eq!(load("shuttle_subsonic.json").surface_names, None);
     }
 
     #[test]

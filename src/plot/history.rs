@@ -163,15 +163,11 @@ fn shades(ph: &[&PhaseResult]) -> Vec<Shade> {
 }
 
 /// The two surfaces as the database names them (the HL-20's "elevon" is
-/// its wing flaps, its "body flap" the lower body flaps), from the results
-/// file's vehicle, else the Shuttle's names.
+/// its wing flaps, its "body flap" the lower body flaps), as the results
+/// file carries them, else the Shuttle's names.
 fn surface_names(res: &Results) -> [String; 2] {
-    let aero = res.problem.get("aero").and_then(|a| a.as_str()).unwrap_or_default();
-    if aero.contains("hl20") {
-        ["wing flaps (elevon)".into(), "lower body flaps".into()]
-    } else {
-        ["elevon".into(), "body flap".into()]
-    }
+    let n = res.surfaces.clone().unwrap_or_default();
+    [n.elevon, n.bodyflap]
 }
 
 fn surface_panels(res: &Results, ph: &[&PhaseResult], l: &Limits, j: &Judged, sh: &[Shade]) -> Vec<Panel> {

@@ -103,6 +103,7 @@ pub fn results(problem: &Problem, method: Method, phases: &[Samples]) -> Results
         name: problem.file.name.clone(),
         problem: problem.echo(),
         vehicle: Some(model.vehicle),
+        surfaces: model.aero.surface_names(),
         ..Default::default()
     };
     for s in phases {
