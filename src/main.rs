@@ -92,6 +92,11 @@ enum Command {
         /// Also write the rows as JSON to this file (e.g. results/bench.json).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also measure dispersion samples per second on one core: `fly` on
+        /// the baseline landing, sequential and merged problems, `replan`
+        /// (cold and warm) on the landing and the merged one (a few minutes).
+        #[arg(long)]
+        rates: bool,
     },
     /// Solve for the smallest wing area or XLD, or the largest mass, with
     /// which the vehicle still lands (the parameter a variable of the NLP).
@@ -468,7 +473,9 @@ fn main() -> ExitCode {
         Command::Solve { problem, out, warm_start, verbose, no_refine, method } => {
             cli::solve(&problem, out.as_deref(), warm_start.as_deref(), verbose, no_refine, method.into())
         }
-        Command::Bench { problems, scales, out } => cli::bench(&problems, &scales, out.as_deref()),
+        Command::Bench { problems, scales, out, rates } => {
+            cli::bench(&problems, &scales, out.as_deref(), rates)
+        }
         Command::Sweep { sweep, jobs, out, shard, method, retry_failed } => {
             cli::sweep(&sweep, jobs, out.as_deref(), shard.as_deref(), method.into(), retry_failed)
         }

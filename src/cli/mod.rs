@@ -23,7 +23,7 @@ pub mod submit;
 use anyhow::{bail, Context, Result};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use touchdown::io::bench::{Bench, BenchRow, BENCH_SCHEMA};
+use touchdown::io::bench::{Bench, BenchRow, RateRow, BENCH_SCHEMA};
 use touchdown::io::problem::{Intervals, Mode, Problem};
 use touchdown::io::results::{MeshPass, Method, Results, Verdict};
 use touchdown::ipopt::{Flow, Iteration};
@@ -282,8 +282,9 @@ pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
 /// inertia corrections, factorisations and factor size, and the share of
 /// the solve spent in our callbacks, for each problem at the given
 /// multiples of its mesh and refined from its own. One process, one solve
-/// at a time. `out` also gets the rows as JSON.
-pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result<()> {
+/// at a time. `out` also gets the rows as JSON. With `rates`, also the
+/// dispersion samples a core flies or replans per second ([`bench_rates`]).
+pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>, rates: bool) -> Result<()> {
     if let Some(s) = scales.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
         bail!("--scales {s}: every scale must be a positive number (a multiple of the problem's mesh)");
     }
@@ -294,7 +295,9 @@ pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result
     let problems = if problems.is_empty() { &defaults } else { problems };
     if let Some(out) = out {
         let mut files = Vec::new();
-        for p in problems {
+        let extra: Vec<PathBuf> =
+            if rates { RATE_PROBLEMS.iter().map(PathBuf::from).collect() } else { Vec::new() };
+        for p in problems.iter().chain(&extra) {
             files.extend(Problem::load(p)?.input_files());
         }
         touchdown::io::check_output(out, &paths(&files), false)?;
@@ -346,6 +349,7 @@ pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result
             .unwrap_or_default();
         row(BenchRow::new(&base.file.name, "refined", last.join(" "), &res))?;
     }
+    let rates = if rates { bench_rates()? } else { Vec::new() };
     if let Some(out) = out {
         let file = Bench {
             schema: BENCH_SCHEMA.into(),
@@ -356,11 +360,81 @@ pub fn bench(problems: &[PathBuf], scales: &[f64], out: Option<&Path>) -> Result
                 .join(" "),
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
             rows,
+            rates,
         };
         touchdown::io::write_json_atomic(out, &file)?;
         outln!("wrote {}", out.display())?;
     }
     Ok(())
+}
+
+/// The problems `bench --rates` flies, and how many samples of each are
+/// flown and replanned (cold and warm; 0: not replanned). Enough samples
+/// for a rate to two digits on an idle machine, few enough for minutes.
+const RATE_PROBLEMS: [&str; 3] =
+    ["problems/shuttle_landing.json", "problems/shuttle_sequential.json", "problems/shuttle_merged.json"];
+const RATE_SAMPLES: [(u64, u64); 3] = [(400, 20), (200, 0), (200, 4)];
+
+/// Dispersion samples per second on one thread: each problem's plan
+/// solved with its margins (timed apart), then samples `0..N` of its
+/// dispersions (seed 1) flown, and replanned from the guess law and from
+/// the plan. One sample at a time, as `touchdown dispersions --jobs 1`.
+fn bench_rates() -> Result<Vec<RateRow>> {
+    use touchdown::dispersion::{assess, solve_plan, AssessMode, Assessor};
+    outln!(
+        "\n{:<22} {:>12} {:>7} {:>7} {:>8} {:>8} {:>10}",
+        "problem",
+        "mode",
+        "samples",
+        "landed",
+        "plan_s",
+        "wall_s",
+        "per_s"
+    )?;
+    let mut rows = Vec::new();
+    for (path, (fly_n, replan_n)) in RATE_PROBLEMS.iter().zip(RATE_SAMPLES) {
+        let problem = Problem::load(&PathBuf::from(path))?;
+        let set = problem.file.dispersions.unwrap_or_default().resolve();
+        let t0 = std::time::Instant::now();
+        let plan = solve_plan(&problem, &set)?;
+        let mut assessor = Assessor::new(&problem, &plan, set, 1, AssessMode::Fly)
+            .with_context(|| format!("{path}: no tracker for its plan"))?;
+        let plan_s = t0.elapsed().as_secs_f64();
+        let runs = [
+            (AssessMode::Fly, false, fly_n),
+            (AssessMode::Replan, false, replan_n),
+            (AssessMode::Replan, true, replan_n),
+        ];
+        for (mode, warm, n) in runs.into_iter().filter(|r| r.2 > 0) {
+            assessor.mode = mode;
+            assessor.warm = warm;
+            let indices: Vec<u64> = (0..n).collect();
+            let t = std::time::Instant::now();
+            let records = assess(&assessor, &indices, 1, &|| {});
+            let wall_s = t.elapsed().as_secs_f64();
+            let r = RateRow {
+                problem: problem.file.name.clone(),
+                mode: if warm { "replan_warm".into() } else { mode.name().into() },
+                samples: n,
+                landed: records.iter().filter(|r| r.landed).count() as u64,
+                plan_s,
+                wall_s,
+                per_s: n as f64 / wall_s.max(1e-9),
+            };
+            outln!(
+                "{:<22} {:>12} {:>7} {:>7} {:>8.3} {:>8.3} {:>10.2}",
+                r.problem,
+                r.mode,
+                r.samples,
+                r.landed,
+                r.plan_s,
+                r.wall_s,
+                r.per_s
+            )?;
+            rows.push(r);
+        }
+    }
+    Ok(rows)
 }
 
 /// Shows a sweep's progress: a bar on a terminal, a line per case otherwise.

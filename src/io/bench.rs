@@ -1,6 +1,7 @@
 //! The benchmark file (`touchdown bench --out`, `touchdown.bench/1`): one
 //! row per problem and mesh, built from a results file's solver record and
-//! mesh history.
+//! mesh history, and (`--rates`) how many dispersion samples a core flies
+//! or replans per second.
 
 use super::results::{CpuTimes, Results};
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,32 @@ pub struct Bench {
     pub cores: usize,
     /// One row per problem and mesh.
     pub rows: Vec<BenchRow>,
+    /// Dispersion samples per second on one core (`--rates`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rates: Vec<RateRow>,
+}
+
+/// Samples `0..samples` of a problem's dispersions (seed 1) assessed one
+/// after another on one thread, about the problem's plan.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateRow {
+    /// Problem name.
+    pub problem: String,
+    /// `fly` (closed loop), `replan` (each world solved from the guess
+    /// law) or `replan_warm` (from the plan).
+    pub mode: String,
+    /// Samples assessed.
+    pub samples: u64,
+    /// Of them landed.
+    pub landed: u64,
+    /// The plan (solved with its margins) and its tracker, s: paid once
+    /// per assessment.
+    pub plan_s: f64,
+    /// The samples' wall time, s (the plan's excluded).
+    pub wall_s: f64,
+    /// Samples per second on the one core.
+    pub per_s: f64,
 }
 
 /// A problem solved once on a scaled mesh, or refined from its own.
