@@ -295,8 +295,8 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Write one self-contained HTML page (figures inline as SVG) for a
-    /// results file, a sweep (its directory or summary), a requirement file
-    /// or a comparison.
+    /// results file, a sweep (its directory or summary), a requirement file,
+    /// a comparison or a dispersion assessment.
     Report {
         /// The file or directory.
         path: PathBuf,

@@ -141,12 +141,21 @@ fn every_kind_of_file_has_a_page_and_a_foreign_file_is_not_replaced() {
         ("results/hl20_sequential.json", "data-verdict=\"infeasible\""),
         ("results/sweep_thesis_xld_min_s200.json", "Searched range"),
         ("results/compare_shuttle_sequential/comparison.json", "shooting"),
+        ("results/dispersions/shuttle_merged_fly.json", "Limits the failed samples broke"),
     ] {
         let out = tmp.path().join("page.html");
         touchdown(&["report", root().join(file).to_str().unwrap(), "--out", out.to_str().unwrap()]);
         let html = std::fs::read_to_string(&out).unwrap();
         assert!(html.contains(says), "{file}: the page does not say {says:?}");
         assert!(html.contains("<figure"), "{file}: no figure");
+        // A dispersion page states the file's own count of landed samples.
+        if file.contains("dispersions/") {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(root().join(file)).unwrap()).unwrap();
+            let p = &v["probability"];
+            let says = format!("data-landed=\"{}\" data-samples=\"{}\"", p["landed"], p["samples"]);
+            assert!(html.contains(&says), "{file}: the page does not say {says}");
+        }
     }
     // A file this command did not write is refused, and kept.
     let other = tmp.path().join("notes.html");

@@ -1,11 +1,12 @@
 //! The report page: one self-contained HTML file for a solve, a sweep, a
-//! requirement run or a comparison. Figures are inlined as SVG, the styles
+//! requirement run, a comparison or a dispersion assessment. Figures are inlined as SVG, the styles
 //! sit in the page, nothing is fetched; a small inline script sorts the
 //! tables when a header is clicked, and the page reads the same without it.
 //! The page states the verdict, the table of cases or points, the figures,
 //! the limits and margins, the problem as run and the build that wrote the
 //! page; it prints to PDF on A4 landscape.
 
+use crate::dispersion::DISPERSIONS_SCHEMA;
 use crate::io::compare::{Comparison, COMPARISON_SCHEMA};
 use crate::io::requirement::{RequirementFile, REQUIREMENT_SCHEMA};
 use crate::io::results::{
@@ -13,9 +14,11 @@ use crate::io::results::{
 };
 use crate::io::sweep::{CaseSummary, Summary, SUMMARY_SCHEMA};
 use crate::io::FileError;
-use crate::plot::{figures_of, PlotError};
+use crate::plot::{figures_of, NamedFigure, PlotError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+mod dispersions;
 
 /// The marker that tells a page this command wrote (which it may replace)
 /// from any other file (which it refuses to).
@@ -122,16 +125,20 @@ impl Page {
     fn figures(&mut self, path: &Path, requirements: &[RequirementFile]) -> Result<(), PageError> {
         let stem = crate::io::file_stem(path, "figure");
         for f in figures_of(path, &stem, requirements)? {
-            let svg = f.svg()?;
-            // The SVG's own header, which a page does not need inside it.
-            let _ = writeln!(
-                self.body,
-                "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
-                esc(&f.name),
-                svg.trim(),
-                esc(&f.caption)
-            );
+            self.figure(&f)?;
         }
+        Ok(())
+    }
+
+    fn figure(&mut self, f: &NamedFigure) -> Result<(), PageError> {
+        let svg = f.svg()?;
+        let _ = writeln!(
+            self.body,
+            "<figure id=\"{}\">{}<figcaption>{}</figcaption></figure>",
+            esc(&f.name),
+            svg.trim(),
+            esc(&f.caption)
+        );
         Ok(())
     }
 
@@ -526,11 +533,15 @@ pub fn render(path: &Path, requirements: &[PathBuf]) -> Result<String, PageError
         SUMMARY_SCHEMA => summary_page(&source, &reqs, requirements)?,
         REQUIREMENT_SCHEMA => requirement_page(&source)?,
         COMPARISON_SCHEMA => comparison_page(&source)?,
+        DISPERSIONS_SCHEMA => dispersions::dispersion_page(&source)?,
         other => {
             return Err(FileError::format(
                 &source,
                 "$.schema",
-                format!("expected a results file, a sweep summary, a requirement file or a comparison, found {other:?}"),
+                format!(
+                    "expected a results file, a sweep summary, a requirement file, a comparison or a \
+                     dispersion assessment, found {other:?}"
+                ),
             )
             .into())
         }

@@ -1285,6 +1285,14 @@ impl NamedFigure {
     }
 }
 
+impl NamedFigure {
+    /// Panels as one figure, one column, for a page that draws figures of
+    /// its own (a dispersion assessment's).
+    pub fn grid(name: String, size: (u32, u32), caption: String, panels: Vec<Panel>) -> NamedFigure {
+        named(name, size, caption, Figure::Grid { title: String::new(), panels, cols: 1 })
+    }
+}
+
 fn named(name: String, size: (u32, u32), caption: String, fig: Figure) -> NamedFigure {
     NamedFigure { name, size, caption, fig }
 }
