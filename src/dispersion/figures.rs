@@ -82,9 +82,21 @@ pub fn stop_panel(r: &DispersionResults) -> Option<Panel> {
     })
 }
 
-/// Altitude over downrange of the plan and of flown samples.
-pub fn trajectory_panel(a: &Assessor, flights: &[(u64, Flight)]) -> Panel {
+/// Altitude over downrange of flown samples (each labelled) and of the
+/// plan. The flights come first, so the first is drawn widest and on top
+/// and none hides under the plan it follows closely.
+pub fn trajectory_panel(a: &Assessor, flights: &[(String, Flight)]) -> Panel {
     let mut s = Vec::new();
+    for (label, f) in flights {
+        let (mut x, mut z) = (Vec::new(), Vec::new());
+        for ph in f.phases.iter().filter(|p| p.kind.is_some_and(|k| k.airborne())) {
+            for st in &ph.x {
+                x.push(st[air_ix::X]);
+                z.push(st[air_ix::Z]);
+            }
+        }
+        s.push(series(label, x, z));
+    }
     let (mut px, mut pz) = (Vec::new(), Vec::new());
     for ph in a.tracker.phases.iter().filter(|p| p.plan.kind.airborne()) {
         for x in &ph.plan.x {
@@ -93,16 +105,6 @@ pub fn trajectory_panel(a: &Assessor, flights: &[(u64, Flight)]) -> Panel {
         }
     }
     s.push(series("plan", px, pz));
-    for (i, f) in flights {
-        let (mut x, mut z) = (Vec::new(), Vec::new());
-        for ph in f.phases.iter().filter(|p| p.kind.is_some_and(|k| k.airborne())) {
-            for st in &ph.x {
-                x.push(st[air_ix::X]);
-                z.push(st[air_ix::Z]);
-            }
-        }
-        s.push(series(&format!("sample {i}{}", if f.landed() { "" } else { " (failed)" }), x, z));
-    }
     Panel {
         title: "Flown trajectories over the plan".into(),
         x_label: "downrange (m)".into(),
@@ -135,7 +137,25 @@ pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Res
             picks.push(s.index);
         }
     }
-    let flights: Vec<(u64, Flight)> = picks.iter().map(|&i| (i, a.flight(i))).collect();
+    // Each flight says how it ended: landed, or its record's reason to
+    // end early, else the limits it failed.
+    let label = |i: u64, f: &Flight| match r.samples.iter().find(|s| s.index == i) {
+        Some(rec) if !rec.landed => {
+            let why = rec.incomplete.clone().unwrap_or_else(|| {
+                rec.failures.iter().map(|f| f.limit.as_str()).collect::<Vec<_>>().join(", ")
+            });
+            format!("sample {i}, failed: {why}")
+        }
+        Some(_) => format!("sample {i}, landed"),
+        None => format!("sample {i}, {}", if f.landed() { "landed" } else { "failed" }),
+    };
+    let flights: Vec<(String, Flight)> = picks
+        .iter()
+        .map(|&i| {
+            let f = a.flight(i);
+            (label(i, &f), f)
+        })
+        .collect();
     files.extend(write_panels(
         &dir.join(format!("{stem}_flights")),
         (1000, 650),
