@@ -5,7 +5,7 @@
 # shooting comparison, about a minute; the thesis sweep under our limits and
 # under the thesis' own, about 5 and 30 min; its requirement curves, a few
 # minutes; the dispersions of the baselines, about 20 min; the robust
-# requirements and the thesis grid under dispersions, about 2 h) and keeps
+# requirements and the thesis grid under dispersions, about 1 h) and keeps
 # the rest (a few minutes). A requirement run with undecided points exits 2
 # and is kept. COMPARE_GRID=1 also runs both methods over the thesis grid
 # (about an hour on 2 cores; not shipped).
@@ -76,7 +76,7 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" report "$out/sweep_thesis" "$out"/sweep_thesis_wing_area_m2_xld1.json \
     "$out"/sweep_thesis_wing_area_m2_xld1.5-2.json "$out"/sweep_thesis_xld_*.json
   # Under dispersions: the robust wing at P = 0.99, one lift factor per
-  # shard (about 35 min on 2 cores), the robust wing at P = 0.5 at XLD 1,
+  # shard (about 21 min on 2 cores), the robust wing at P = 0.5 at XLD 1,
   # and the thesis grid with each case flown 500 times.
   rreq="requirement problems/sweep_thesis.json --minimize wing_area_m2 --range 25,500 --probability 0.99 --samples 1000 --jobs 1"
   for k in 1 2 3; do
