@@ -93,6 +93,10 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" sweep problems/sweep_thesis_dispersions.json --out "$out/sweep_thesis_dispersions" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_thesis_dispersions/summary.json" "$out/sweep_thesis_wing_area_m2_p0.99.json" \
     "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"  # the probability map into sweep_thesis_dispersions/figures
+  "$TOUCHDOWN" plot "$out/sweep_thesis_wing_area_m2_p0.99.json" "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json" \
+    --out "$out/figures"
+  "$TOUCHDOWN" report "$out/sweep_thesis_dispersions" "$out/sweep_thesis_wing_area_m2_p0.99.json" \
+    "$out/sweep_thesis_wing_area_m2_xld1_p0.5.json"
 fi
 if [[ -n "${COMPARE_GRID:-}" ]]; then
   "$TOUCHDOWN" compare problems/sweep_thesis.json --out "$out/compare_sweep_thesis" --jobs 2 || true

@@ -239,6 +239,40 @@ fn an_xld_requirement_is_drawn_on_the_map_turned_to_xld() {
 }
 
 #[test]
+fn a_robust_requirement_is_drawn_at_its_robust_values_with_its_flights() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = root().join("results/sweep_thesis_wing_area_m2_xld1_p0.5.json");
+    let files = touchdown::plot::plot_files(std::slice::from_ref(&file), Some(tmp.path())).unwrap();
+    let svg: String = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "svg"))
+        .map(|f| std::fs::read_to_string(f).unwrap())
+        .collect();
+    // What each point must say, read from the file itself.
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert!(svg.contains(&format!("with P ≥ {}", v["robust"]["probability"])));
+    let mut reached = 0;
+    for p in v["points"].as_array().unwrap() {
+        let rb = &p["robust"];
+        let nominal = format!("(nominal {:.1})", p["value"].as_f64().unwrap());
+        let (value, words) = if rb["verdict"] == "reached" {
+            reached += 1;
+            (rb["value"].as_f64().unwrap(), format!("{}/{} landed {nominal}", rb["landed"], rb["samples"]))
+        } else {
+            (rb["best_value"].as_f64().unwrap(), format!("best {}/{} {nominal}", rb["landed"], rb["samples"]))
+        };
+        // The robust value, not the nominal one, is the point.
+        // Written to 0.1, a whole number without its ".0".
+        let v1 = format!("{value:.1}");
+        let label = format!("{}: {words}", v1.strip_suffix(".0").unwrap_or(&v1));
+        assert!(svg.contains(&label), "no point says {label:?}");
+    }
+    assert!(reached > 0 && reached < 5, "the file has reached and unreached points");
+    assert!(svg.contains(&format!("({reached} of 5 points reached")));
+    assert!(svg.contains("robust requirement (ring: not reached"));
+}
+
+#[test]
 fn a_one_axis_sweep_gets_its_trend_figure_with_the_limits() {
     use touchdown::io::sweep::Summary;
     let tmp = tempfile::tempdir().unwrap();

@@ -548,7 +548,12 @@ struct MapFigure {
     curves: Vec<Curve>,
     /// A requirement file's searched range (drawn alone, without cases).
     x_range: Option<[f64; 2]>,
+    /// The curves' legend entry.
+    curve_legend: &'static str,
 }
+
+/// The legend of requirement curves solved directly.
+const SOLVED_CURVES: &str = "requirement solved (ring: at the searched range's end)";
 
 /// A point of a requirement curve.
 #[derive(Debug, Clone)]
@@ -697,6 +702,7 @@ fn map_figure(s: &Summary, across: Option<&str>) -> MapFigure {
         boundary,
         curves: Vec::new(),
         x_range: None,
+        curve_legend: SOLVED_CURVES,
     }
 }
 
@@ -824,8 +830,45 @@ fn requirement_curves(
     curves
 }
 
+/// A robust requirement file's curves: each point's robust value, labelled
+/// with its flights and its nominal value; a point whose search did not
+/// reach the probability is a ring at its best trial, not joined.
+fn robust_curves(r: &RequirementFile, y_axis: &str, panel_axis: Option<&str>) -> Vec<Curve> {
+    let mut curves: Vec<Curve> = Vec::new();
+    for p in &r.points {
+        let Some(rb) = p.robust.as_ref() else { continue };
+        let reached = rb.verdict == crate::io::requirement::RobustVerdict::Reached;
+        let (Some(x), Some(&y)) = (if reached { rb.value } else { rb.best_value }, p.at.get(field(y_axis)))
+        else {
+            continue;
+        };
+        // Short, so that it fits beside the point: the title says the
+        // probability and what a ring means.
+        let nominal = p.value.map_or(String::new(), |v| format!(" (nominal {v:.1})"));
+        let binding = if reached {
+            format!("{}/{} landed{nominal}", rb.landed, rb.samples)
+        } else {
+            format!("best {}/{}{nominal}", rb.landed, rb.samples)
+        };
+        let pv = panel_axis.and_then(|a| p.at.get(field(a)).copied()).unwrap_or(0.0);
+        let i = match curves.iter().position(|c| c.0 == pv) {
+            Some(i) => i,
+            None => {
+                curves.push((pv, Vec::new()));
+                curves.len() - 1
+            }
+        };
+        curves[i].1.push(CurvePoint { x, y, at_end: !reached, binding: Some(binding) });
+    }
+    for c in &mut curves {
+        c.1.sort_by(|a, b| a.y.total_cmp(&b.y));
+    }
+    curves
+}
+
 /// A requirement file drawn alone: its curves on the axes of the thesis
-/// map (the parameter across, mass up, the remaining axis in panels).
+/// map (the parameter across, mass up, the remaining axis in panels); a
+/// robust file's curves are its robust values.
 fn requirement_figure(r: &RequirementFile) -> MapFigure {
     let x_axis = r.param.map_or("value", |p| p.field()).to_string();
     let names: Vec<String> = r.points.first().map(|p| p.at.keys().cloned().collect()).unwrap_or_default();
@@ -839,20 +882,48 @@ fn requirement_figure(r: &RequirementFile) -> MapFigure {
         }
     }
     let decided = r.points.iter().filter(|p| p.verdict == Verdict::Feasible).count();
-    MapFigure {
-        title: format!(
-            "{}: the {} {} that lands, solved directly ({decided} of {} points verified)",
-            r.name,
-            if r.maximize { "largest" } else { "smallest" },
-            match field(&x_axis) {
-                "wing_area_m2" => "wing area",
-                "mass_kg" => "mass",
-                "xld" => "lift factor XLD",
-                other => other,
-            },
-            r.points.len()
+    let goal = if r.maximize { "largest" } else { "smallest" };
+    let what = match field(&x_axis) {
+        "wing_area_m2" => "wing area",
+        "mass_kg" => "mass",
+        "xld" => "lift factor XLD",
+        other => other,
+    };
+    let (title, curves, curve_legend) = match &r.robust {
+        Some(s) => {
+            let reached = r
+                .points
+                .iter()
+                .filter(|p| {
+                    p.robust
+                        .as_ref()
+                        .is_some_and(|b| b.verdict == crate::io::requirement::RobustVerdict::Reached)
+                })
+                .count();
+            (
+                format!(
+                    "{}: the {goal} {what} that lands with P ≥ {} under dispersions ({reached} of {} points reached; rings: not reached, at the best trial)",
+                    r.name,
+                    s.probability,
+                    r.points.len()
+                ),
+                robust_curves(r, &y_axis, panel_axis.as_deref()),
+                "robust requirement (ring: not reached, at its best trial)",
+            )
+        }
+        None => (
+            format!(
+                "{}: the {goal} {what} that lands, solved directly ({decided} of {} points verified)",
+                r.name,
+                r.points.len()
+            ),
+            requirement_curves(r, &x_axis, &y_axis, panel_axis.as_deref()),
+            SOLVED_CURVES,
         ),
-        curves: requirement_curves(r, &x_axis, &y_axis, panel_axis.as_deref()),
+    };
+    MapFigure {
+        title,
+        curves,
         x_axis,
         y_axis,
         panel_axis,
@@ -860,6 +931,7 @@ fn requirement_figure(r: &RequirementFile) -> MapFigure {
         points: Vec::new(),
         boundary: Vec::new(),
         x_range: Some(r.range),
+        curve_legend,
     }
 }
 
@@ -1066,9 +1138,19 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
                         format_value(p.x),
                         p.binding.as_ref().map_or(String::new(), |b| format!(": {b}"))
                     );
+                    // Beside the point, or before it when the words would
+                    // run past the panel's right edge (about 7 px a
+                    // character at this size).
+                    let right_px = chart.backend_coord(&(x1, at.1)).0;
+                    let words_px = 7 * words.chars().count() as i32;
+                    let (dx, style) = if chart.backend_coord(&at).0 + 10 + words_px > right_px {
+                        (-10, (SANS, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Top)))
+                    } else {
+                        (10, (SANS, 12).into_font().color(&BLACK))
+                    };
                     chart
                         .draw_series(std::iter::once(
-                            EmptyElement::at(at) + Text::new(words, (10, -16), (SANS, 12)),
+                            EmptyElement::at(at) + Text::new(words, (dx, -16), style),
                         ))
                         .map_err(e)?;
                 }
@@ -1090,7 +1172,7 @@ fn draw_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &MapFigure) -> 
         items.push((LIMIT, "dashed: smallest feasible grid wing", true));
     }
     if !m.curves.is_empty() {
-        items.push((CURVE, "requirement solved (ring: at the searched range's end)", true));
+        items.push((CURVE, m.curve_legend, true));
     }
     let w = legend.dim_in_pixel().0 as i32 / items.len().max(1) as i32;
     for (k, (c, text, is_line)) in items.iter().enumerate() {
