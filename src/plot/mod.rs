@@ -802,19 +802,12 @@ fn requirement_curves(
     if r.param.map(|p| p.field()) != Some(field(x_axis)) {
         return Vec::new();
     }
-    let mut curves: Vec<Curve> = Vec::new();
+    let mut points = Vec::new();
     for p in r.points.iter().filter(|p| p.verdict == Verdict::Feasible) {
         // A file of one point (no grid) draws it on a row of its own.
         let y = if y_axis.is_empty() { Some(&0.0) } else { p.at.get(field(y_axis)) };
         let (Some(x), Some(&y)) = (p.value, y) else { continue };
         let pv = panel_axis.and_then(|a| p.at.get(field(a)).copied()).unwrap_or(0.0);
-        let i = match curves.iter().position(|c| c.0 == pv) {
-            Some(i) => i,
-            None => {
-                curves.push((pv, Vec::new()));
-                curves.len() - 1
-            }
-        };
         // The touchdown's gear-height equality and the design variable's
         // own bound are active at every point; the limit is the next one.
         let binding = p
@@ -822,7 +815,20 @@ fn requirement_curves(
             .iter()
             .find(|b| !b.name.starts_with("design.") && !b.name.ends_with("gear_height"))
             .map(|b| b.name.clone());
-        curves[i].1.push(CurvePoint { x, y, at_end: p.at_range_end, binding });
+        points.push((pv, CurvePoint { x, y, at_end: p.at_range_end, binding }));
+    }
+    into_curves(points)
+}
+
+/// Points grouped into one curve per panel value (in the order the panel
+/// values first appear), each ordered along y.
+fn into_curves(points: Vec<(f64, CurvePoint)>) -> Vec<Curve> {
+    let mut curves: Vec<Curve> = Vec::new();
+    for (pv, point) in points {
+        match curves.iter_mut().find(|c| c.0 == pv) {
+            Some(c) => c.1.push(point),
+            None => curves.push((pv, vec![point])),
+        }
     }
     for c in &mut curves {
         c.1.sort_by(|a, b| a.y.total_cmp(&b.y));
@@ -834,7 +840,7 @@ fn requirement_curves(
 /// with its flights and its nominal value; a point whose search did not
 /// reach the probability is a ring at its best trial, not joined.
 fn robust_curves(r: &RequirementFile, y_axis: &str, panel_axis: Option<&str>) -> Vec<Curve> {
-    let mut curves: Vec<Curve> = Vec::new();
+    let mut points = Vec::new();
     for p in &r.points {
         let Some(rb) = p.robust.as_ref() else { continue };
         let reached = rb.verdict == crate::io::requirement::RobustVerdict::Reached;
@@ -851,19 +857,9 @@ fn robust_curves(r: &RequirementFile, y_axis: &str, panel_axis: Option<&str>) ->
             format!("best {}/{}{nominal}", rb.landed, rb.samples)
         };
         let pv = panel_axis.and_then(|a| p.at.get(field(a)).copied()).unwrap_or(0.0);
-        let i = match curves.iter().position(|c| c.0 == pv) {
-            Some(i) => i,
-            None => {
-                curves.push((pv, Vec::new()));
-                curves.len() - 1
-            }
-        };
-        curves[i].1.push(CurvePoint { x, y, at_end: !reached, binding: Some(binding) });
+        points.push((pv, CurvePoint { x, y, at_end: !reached, binding: Some(binding) }));
     }
-    for c in &mut curves {
-        c.1.sort_by(|a, b| a.y.total_cmp(&b.y));
-    }
-    curves
+    into_curves(points)
 }
 
 /// A requirement file drawn alone: its curves on the axes of the thesis
