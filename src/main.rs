@@ -342,6 +342,10 @@ enum Command {
         /// holds (the results at `--out` are the undecided cold attempt).
         #[arg(long)]
         retry_from: Option<usize>,
+        /// The sweep's process id: the worker stops when its parent is
+        /// another (default: its parent at start).
+        #[arg(long)]
+        sweep_pid: Option<u32>,
     },
 }
 
@@ -568,15 +572,18 @@ fn main() -> ExitCode {
         Command::Trim { problem, mach, bodyflap_deg, altitude_m } => {
             cli::trim(&problem, &mach, bodyflap_deg, altitude_m)
         }
-        Command::Worker { problem, out, warm_start, method, fingerprint, retry_from } => {
-            cli::worker(touchdown::sweep::Job {
-                problem,
-                out,
-                warm_start,
-                method: method.into(),
-                fingerprint,
-                retry_from,
-            })
+        Command::Worker { problem, out, warm_start, method, fingerprint, retry_from, sweep_pid } => {
+            cli::worker(
+                touchdown::sweep::Job {
+                    problem,
+                    out,
+                    warm_start,
+                    method: method.into(),
+                    fingerprint,
+                    retry_from,
+                },
+                sweep_pid,
+            )
         }
     };
     match result {

@@ -349,6 +349,24 @@ fn repeated_at_values_add_up() {
 }
 
 #[test]
+fn a_worker_whose_sweep_died_before_it_started_stops_at_once() {
+    // The sweep passes its pid; a worker started after that sweep died has
+    // another parent from its first instant (here: this test) and must not
+    // run its case.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("case.json");
+    let problem = root().join("problems/shuttle_merged.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_touchdown"))
+        .args(["worker", s(&problem), "--out", s(&out), "--sweep-pid", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("has ended: stopping"));
+    // Exit 3 and no results: it stopped before its solve finished.
+    assert!(!out.exists(), "the orphaned worker wrote its results");
+}
+
+#[test]
 fn a_worker_stops_when_its_sweep_is_killed() {
     let tmp = tempfile::tempdir().unwrap();
     let base = root().join("problems/shuttle_merged.json");

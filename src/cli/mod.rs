@@ -259,20 +259,22 @@ fn progress_line(bar: Option<&indicatif::ProgressBar>, line: String) {
 pub struct NoVerdict(pub String);
 
 /// `touchdown worker`: one sweep case, in its own process.
-pub fn worker(job: touchdown::sweep::Job) -> Result<()> {
+pub fn worker(job: touchdown::sweep::Job, sweep_pid: Option<u32>) -> Result<()> {
     // A worker outlives no sweep: when its parent dies (killed, even by
     // SIGKILL, which it cannot forward), the worker is handed to another
     // parent, and it stops before it writes into a directory whose lock
     // is gone. Its writes are atomic, so it leaves no half-written file.
-    let parent = std::os::unix::process::parent_id();
+    // The sweep names itself, so a sweep killed before this line ran is
+    // seen too (on a loaded machine the worker may start that late).
+    let parent = sweep_pid.unwrap_or_else(std::os::unix::process::parent_id);
     std::thread::spawn(move || loop {
-        std::thread::sleep(std::time::Duration::from_millis(200));
         if std::os::unix::process::parent_id() != parent {
             // Its stderr was the dead sweep's pipe: a write may fail, and
             // must not stop the exit.
             let _ = writeln!(std::io::stderr(), "the sweep that started this worker has ended: stopping");
             std::process::exit(3);
         }
+        std::thread::sleep(std::time::Duration::from_millis(200));
     });
     touchdown::sweep::run_job(&job)?;
     Ok(())

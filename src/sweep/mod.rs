@@ -152,10 +152,13 @@ pub struct Job {
 }
 
 impl Job {
-    /// The worker's command line after the program name.
+    /// The worker's command line after the program name, run by this
+    /// process (the sweep): its pid goes with it, so that a worker whose
+    /// sweep died before the worker started knows at once.
     pub fn args(&self) -> Vec<OsString> {
         let mut a: Vec<OsString> =
             vec![WORKER_COMMAND.into(), self.problem.clone().into(), "--out".into(), self.out.clone().into()];
+        a.extend(["--sweep-pid".into(), std::process::id().to_string().into()]);
         if let Some(w) = &self.warm_start {
             a.extend(["--warm-start".into(), w.clone().into()]);
         }
