@@ -7,7 +7,7 @@ use super::report::DispersionResults;
 use crate::fly::Flight;
 use crate::io::problem::Limits;
 use crate::model::dynamics::air_ix;
-use crate::plot::{write_panels, Panel, PlotError, Series};
+use crate::plot::{NamedFigure, Panel, PlotError, Series};
 use std::path::{Path, PathBuf};
 
 fn series(label: &str, x: Vec<f64>, y: Vec<f64>) -> Series {
@@ -119,16 +119,8 @@ pub fn trajectory_panel(a: &Assessor, flights: &[(String, Flight)]) -> Panel {
 /// and the first two that landed, flown again.
 pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
-    let limits = &a.nominal.file.limits;
-    files.extend(write_panels(
-        &dir.join(format!("{stem}_touchdown")),
-        (900, 650),
-        "",
-        vec![touchdown_panel(r, limits)],
-        1,
-    )?);
-    if let Some(p) = stop_panel(r) {
-        files.extend(write_panels(&dir.join(format!("{stem}_stop")), (900, 600), "", vec![p], 1)?);
+    for f in record_figures(stem, r, &a.nominal.file.limits, "the problem's") {
+        files.extend(f.write(dir)?);
     }
     // The two worst, then the first two that landed.
     let mut picks: Vec<u64> = r.worst.iter().take(2).map(|w| w.index).collect();
@@ -156,12 +148,37 @@ pub fn write(dir: &Path, stem: &str, r: &DispersionResults, a: &Assessor) -> Res
             (label(i, &f), f)
         })
         .collect();
-    files.extend(write_panels(
-        &dir.join(format!("{stem}_flights")),
+    let caption = "Flown samples over the plan.".to_string();
+    let f = NamedFigure::grid(
+        format!("{stem}_flights"),
         (1000, 650),
-        "",
+        caption,
         vec![trajectory_panel(a, &flights)],
-        1,
-    )?);
+    );
+    files.extend(f.write(dir)?);
     Ok(files)
+}
+
+/// The figures drawn from the records alone (no flight again):
+/// `STEM_touchdown` against `limits` (`whose`: where they come from, for
+/// the caption) and, when samples stopped, `STEM_stop`.
+pub fn record_figures(stem: &str, r: &DispersionResults, limits: &Limits, whose: &str) -> Vec<NamedFigure> {
+    let mut figures = vec![NamedFigure::grid(
+        format!("{stem}_touchdown"),
+        (900, 650),
+        format!(
+            "Each sample's touchdown against the sink-rate limits ({whose}); a failed sample inside them \
+             broke another limit."
+        ),
+        vec![touchdown_panel(r, limits)],
+    )];
+    if let Some(p) = stop_panel(r) {
+        figures.push(NamedFigure::grid(
+            format!("{stem}_stop"),
+            (900, 600),
+            "The stop distances against the runway's end.".into(),
+            vec![p],
+        ));
+    }
+    figures
 }

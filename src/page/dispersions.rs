@@ -6,11 +6,10 @@
 //! samples again, so it stays with `touchdown dispersions --figures`.
 
 use super::{esc, num, Page, PageError};
-use crate::dispersion::figures::{stop_panel, touchdown_panel};
+use crate::dispersion::figures::record_figures;
 use crate::dispersion::DispersionResults;
 use crate::io::problem::Limits;
 use crate::io::results::Results;
-use crate::plot::NamedFigure;
 use std::path::{Path, PathBuf};
 
 /// The plan's results file: as the assessment names it (relative to where
@@ -24,22 +23,22 @@ fn plan_path(path: &Path, plan: &str) -> Option<PathBuf> {
     beside.is_file().then_some(beside)
 }
 
-/// The limits the samples were judged by: the plan's problem's, whose
-/// limits are the problem's own moved in by the plan's margins, so the
-/// problem file is read when it can be found; else the plan's.
+/// The limits to draw, and whose they are: the problem's own (those the
+/// samples were judged by) when its file is found; else the plan's (the
+/// problem's moved in by the plan's margins); else the defaults.
 fn judged_limits(path: &Path, r: &DispersionResults) -> (Limits, String) {
     let limits_of = |v: &serde_json::Value| {
         v.get("limits").and_then(|l| serde_json::from_value::<Limits>(l.clone()).ok())
     };
     if let Ok(p) = crate::io::problem::Problem::load(Path::new(&r.problem)) {
-        return (p.file.limits, format!("the limits of {}", r.problem));
+        return (p.file.limits, format!("{}'s", r.problem));
     }
     if let Some(l) =
         plan_path(path, &r.plan).and_then(|p| Results::read(&p).ok()).and_then(|p| limits_of(&p.problem))
     {
-        return (l, format!("the plan's limits (the problem file {} was not found)", r.problem));
+        return (l, format!("the plan's: the problem file {} was not found", r.problem));
     }
-    (Limits::default(), format!("the default limits (neither {} nor the plan was found)", r.problem))
+    (Limits::default(), format!("the defaults: neither {} nor the plan was found", r.problem))
 }
 
 pub(super) fn dispersion_page(path: &Path) -> Result<Page, PageError> {
@@ -77,24 +76,7 @@ pub(super) fn dispersion_page(path: &Path) -> Result<Page, PageError> {
     let (limits, source) = judged_limits(path, &r);
     page.h2("Figures");
     let stem = crate::io::file_stem(path, "dispersions");
-    let mut figures = vec![NamedFigure::grid(
-        format!("{stem}_touchdown"),
-        (900, 650),
-        format!(
-            "Each sample's touchdown against the sink-rate limits ({source}); a failed sample inside them \
-             broke another limit (the table below)."
-        ),
-        vec![touchdown_panel(&r, &limits)],
-    )];
-    if let Some(p) = stop_panel(&r) {
-        figures.push(NamedFigure::grid(
-            format!("{stem}_stop"),
-            (900, 600),
-            "The stop distances against the runway's end.".into(),
-            vec![p],
-        ));
-    }
-    for f in figures {
+    for f in record_figures(&stem, &r, &limits, &source) {
         page.figure(&f)?;
     }
     page.h2("Limits the failed samples broke");

@@ -1,7 +1,8 @@
 //! The report page: one self-contained HTML file for a solve, a sweep, a
-//! requirement run, a comparison or a dispersion assessment. Figures are inlined as SVG, the styles
-//! sit in the page, nothing is fetched; a small inline script sorts the
-//! tables when a header is clicked, and the page reads the same without it.
+//! requirement run, a comparison or a dispersion assessment. Figures are
+//! inlined as SVG, the styles sit in the page, nothing is fetched; a small
+//! inline script sorts the tables when a header is clicked, and the page
+//! reads the same without it.
 //! The page states the verdict, the table of cases or points, the figures,
 //! the limits and margins, the problem as run and the build that wrote the
 //! page; it prints to PDF on A4 landscape.

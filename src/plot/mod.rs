@@ -485,18 +485,6 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
     }
 }
 
-/// Writes a figure of `panels` on a grid of `cols` columns as `stem.png`
-/// and `stem.svg`: for figures of other rooms' files (the dispersions').
-pub fn write_panels(
-    stem: &Path,
-    size: (u32, u32),
-    title: &str,
-    panels: Vec<Panel>,
-    cols: usize,
-) -> Result<Vec<PathBuf>, PlotError> {
-    write_figure(stem, size, Figure::Grid { title: title.into(), panels, cols })
-}
-
 /// Writes `stem.png` and `stem.svg`, each through a temporary file.
 fn write_figure(stem: &Path, size: (u32, u32), fig: Figure) -> Result<Vec<PathBuf>, PlotError> {
     register_font();
@@ -1361,13 +1349,16 @@ impl NamedFigure {
             .map_err(|e| PlotError::Draw { path: self.name.clone(), reason: e.0 })?;
         Ok(text)
     }
-}
 
-impl NamedFigure {
-    /// Panels as one figure, one column, for a page that draws figures of
-    /// its own (a dispersion assessment's).
+    /// Panels as one untitled figure in one column (a dispersion
+    /// assessment's figures).
     pub fn grid(name: String, size: (u32, u32), caption: String, panels: Vec<Panel>) -> NamedFigure {
         named(name, size, caption, Figure::Grid { title: String::new(), panels, cols: 1 })
+    }
+
+    /// Writes it into `dir` as `NAME.png` and `NAME.svg`.
+    pub fn write(self, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+        write_figure(&dir.join(&self.name), self.size, self.fig)
     }
 }
 
@@ -1386,7 +1377,7 @@ fn plot_with(
     crate::io::create_dir(out)?;
     let mut written = Vec::new();
     for f in figures {
-        written.extend(write_figure(&out.join(&f.name), f.size, f.fig)?);
+        written.extend(f.write(out)?);
     }
     Ok(written)
 }
