@@ -266,6 +266,51 @@ fn a_cold_case_left_undecided_is_solved_again_from_its_verified_neighbour() {
 }
 
 #[test]
+fn a_case_the_guess_law_cannot_start_is_solved_from_its_verified_neighbour() {
+    use touchdown::io::results::{Results, Verdict};
+    use touchdown::io::sweep::CaseFailure;
+    // With a braking friction of 0.002 the guess law's braking roll lasts
+    // beyond its 600 s; at 0.005 it stops. The runway is long enough for
+    // both, so each case has an answer.
+    let tmp = tempfile::tempdir().unwrap();
+    let grid = |mu: &str| format!(r#"{{"mu_brake": {mu}, "limits.stop_distance_max_m": [50000]}}"#);
+    let sweep = write_sweep(tmp.path(), &grid("[0.005, 0.002]"));
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    for (dir, jobs) in [(&a, "1"), (&b, "2")] {
+        let (exit, log) =
+            code(&["sweep", sweep.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--jobs", jobs]);
+        assert_eq!(exit, Some(0), "every case answered: {log}");
+        assert!(log.contains("the guess law did not stop the braking roll within 600 s"), "{log}");
+        assert!(log.contains("1 undecided case(s) solved again from a verified neighbour"), "{log}");
+    }
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert_eq!((sa.feasible, sa.undecided, sa.failed), (2, 0, 0), "{:?}", sa.cases);
+    let c = &sa.cases[1];
+    assert_eq!((c.verdict, c.warm_start_from, c.error.as_deref()), (Verdict::Feasible, Some(0), None));
+    assert_eq!((c.objective, c.stop_distance_m), (sb.cases[1].objective, sb.cases[1].stop_distance_m));
+    // Less friction, a longer roll (drag does most of the braking at these
+    // frictions): the retry solved its own case, not its neighbour's.
+    let (near, far) = (sa.cases[0].stop_distance_m.unwrap(), c.stop_distance_m.unwrap());
+    assert!(far > near, "the stop at mu 0.002 ({far} m) against 0.005 ({near} m)");
+    let r = Results::read(&a.join("cases/case_001.json")).unwrap();
+    assert!(r.feasible && r.retried_from == [0]);
+    assert!(r.notes.iter().any(|n| n.contains("the guess law could not start it; solved again from case 0")));
+    assert!(!a.join("cases/case_001.error.json").exists(), "the failure record gives way to the results");
+    let (exit, log) = code(&["sweep", sweep.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    assert!(exit == Some(0) && !log.contains("solved again"), "{log}");
+    // No verified neighbour to start from: the case stays failed, said so,
+    // and the sweep ends.
+    let none = tmp.path().join("none");
+    std::fs::create_dir(&none).unwrap();
+    let sweep = write_sweep(&none, &grid("[0.002, 0.001]"));
+    let (exit, log) = code(&["sweep", sweep.to_str().unwrap(), "--out", none.join("out").to_str().unwrap()]);
+    assert_eq!(exit, Some(2), "{log}");
+    assert!(!log.contains("solved again"), "{log}");
+    let f = CaseFailure::read(&none.join("out/cases/case_001.error.json")).unwrap();
+    assert!(f.no_start() && f.retried_from.is_empty(), "{f:?}");
+}
+
+#[test]
 fn an_undecided_case_tries_its_neighbours_nearest_first() {
     // On the thesis grid (row-major over mass, wing area, XLD): 100 t /
     // 100 m^2 / XLD 1 first from 77.5 t (ln(100/77.5) = 0.25), then XLD

@@ -276,8 +276,15 @@ pub fn worker(job: touchdown::sweep::Job, sweep_pid: Option<u32>) -> Result<()> 
         }
         std::thread::sleep(std::time::Duration::from_millis(200));
     });
-    touchdown::sweep::run_job(&job)?;
-    Ok(())
+    match touchdown::sweep::run_job(&job) {
+        // The sweep reads this code as "no answer yet", and starts the case
+        // again from a neighbour's trajectory.
+        Err(e) if e.is_no_start() => {
+            let _ = writeln!(std::io::stderr(), "error: {e}");
+            std::process::exit(touchdown::sweep::NO_START_EXIT);
+        }
+        r => r.map(|_| ()).map_err(Into::into),
+    }
 }
 
 /// `touchdown bench`: wall time (set-up and solve), iterations,

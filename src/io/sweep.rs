@@ -720,11 +720,27 @@ pub struct CaseFailure {
     /// The case's fingerprint ([`Sweep::fingerprint`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fingerprint: Option<String>,
+    /// The neighbours whose verified trajectories the case was started
+    /// from again after its cold start could not begin ([`NO_START_EXIT`]),
+    /// in order; each of these attempts failed too.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub retried_from: Vec<usize>,
 }
+
+/// The exit code of a sweep worker whose case the guess law could not
+/// start (it did not reach an event of the flight in its time): no NLP was
+/// built, so the case has no answer yet, and the sweep starts it again from
+/// a verified neighbour's trajectory as it does an undecided one.
+pub const NO_START_EXIT: i32 = 4;
 
 impl CaseFailure {
     /// Reads a case's failure record.
     pub fn read(path: &Path) -> Result<CaseFailure, FileError> {
         super::parse_json(&super::read_text(path)?, path)
+    }
+
+    /// The worker reported that the guess law could not start the case.
+    pub fn no_start(&self) -> bool {
+        self.status == Failure::Failed && self.exit == Some(NO_START_EXIT)
     }
 }

@@ -28,6 +28,7 @@
 
 use crate::io::problem::{InputError, Problem, ProblemFile};
 use crate::io::results::{CaseStatus, Failure, MeshPass, Method, Results, Verdict};
+pub use crate::io::sweep::NO_START_EXIT;
 use crate::io::sweep::{
     Case, CaseFailure, CaseSummary, Continuation, Requirement, Summary, Sweep, SUMMARY_SCHEMA,
 };
@@ -132,6 +133,14 @@ pub enum SweepError {
     Collocation(#[from] CollocationError),
 }
 
+impl SweepError {
+    /// The guess law could not start the case's solve: a worker exits with
+    /// [`NO_START_EXIT`], and the sweep tries a neighbour's trajectory.
+    pub fn is_no_start(&self) -> bool {
+        matches!(self, SweepError::Collocation(CollocationError::Guess(_)))
+    }
+}
+
 /// One case for a worker: solve `problem` with `method` (from `warm_start`
 /// when given) and write the results to `out`.
 #[derive(Debug, Clone, PartialEq)]
@@ -212,17 +221,29 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
     if let Some(n) = job.retry_from {
         // The retry's cost includes the cold attempt's: its passes come
         // first in the history and its time is added.
-        if let Ok(before) = Results::read(&job.out) {
-            res.total_time_s += before.total_time_s;
-            let history =
-                before.mesh_history.into_iter().chain(std::mem::take(&mut res.mesh_history)).collect();
-            crate::solve::attach_history(&mut res, history);
-            res.retried_from = before.retried_from;
-        }
+        let earlier = match Results::read(&job.out) {
+            Ok(before) => {
+                res.total_time_s += before.total_time_s;
+                let history =
+                    before.mesh_history.into_iter().chain(std::mem::take(&mut res.mesh_history)).collect();
+                crate::solve::attach_history(&mut res, history);
+                res.retried_from = before.retried_from;
+                "undecided from its earlier start"
+            }
+            // No results: the guess law could not start it (its failure
+            // record is beside the results path), and earlier retries
+            // from other neighbours failed too.
+            Err(_) => {
+                let record = job.out.with_extension("error.json");
+                if let Ok(f) = CaseFailure::read(&record) {
+                    res.total_time_s += f.wall_time_s;
+                    res.retried_from = f.retried_from;
+                }
+                "the guess law could not start it"
+            }
+        };
         res.retried_from.push(n);
-        res.notes.push(format!(
-            "undecided from its earlier start; solved again from case {n}'s verified trajectory"
-        ));
+        res.notes.push(format!("{earlier}; solved again from case {n}'s verified trajectory"));
     }
     res.write(&job.out)?;
     Ok(res)
@@ -560,6 +581,7 @@ pub fn run(
                 exit: None,
                 wall_time_s: 0.0,
                 fingerprint: Some(fp),
+                retried_from: Vec::new(),
             };
             write_json_atomic(&err, &f)?;
             continue;
@@ -591,25 +613,25 @@ pub fn run(
         .map(|&i| Item { index: i, wait: sweep.source(&sweep.case(i)), retry_from: None })
         .collect();
     ctx.drive(first, progress)?;
-    // Cold cases that ended undecided are solved again from a neighbour's
-    // verified trajectory: the nearest neighbour first, then the next, at
-    // most MAX_RETRIES times. Each round runs after the last has finished
-    // and reads only what it left, so the retries do not depend on the
-    // number of workers either.
+    // Cold cases that ended undecided, or that the guess law could not
+    // start, are solved again from a neighbour's verified trajectory: the
+    // nearest neighbour first, then the next, at most MAX_RETRIES times.
+    // Each round runs after the last has finished and reads only what it
+    // left, so the retries do not depend on the number of workers either.
     if sweep.file.continuation == Continuation::None && method == Method::Collocation {
         loop {
             let retries: Vec<Item> = mine
                 .iter()
                 .filter_map(|&i| {
-                    let r = Results::read(&case_paths(out, i).1).ok()?;
-                    if r.verdict != Some(Verdict::Undecided) || r.retried_from.len() >= MAX_RETRIES {
+                    let tried = unanswered(out, i)?;
+                    if tried.len() >= MAX_RETRIES {
                         return None;
                     }
                     let from = sweep
                         .neighbours(&sweep.case(i))
                         .into_iter()
                         .map(|(n, _)| n)
-                        .filter(|n| mine.contains(n) && !r.retried_from.contains(n))
+                        .filter(|n| mine.contains(n) && !tried.contains(n))
                         .find_map(|n| Some((n, verified(out, n)?)))?;
                     Some(Item { index: i, wait: None, retry_from: Some(from) })
                 })
@@ -643,12 +665,38 @@ struct Item {
     retry_from: Option<(usize, PathBuf)>,
 }
 
+/// The neighbours case `i` in `out` was already started from, when the case
+/// has no answer a retry could improve on: its results are `undecided`, or
+/// the guess law could not start it (and no results were written since).
+/// A failed retry's record counts too, so a neighbour is tried once.
+fn unanswered(out: &Path, i: usize) -> Option<Vec<usize>> {
+    let (_, res, err) = case_paths(out, i);
+    let failed = CaseFailure::read(&err).ok();
+    let mut tried = failed.as_ref().map(|f| f.retried_from.clone()).unwrap_or_default();
+    match Results::read(&res) {
+        Ok(r) if r.verdict == Some(Verdict::Undecided) => tried.extend(r.retried_from),
+        Ok(_) => return None,
+        Err(_) if failed.is_some_and(|f| f.no_start()) => {}
+        Err(_) => return None,
+    }
+    Some(tried)
+}
+
 /// The verified results of case `i` in `out` (verdict `feasible`, or
 /// `infeasible` with its verified nearest landing).
 fn verified(out: &Path, i: usize) -> Option<PathBuf> {
     let res = case_paths(out, i).1;
     let r = Results::read(&res).ok()?;
     matches!(r.verdict, Some(Verdict::Feasible | Verdict::Infeasible)).then_some(res)
+}
+
+/// A worker that is running: its case, the neighbour a retry starts from,
+/// and since when.
+struct Running {
+    index: usize,
+    retry_from: Option<usize>,
+    child: Child,
+    started: Instant,
 }
 
 /// What running a list of cases in worker processes needs.
@@ -673,7 +721,7 @@ impl Drive<'_> {
     fn drive(&self, mut pending: Vec<Item>, progress: &mut dyn FnMut(Progress)) -> Result<(), SweepError> {
         let (out, sweep, mine, method) = (self.out, self.sweep, self.mine, self.method);
         let finished = |i: usize| case_paths(out, i).1.exists() || case_paths(out, i).2.exists();
-        let mut running: Vec<(usize, Child, Instant)> = Vec::new();
+        let mut running: Vec<Running> = Vec::new();
         while !pending.is_empty() || !running.is_empty() {
             // Launch every ready case while a worker is free.
             let mut k = 0;
@@ -713,22 +761,23 @@ impl Drive<'_> {
                     .stderr(Stdio::piped())
                     .spawn()
                     .map_err(|source| SweepError::Spawn { index: i, source })?;
-                running.push((i, child, Instant::now()));
+                running.push(Running { index: i, retry_from, child, started: Instant::now() });
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
             let mut still = Vec::new();
-            for (i, mut child, started) in running.drain(..) {
-                let status = match child.try_wait() {
+            for mut run in running.drain(..) {
+                let status = match run.child.try_wait() {
                     Ok(None) => {
-                        still.push((i, child, started));
+                        still.push(run);
                         continue;
                     }
                     Ok(Some(status)) => Some(status),
                     Err(_) => None,
                 };
+                let i = run.index;
                 let (_, res, err) = case_paths(out, i);
                 let mut stderr = String::new();
-                if let Some(mut e) = child.stderr.take() {
+                if let Some(mut e) = run.child.stderr.take() {
                     use std::io::Read;
                     let _ = e.read_to_string(&mut stderr);
                 }
@@ -742,14 +791,30 @@ impl Drive<'_> {
                         (None, Some(l)) => l,
                         (None, None) => format!("the worker exited with {status:?} without a message"),
                     };
+                    // A failed retry adds its neighbour to the record, so the
+                    // next round tries another (`unanswered`).
+                    let mut retried_from = Vec::new();
+                    if let Some(n) = run.retry_from {
+                        retried_from = CaseFailure::read(&err).map(|f| f.retried_from).unwrap_or_default();
+                        retried_from.push(n);
+                    }
                     let f = CaseFailure {
                         status: kind,
                         error: msg,
                         exit: code,
-                        wall_time_s: started.elapsed().as_secs_f64(),
+                        wall_time_s: run.started.elapsed().as_secs_f64(),
                         fingerprint: self.fingerprint(i),
+                        retried_from,
                     };
                     write_json_atomic(&err, &f)?;
+                } else if err.exists() {
+                    // A retry answered a case the guess law could not
+                    // start: its results replace the failure record.
+                    std::fs::remove_file(&err).map_err(|cause| FileError::Io {
+                        path: err.display().to_string(),
+                        action: "cannot remove",
+                        cause,
+                    })?;
                 }
                 let case = &sweep.case(i);
                 if let Some(s) =
