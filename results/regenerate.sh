@@ -47,7 +47,8 @@ if [[ -z "${QUICK:-}" ]]; then
   "$TOUCHDOWN" plot "$out/compare_shuttle_sequential/comparison.json" \
     "$out/compare_shuttle_sequential/shooting.json" --out "$out/figures"
   "$TOUCHDOWN" sweep problems/sweep_thesis.json --out "$out/sweep_thesis" --jobs 2
-  # The same grid under the thesis' own constraint set (docs/thesis.md).
+  # The same grid under the thesis' own constraint set (docs/thesis.md;
+  # about 1.5 h: one case alone takes nearly an hour).
   "$TOUCHDOWN" sweep problems/sweep_thesis_rules.json --out "$out/sweep_thesis_rules" --jobs 2
   "$TOUCHDOWN" plot "$out/sweep_thesis_rules/summary.json"  # into sweep_thesis_rules/figures
   "$TOUCHDOWN" report "$out/sweep_thesis_rules"
