@@ -667,8 +667,10 @@ struct Item {
 
 /// The neighbours case `i` in `out` was already started from, when the case
 /// has no answer a retry could improve on: its results are `undecided`, or
-/// the guess law could not start it (and no results were written since).
-/// A failed retry's record counts too, so a neighbour is tried once.
+/// the guess law could not start it and no results were written since (its
+/// record is the cold start's, or a failed retry's, which lists the
+/// neighbours tried). A failed retry's record counts for an undecided case
+/// too, so a neighbour is tried once.
 fn unanswered(out: &Path, i: usize) -> Option<Vec<usize>> {
     let (_, res, err) = case_paths(out, i);
     let failed = CaseFailure::read(&err).ok();
@@ -676,7 +678,10 @@ fn unanswered(out: &Path, i: usize) -> Option<Vec<usize>> {
     match Results::read(&res) {
         Ok(r) if r.verdict == Some(Verdict::Undecided) => tried.extend(r.retried_from),
         Ok(_) => return None,
-        Err(_) if failed.is_some_and(|f| f.no_start()) => {}
+        Err(_)
+            if failed.is_some_and(|f| {
+                f.no_start() || (f.status == Failure::Failed && !f.retried_from.is_empty())
+            }) => {}
         Err(_) => return None,
     }
     Some(tried)
