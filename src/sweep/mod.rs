@@ -234,8 +234,7 @@ pub fn run_job(job: &Job) -> Result<Results, SweepError> {
             // record is beside the results path), and earlier retries
             // from other neighbours failed too.
             Err(_) => {
-                let record = job.out.with_extension("error.json");
-                if let Ok(f) = CaseFailure::read(&record) {
+                if let Ok(f) = CaseFailure::read(&failure_path(&job.out)) {
                     res.total_time_s += f.wall_time_s;
                     res.retried_from = f.retried_from;
                 }
@@ -273,12 +272,16 @@ pub enum Progress<'a> {
 /// Files of a case in an output directory: its problem, its results and
 /// its failure record.
 pub fn case_paths(out: &Path, index: usize) -> (PathBuf, PathBuf, PathBuf) {
-    let n = format!("case_{index:03}");
-    (
-        out.join("problems").join(format!("{n}.json")),
-        out.join("cases").join(format!("{n}.json")),
-        out.join("cases").join(format!("{n}.error.json")),
-    )
+    let n = format!("case_{index:03}.json");
+    let res = out.join("cases").join(&n);
+    let err = failure_path(&res);
+    (out.join("problems").join(n), res, err)
+}
+
+/// A case's failure record, beside its results file `res`
+/// (`case_NNN.error.json`).
+fn failure_path(res: &Path) -> PathBuf {
+    res.with_extension("error.json")
 }
 
 /// What a case's files in an output directory say, judged against the
